@@ -1,4 +1,4 @@
-"""Benchmark: the python engine (cosim.Plant) and the fmu engine (ClosedLoopPlant) against scipy.
+"""Benchmark: the python engine (CosimEngine) and the fmu engine (FmuLoopEngine) against scipy.
 
 The same closed loop, Eq. (14)/(43), three ways in this process:
 - python engine: the arm FMU co-simulated with the Python controller, held over 1 ms steps;
@@ -34,10 +34,11 @@ sys.path.insert(0, str(HERE))
 from bench_reach import _baseline_prm, _row, baseline  # noqa: E402
 
 from reacharm import build  # noqa: E402
-from reacharm.closed_loop import ClosedLoopPlant  # noqa: E402
-from reacharm.controller import Controller  # noqa: E402
-from reacharm.cosim import Plant  # noqa: E402
-from reacharm.scenario import load  # noqa: E402
+from reacharm.controllers import Controller  # noqa: E402
+from reacharm.engines import ArmModel  # noqa: E402
+from reacharm.engines.cosim import CosimEngine as Plant  # noqa: E402
+from reacharm.engines.fmu_loop import FmuLoopEngine as ClosedLoopPlant  # noqa: E402
+from reacharm.experiments.scenario import load  # noqa: E402
 
 MIDDLE = np.array([-0.40, 0.20])
 SWEEP = ROOT / "scenarios" / "paper_middle_range.yaml"
@@ -80,7 +81,7 @@ def bench_single(engines: dict, repeat: int) -> dict:
 def bench_sweep(engines: dict, path: Path, baseline_runs: int) -> dict:
     """The scenario's whole sweep on every engine; the baseline on ``baseline_runs`` of its runs."""
     first = next(iter(engines.values()))
-    s = load(path, first.parameter_defaults, first.start_point)
+    s = load(path, ArmModel(build.ensure_fmu()))
     out = {"scenario": s.name, "runs": len(s.runs), "simulated_s": sum(r.t_end for r in s.runs), "engines": {}}
     paths = {}
     for name, engine in engines.items():

@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_arm as ref  # noqa: E402
-from reacharm import build, modelica_compile  # noqa: E402
+from reacharm import build, resources  # noqa: E402
+from reacharm.build import modelica_compile  # noqa: E402
 
 T_END, DT = 5.0, 1e-3
 ABAR = np.linspace(5.0, 40.0, 9)  # unequal forces: the arm moves
@@ -83,7 +84,7 @@ int main(int argc, char **argv) {
 def bench_build() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        modelica_compile.flatten(build.MODELICA_DIR, build.MODELS["MusculoskeletalArm"].modelica_name)
+        modelica_compile.flatten(resources.modelica_dir(), build.MODELS["MusculoskeletalArm"].modelica_name)
         t_flatten = time.perf_counter() - t0
         t0 = time.perf_counter()
         build.ensure_fmu("MusculoskeletalArm", force=True, build_dir=Path(tmp), log=lambda m: None)

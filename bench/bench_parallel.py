@@ -1,7 +1,7 @@
 """Benchmark: a workspace sweep in this process, on 2 local worker processes, on a 2-worker Dask LocalCluster.
 
 Each strategy runs the same sweep (``scenarios/workspace_sweep.yaml``, 339 runs of 5 s;
-``--quick``: the same file on a coarser grid, 57 runs) through ``reacharm.runner.run_loaded``
+``--quick``: the same file on a coarser grid, 57 runs) through ``reacharm.run``
 in a fresh Python process, with the figures, as ``reacharm run`` does after loading the
 scenario. Reported per strategy: wall time (worker start-up, the runs, writing the CSVs,
 the summary and the heat map), runs per second, the start-up (time to the first result),
@@ -74,38 +74,29 @@ def _peak_mb(pid: int) -> float | None:
 
 def run_case(case: str, scenario: Path, out: Path) -> dict:
     """One strategy in this process; returns its timings and memory."""
-    from reacharm import parallel, runner
+    import reacharm
 
-    engine = parallel.Engine.resolve("python")
-    plant = engine.open_plant()
-    scenarios = runner.load_all([scenario], plant)
-    runs = sum(len(s.runs) for s in scenarios)
+    (loaded,) = [reacharm.load_scenario(scenario)]
+    runs = len(loaded.runs)
+    options = {"serial": dict(jobs=1), "jobs2": dict(jobs=2), "dask2": dict(dask="local", jobs=2)}[case]
     t0 = time.perf_counter()
-    if case == "serial":
-        executor = parallel.Serial(plant, runner.Monitors(engine.plant_fmu), owns_monitors=True)
-    elif case == "jobs2":
-        executor = parallel.LocalPool(engine, 2)
-    else:
-        executor = parallel.DaskCluster(engine, "local", 2)
-    t_open = time.perf_counter() - t0
+    t_open = 0.0  # opening the workers is part of the run
     first = []
+    worker_mb = []
 
-    class Stream:  # the progress lines tell when the first result arrived
-        def write(self, text):
+    class Progress:  # tells when the first result arrived, and the workers' memory while they live
+        def finished(self, task, outcome, seconds):
             if not first:
                 first.append(time.perf_counter() - t0)
+            workers = [p for p in _descendants(os.getpid())
+                       if "python" in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")
+                       and b"resource_tracker" not in Path(f"/proc/{p}/cmdline").read_bytes()]
+            worker_mb[:] = [m for m in (_peak_mb(p) for p in workers) if m is not None] or worker_mb
 
-        def flush(self):
-            pass
-
-    with executor:
-        ok, rows, _ = runner.run_loaded(scenarios, out, plant, stream=Stream(), executor=executor)
-        wall = time.perf_counter() - t0
-        workers = [p for p in _descendants(os.getpid())
-                   if "python" in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")
-                   and b"resource_tracker" not in Path(f"/proc/{p}/cmdline").read_bytes()]
-        worker_mb = [m for m in (_peak_mb(p) for p in workers) if m is not None]
-    plant.close()
+    results = reacharm.run(loaded, out_dir=out, progress=Progress(), **options)
+    wall = time.perf_counter() - t0
+    ok = all(r.passed for r in results)
+    rows = [(r.name, o) for r in results for o in r.runs]
     return {"case": case, "runs": runs, "passed": ok, "failed_runs": sum(1 for _, o in rows if o.error),
             "wall_s": wall, "open_s": t_open, "first_result_s": first[0] if first else None,
             "runs_per_s": runs / wall, "worker_peak_rss_mb": worker_mb, "parent_peak_rss_mb": _peak_mb(os.getpid())}

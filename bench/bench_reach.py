@@ -1,4 +1,4 @@
-"""Benchmark: FMU co-simulation (reacharm.cosim) against the plain scipy closed loop.
+"""Benchmark: FMU co-simulation (reacharm.engines.cosim) against the plain scipy closed loop.
 
 Both run the same closed loop (Eq. 14/43, zero-order hold over 1 ms communication steps) in
 this process: the co-simulation drives the arm FMU (embedded Dormand-Prince 5(4)), the
@@ -29,9 +29,10 @@ sys.path.insert(0, str(HERE))
 import scipy_closed_loop as baseline  # noqa: E402
 
 from reacharm import build  # noqa: E402
-from reacharm.controller import Controller  # noqa: E402
-from reacharm.cosim import Plant  # noqa: E402
-from reacharm.scenario import load  # noqa: E402
+from reacharm.controllers import Controller  # noqa: E402
+from reacharm.engines import ArmModel  # noqa: E402
+from reacharm.engines.cosim import CosimEngine as Plant  # noqa: E402
+from reacharm.experiments.scenario import load  # noqa: E402
 
 PAPER_SCENARIOS = ("paper_short_range.yaml", "paper_middle_range.yaml", "paper_virtual_damper.yaml",
                    "all_range.yaml")
@@ -72,7 +73,7 @@ def bench_single(plant: Plant, repeat: int, t_end: float, dt: float, tolerance: 
 
 
 def bench_scenario(plant: Plant, path: Path, with_baseline: bool) -> dict:
-    s = load(path, plant.parameter_defaults, plant.start_point)
+    s = load(path, ArmModel(plant.path))
     t0 = time.perf_counter()
     results = [plant.run(r.target, r.controller(), t_end=r.t_end, dt=r.dt, parameters=r.parameters,
                          tolerance=r.tolerance, run_id=r.run_id) for r in s.runs]

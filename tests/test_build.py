@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from reacharm import build, cli
+from reacharm import cli, resources
 
-MODELICA = build.MODELICA_DIR
+MODELICA = resources.modelica_dir()
 
 
 @pytest.fixture

@@ -1,7 +1,7 @@
 """The closed-loop FMU (fmu engine) against the Python controller (python engine), and in other hosts.
 
-Two implementations of one closed loop: ``cosim.Plant`` runs the arm FMU with the Python
-controller sampled every dt (zero-order hold), ``ClosedLoopPlant`` runs ClosedLoopReach.fmu,
+Two implementations of one closed loop: ``CosimEngine`` runs the arm FMU with the Python
+controller sampled every dt (zero-order hold), ``FmuLoopEngine`` runs ClosedLoopReach.fmu,
 whose Modelica controller is evaluated inside the integrator. They must agree up to the
 hold's O(dt) error.
 """
@@ -17,11 +17,14 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from reacharm import build, cosim
-from reacharm.closed_loop import ClosedLoopPlant
-from reacharm.controller import Controller
-from reacharm.cosim import Plant, SimulationError
-from reacharm.modelexchange import ModelExchange, read_description
+from reacharm import build
+from reacharm.controllers import Controller
+from reacharm.experiments import metrics
+from reacharm.engines import SimulationError, session
+from reacharm.engines.cosim import CosimEngine
+from reacharm.engines.fmu_loop import FmuLoopEngine
+from reacharm.engines.modelexchange import ModelExchange
+from reacharm.engines.session import read_description
 
 MIDDLE = (-0.40, 0.20)
 SHORT = (-0.20, 0.40)
@@ -35,13 +38,13 @@ def closed_loop_fmu() -> Path:
 
 @pytest.fixture(scope="module")
 def fmu_engine(closed_loop_fmu, plant_fmu):
-    with ClosedLoopPlant(closed_loop_fmu, plant_fmu) as engine:
+    with FmuLoopEngine(closed_loop_fmu, plant_fmu) as engine:
         yield engine
 
 
 @pytest.fixture(scope="module")
 def python_engine(plant_fmu):
-    with Plant(plant_fmu) as engine:
+    with CosimEngine(plant_fmu) as engine:
         yield engine
 
 
@@ -155,8 +158,8 @@ METRIC_CASES = [(MIDDLE, 5.0, 1.0, 5e-3), (MIDDLE, 25.0, 0.0, 0.025)]
 @pytest.mark.parametrize("target, ke, zeta, settle_tol", METRIC_CASES, ids=["ke5-zeta1", "ke25-zeta0"])
 def test_engines_give_the_same_metrics(fmu_engine, python_engine, target, ke, zeta, settle_tol):
     c = Controller(k=10.0, ke=ke, zeta=zeta)
-    ma = fmu_engine.run(target, c).metrics()
-    mb = python_engine.run(target, c).metrics()
+    ma = metrics.of_run(fmu_engine.run(target, c))
+    mb = metrics.of_run(python_engine.run(target, c))
     assert abs(ma["final_error_m"] - mb["final_error_m"]) < 1e-4
     for axis in ("x", "y"):
         assert abs(ma["settling_time_s"][axis] - mb["settling_time_s"][axis]) <= settle_tol, axis
@@ -184,12 +187,13 @@ def test_supported_overrides_reach_the_plant(fmu_engine, python_engine):
 
 def test_is_a_drop_in_engine_for_the_runner(fmu_engine):
     """Scenario loading (a ring around the start) and one scored run, on the fmu engine."""
-    from reacharm import runner
+    from reacharm.engines import ArmModel
+    from reacharm.experiments import runs, scenario as scenarios
 
-    (scenario,) = runner.load_all([Path(__file__).resolve().parents[1] / "scenarios" / "all_range.yaml"],
-                                  fmu_engine)
+    with ArmModel(fmu_engine.plant_path) as model:
+        scenario = scenarios.load(Path(__file__).resolve().parents[1] / "scenarios" / "all_range.yaml", model)
     spec = next(s for s in scenario.runs if s.target_name == "A" and s.zeta == 1.0)
-    outcome = runner.execute(spec, scenario.checks_for(spec), fmu_engine)
+    outcome = runs.execute(spec, scenario.checks_for(spec), fmu_engine)
     assert outcome.error is None and outcome.passed, outcome.checks
     assert outcome.metrics["final_error_m"] < 2e-3
 
@@ -269,10 +273,10 @@ def test_failed_run_names_run_and_reason_and_the_engine_recovers(fmu_engine):
 
 def test_extracted_once_and_reset_between_runs(closed_loop_fmu, plant_fmu, monkeypatch):
     calls = []
-    real = cosim.extract  # the FMU life cycle is cosim.FmuSession's
-    monkeypatch.setattr(cosim, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
+    real = session.extract  # the FMU life cycle is session.FmuSession's
+    monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
     c = Controller(k=10.0, ke=15.0)
-    with ClosedLoopPlant(closed_loop_fmu, plant_fmu) as engine:
+    with FmuLoopEngine(closed_loop_fmu, plant_fmu) as engine:
         first = engine.run(SHORT, c, t_end=0.3)
         engine.run(MIDDLE, Controller(k=10.0, ke=5.0, zeta=1.0), t_end=0.3, parameters={"c0": 0.4})
         again = engine.run(SHORT, c, t_end=0.3)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm.controller import Controller
+from reacharm.controllers import Controller
 
 RNG = np.random.default_rng(20240613)
 TARGETS = [np.array([-0.20, 0.40]), np.array([-0.40, 0.20])]

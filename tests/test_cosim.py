@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm import cosim
-from reacharm.controller import Controller
-from reacharm.cosim import Plant, SimulationError, simulate
+from reacharm.controllers import Controller
+from reacharm.experiments import metrics
+from reacharm.engines import FmuError, SimulationError, session
+from reacharm.engines.cosim import CosimEngine as Plant
 
 SHORT = np.array([-0.20, 0.40])
 MIDDLE = np.array([-0.40, 0.20])
@@ -31,8 +32,8 @@ def _baseline():
 
 def test_reach_converges_and_energy_never_increases(plant):
     """Eq. (18)-(20): E = Ekin + k/2 |dx|^2 never increases while no input saturates."""
-    r = simulate(plant, SHORT, Controller(k=10.0, ke=20.0), t_end=3.0)
-    m = r.metrics()
+    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=3.0)
+    m = metrics.of_run(r)
     assert m["final_error_m"] < 2e-3
     assert m["settling_time_s"]["y"] is not None
     e = m["energy_monotone"]
@@ -47,13 +48,13 @@ def test_reach_converges_and_energy_never_increases(plant):
 
 def test_energy_check_can_fail(plant):
     """A run whose energy rises (strongly negative muscle viscosity c0) fails the same check."""
-    r = simulate(plant, SHORT, Controller(k=10.0, ke=20.0), t_end=0.5, parameters={"c0": -100.0})
-    assert not r.metrics()["energy_monotone"]["value"]
+    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=0.5, parameters={"c0": -100.0})
+    assert not metrics.of_run(r)["energy_monotone"]["value"]
 
 
 def test_logged_force_is_that_of_the_held_input(plant):
     """F(t_i) in the log is the muscle force of abar(t_i), the input held over the next step."""
-    r = simulate(plant, MIDDLE, Controller(k=10.0, ke=5.0), t_end=0.4)
+    r = plant.run(MIDDLE, Controller(k=10.0, ke=5.0), t_end=0.4)
     for i in (0, 1, 57, 200, 400):
         out = ra.outputs(r.theta[i], r.omega[i], r.abar[i])
         np.testing.assert_allclose(r.F[i], out["F"], rtol=1e-6, atol=1e-8)
@@ -65,7 +66,7 @@ def test_logged_force_is_that_of_the_held_input(plant):
 def test_agrees_with_the_scipy_closed_loop(plant):
     """Same closed loop, two implementations: FMU + controller vs numpy model + solve_ivp."""
     base = _baseline()
-    r = simulate(plant, MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-9)
+    r = plant.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-9)
     b = base.simulate(MIDDLE, k=10.0, ke=25.0, zeta=1.0, t_end=0.3, dt=1e-3)
     assert np.abs(r.x - b["x"]).max() < 1e-6
     assert np.abs(r.abar - b["abar"]).max() < 1e-4
@@ -73,14 +74,14 @@ def test_agrees_with_the_scipy_closed_loop(plant):
 
 def test_plant_is_extracted_once_and_reset_between_runs(plant_fmu, monkeypatch):
     calls = []
-    real = cosim.extract
-    monkeypatch.setattr(cosim, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
+    real = session.extract
+    monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
     c = Controller(k=10.0, ke=15.0)
     with Plant(plant_fmu) as p:
-        first = simulate(p, SHORT, c, t_end=0.2)
+        first = p.run(SHORT, c, t_end=0.2)
         # a run with other parameters, then the first again: nothing is inherited
-        other = simulate(p, SHORT, c, t_end=0.2, parameters={"c0": 0.5, "theta0[3]": 0.6})
-        again = simulate(p, SHORT, c, t_end=0.2)
+        other = p.run(SHORT, c, t_end=0.2, parameters={"c0": 0.5, "theta0[3]": 0.6})
+        again = p.run(SHORT, c, t_end=0.2)
     assert len(calls) == 1
     assert not np.allclose(other.x, first.x)
     np.testing.assert_array_equal(again.x, first.x)
@@ -97,7 +98,7 @@ def test_start_point_follows_theta0(plant):
 def test_diverging_run_names_run_and_time_and_the_plant_recovers(plant):
     with pytest.raises(SimulationError) as info:
         # a negative hand mass: the integration breaks down after a while
-        simulate(plant, SHORT, Controller(k=10.0, ke=20.0), t_end=1.0, run_id="broken",
+        plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=1.0, run_id="broken",
                  parameters={"m[3]": -0.35})
     err = info.value
     assert "run 'broken' failed at t = " in str(err) and "FMU error" in str(err)
@@ -105,17 +106,17 @@ def test_diverging_run_names_run_and_time_and_the_plant_recovers(plant):
     assert "step size" in err.reason  # the FMU's own message is kept
     assert len(err.result.time) == round(err.time / 1e-3)  # the samples before the failure
     # the next run on the same plant is unaffected
-    r = simulate(plant, SHORT, Controller(k=10.0, ke=20.0), t_end=0.2)
+    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=0.2)
     np.testing.assert_allclose(r.x[0], [0.0, 0.60], atol=1e-4)
 
 
 def test_unknown_parameter_and_bad_steps_are_rejected(plant):
     with pytest.raises(KeyError, match="no_such_parameter"):
-        simulate(plant, SHORT, Controller(), t_end=0.1, parameters={"no_such_parameter": 1.0})
+        plant.run(SHORT, Controller(), t_end=0.1, parameters={"no_such_parameter": 1.0})
     with pytest.raises(ValueError, match="whole number of steps"):
-        simulate(plant, SHORT, Controller(), t_end=0.1005, dt=1e-3)
+        plant.run(SHORT, Controller(), t_end=0.1005, dt=1e-3)
 
 
 def test_missing_fmu_is_a_clear_error(tmp_path):
-    with pytest.raises(cosim.FmuError, match="FMU not found"):
+    with pytest.raises(FmuError, match="FMU not found"):
         Plant(tmp_path / "nothing.fmu")

@@ -1,4 +1,4 @@
-"""The dynamic damping ellipsoid of Section 5 (reacharm.ellipsoid).
+"""The dynamic damping ellipsoid of Section 5 (reacharm.analysis.ellipsoid).
 
 D = (J^T)^+ W P (A C + C0) W^T J^+ (Eq. 41, sign as in MODEL_NOTES) computed from the FMU's
 outputs along a run, checked against the independent numpy model, for symmetry and
@@ -13,9 +13,11 @@ import numpy as np
 import pytest
 
 import reference_arm as ref
-from reacharm import cosim, ellipsoid
-from reacharm.controller import Controller
-from reacharm.modelexchange import ModelExchange
+from reacharm.analysis import ellipsoid
+from reacharm.outputs import figures, results
+from reacharm.controllers import Controller
+from reacharm.engines.cosim import CosimEngine
+from reacharm.engines.modelexchange import ModelExchange
 
 MIDDLE = np.array([-0.40, 0.20])
 
@@ -24,7 +26,7 @@ MIDDLE = np.array([-0.40, 0.20])
 def runs(plant_fmu):
     """Middle-range reaches with ke = 25 (Fig. 17) and ke = 5 (Fig. 18), and their ellipsoids."""
     out = {}
-    with cosim.Plant(plant_fmu) as plant, ModelExchange(plant_fmu) as me:
+    with CosimEngine(plant_fmu) as plant, ModelExchange(plant_fmu) as me:
         for ke in (25.0, 5.0):
             r = plant.run(MIDDLE, Controller(k=10.0, ke=ke), t_end=3.0, dt=1e-3, run_id=f"ke{ke:g}")
             out[ke] = (r, ellipsoid.along_run(r, me, stride=5))
@@ -97,12 +99,12 @@ def test_figs_17_18_shape_over_the_reach(runs):
 
 def test_csv_and_demo_plot(runs, tmp_path):
     _, ell = runs[25.0]
-    path = ellipsoid.write_csv(tmp_path / "ke25.csv", ell)
+    path = results.write_ellipsoid_csv(tmp_path / "ke25.csv", ell)
     with path.open() as f:
         rows = list(csv.reader(f))
-    assert tuple(rows[0]) == ellipsoid.CSV_COLUMNS
+    assert tuple(rows[0]) == results.ELLIPSOID_COLUMNS
     assert len(rows) == len(ell["time"]) + 1
     assert float(rows[-1][6]) == pytest.approx(ell["major"][-1], rel=1e-9)
-    png = ellipsoid.plot_ellipsoids({f"ke={ke:g}": e for ke, (_, e) in runs.items()}, tmp_path / "demo.png",
+    png = figures.plot_ellipsoids({f"ke={ke:g}": e for ke, (_, e) in runs.items()}, tmp_path / "demo.png",
                                     targets={f"ke={ke:g}": MIDDLE for ke in runs}, title="middle range")
     assert png.stat().st_size > 10_000

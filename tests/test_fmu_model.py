@@ -20,7 +20,9 @@ from fmpy.fmi2 import FMU2Slave
 from scipy.integrate import solve_ivp
 
 import reference_arm as ref
-from reacharm.modelexchange import FmuError, ModelExchange, read_description
+from reacharm.engines import FmuError
+from reacharm.engines.modelexchange import ModelExchange
+from reacharm.engines.session import read_description
 
 ARRAYS = ("L", "m", "Ic", "lg", "l0", "theta0")
 

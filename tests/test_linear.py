@@ -1,4 +1,4 @@
-"""Linearisation of the arm FMU and of the closed reaching loop (reacharm.linear).
+"""Linearisation of the arm FMU and of the closed reaching loop (reacharm.analysis.linear).
 
 The plant's A, B, C, D come from the FMU's directional derivatives; here they are checked
 against finite differences of the FMU's own derivatives and outputs, and against the
@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 import reference_arm as ref
-from reacharm import cosim, linear
-from reacharm.controller import Controller
-from reacharm.modelexchange import ModelExchange
+from reacharm import simulate
+from reacharm.analysis import linear
+from reacharm.controllers import Controller
+from reacharm.engines.modelexchange import ModelExchange
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 import scipy_closed_loop as bench  # noqa: E402
@@ -36,7 +37,7 @@ def me(plant_fmu):
 def reach25(plant_fmu, me):
     """Middle-range reach with k = 10, ke = 25 (Fig. 11), 4 s, and its refined equilibrium."""
     c = Controller(k=10.0, ke=25.0, zeta=0.0)
-    result = cosim.simulate(plant_fmu, MIDDLE, c, t_end=4.0, dt=1e-3)
+    result = simulate(MIDDLE, c, fmu=plant_fmu, t_end=4.0, dt=1e-3)
     eq = linear.find_equilibrium(me, c, MIDDLE, result.theta[-1], label="ke25")
     return c, result, eq
 
@@ -138,7 +139,7 @@ def test_equilibrium_is_on_target_and_on_a_curve_of_equilibria(me, reach25):
 
 def test_closed_loop_matches_numpy_reference(me, reach25):
     c, _, eq = reach25
-    cl = linear.closed_loop(me, c, MIDDLE, eq.state)
+    cl = linear.linearize_closed_loop(me, c, MIDDLE, eq.state)
     assert cl.state_labels == list(linear.STATES)
     assert cl.input_labels == list(linear.TARGET_INPUTS) and cl.output_labels == ["x[1]", "x[2]"]
     # interconnect gives A + B K C
@@ -163,7 +164,7 @@ def test_closed_loop_matches_numpy_reference(me, reach25):
 
 def test_self_motion_mode_lies_along_null_J(me, reach25):
     c, _, eq = reach25
-    cl = linear.closed_loop(me, c, MIDDLE, eq.state)
+    cl = linear.linearize_closed_loop(me, c, MIDDLE, eq.state)
     J = linear.split_outputs(linear.operating_point(me, c, MIDDLE, eq.state)[0])[2]
     m = linear.modes(cl, J)
     assert m.self_motion is not None, m.notes
@@ -194,7 +195,7 @@ class AntiSpring:
 def test_reversed_spring_is_reported_unstable(me, reach25):
     c, _, eq = reach25
     anti = AntiSpring(c)  # same equilibrium (dx = 0), opposite stiffness
-    cl = linear.closed_loop(me, anti, MIDDLE, eq.state)
+    cl = linear.linearize_closed_loop(me, anti, MIDDLE, eq.state)
     J = linear.split_outputs(linear.operating_point(me, anti, MIDDLE, eq.state)[0])[2]
     m = linear.modes(cl, J)
     assert not m.stable_on_manifold
@@ -216,7 +217,7 @@ def test_controller_gain_is_zero_for_saturated_inputs(me, reach25):
 
 def test_newton_refuses_a_run_that_has_not_come_to_rest(plant_fmu, me):
     c = Controller(k=10.0, ke=25.0)
-    result = cosim.simulate(plant_fmu, MIDDLE, c, t_end=0.3)  # mid-reach
+    result = simulate(MIDDLE, c, fmu=plant_fmu, t_end=0.3)  # mid-reach
     with pytest.raises(linear.EquilibriumError, match="run 'early'.*had not come to rest"):
         linear.find_equilibrium(me, c, MIDDLE, result.theta[-1], label="run 'early'")
 

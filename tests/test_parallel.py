@@ -17,9 +17,13 @@ from pathlib import Path
 
 import pytest
 
-from reacharm import parallel, runner
-from reacharm.cosim import Plant
-from reacharm.scenario import Check, Selector
+from reacharm import cli
+from reacharm.engines import ArmModel, EngineSpec
+from reacharm.engines.cosim import CosimEngine as Plant
+from reacharm.experiments import parallel, runs
+from reacharm.experiments.checks import Check, Selector
+from reacharm.experiments.scenario import load
+from reacharm.outputs.results import WriteRunFiles
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / ".venv" / "bin"
@@ -82,12 +86,7 @@ def write(tmp_path, text, name):
 
 
 def run_cli(*argv) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="reacharm")
-    runner.register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["run", *[str(a) for a in argv]])
-    return args.func(args)
+    return cli.main(["run", *[str(a) for a in argv]])
 
 
 def _drop(doc, field: str) -> None:
@@ -177,7 +176,7 @@ def test_workspace_heat_map_is_the_same_from_workers(tmp_path, plant_fmu):
     png = [(tmp_path / j / "grid" / "plots" / "workspace.png").read_bytes() for j in ("1", "2")]
     assert len(png[0]) > 20_000 and png[0] == png[1]
     assert sorted(p.name for p in (tmp_path / "2" / "grid" / "plots").iterdir()) == ["workspace.png"]
-    from reacharm import report
+    from reacharm.outputs import report
 
     assert report.render(tmp_path / "2").count('alt="workspace.png"') == 1
 
@@ -215,8 +214,10 @@ class FatalCheck(Check):
 
 
 def _tasks(tmp_path, plant):
-    (scenario,) = runner.load_all([write(tmp_path, SWEEP, "sweep")], plant)
-    return runner.tasks_of([scenario], plots=False)
+    """The runs of SWEEP, each sending its CSV back as bytes (no samples)."""
+    with ArmModel(plant.path) as model:
+        scenario = load(write(tmp_path, SWEEP, "sweep"), model)
+    return runs.tasks_of([scenario], finish=[WriteRunFiles(None, keep_samples=False)])
 
 
 def _by_index(finished):
@@ -227,18 +228,18 @@ def test_a_run_that_kills_its_worker_fails_alone(tmp_path, plant, plant_fmu):
     tasks = _tasks(tmp_path, plant)
     fatal = FatalCheck("fatal", {}, Selector({}), "test")
     tasks[2] = replace(tasks[2], checks=(fatal,))
-    monitors = runner.Monitors(plant_fmu)
+    monitors = runs.RunMonitors(plant_fmu)
     try:
         expected = _by_index(parallel.Serial(plant, monitors).run([t for t in tasks if t.index != 2]))
     finally:
         monitors.close()
-    with parallel.LocalPool(parallel.Engine.resolve("python", plant_fmu), 2) as pool:
+    with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
         got = _by_index(pool.run(tasks))
     assert sorted(got) == list(range(6))
     assert got[2].error == (f"run {tasks[2].spec.run_id!r} failed: the worker process running it died "
                             "(it died again when the run was run alone)")
     for i, o in expected.items():
-        assert got[i].error is None and got[i].metrics == o.metrics and got[i].csv == o.csv, i
+        assert got[i].error is None and got[i].metrics == o.metrics and got[i].files == o.files, i
 
 
 def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu):
@@ -246,13 +247,13 @@ def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu):
     import multiprocessing
 
     tasks = _tasks(tmp_path, plant)
-    monitors = runner.Monitors(plant_fmu)
+    monitors = runs.RunMonitors(plant_fmu)
     try:
         expected = _by_index(parallel.Serial(plant, monitors).run(tasks))
     finally:
         monitors.close()
     got = {}
-    with parallel.LocalPool(parallel.Engine.resolve("python", plant_fmu), 2) as pool:
+    with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
         for task, o, _ in pool.run(tasks):
             if not got:
                 victim = next(p for p in multiprocessing.active_children() if p.name.startswith("SpawnProcess"))
@@ -260,7 +261,7 @@ def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu):
             got[task.index] = o
     assert sorted(got) == list(range(6))
     for i, o in expected.items():
-        assert got[i].error is None and got[i].metrics == o.metrics and got[i].csv == o.csv, i
+        assert got[i].error is None and got[i].metrics == o.metrics and got[i].files == o.files, i
 
 
 def test_missing_dask_is_a_clear_error(tmp_path, plant_fmu, monkeypatch, capsys):

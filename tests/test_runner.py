@@ -1,6 +1,5 @@
 """``reacharm run`` / ``reacharm report``: outputs, exit codes, atomic writes, failures."""
 
-import argparse
 import csv
 import io
 import json
@@ -9,8 +8,14 @@ import textwrap
 import numpy as np
 import pytest
 
-from reacharm import plots, runner
-from reacharm.cosim import Plant, SimulationError
+import reacharm
+from reacharm import cli
+from reacharm.engines import SimulationError
+from reacharm.engines.cosim import CosimEngine as Plant
+from reacharm.experiments import runs
+from reacharm.outputs import figures, figures_run, results
+from reacharm.outputs.atomic import write_atomically
+from reacharm.outputs.progress import Progress
 
 SCENARIO = """\
 name: tiny
@@ -40,11 +45,16 @@ def write(tmp_path, text, name="tiny.yaml"):
 
 
 def main(*argv) -> int:
-    """The sub-commands as ``reacharm`` wires them (cli.py calls ``runner.register``)."""
-    parser = argparse.ArgumentParser(prog="reacharm")
-    runner.register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args([str(a) for a in argv])
-    return args.func(args)
+    return cli.main([str(a) for a in argv])
+
+
+def run_scenarios(paths, out, plant_fmu, *, plots=True, stream=None):
+    """What ``reacharm run`` does, through the API: (all passed, table rows, comparisons)."""
+    progress = Progress(stream=stream) if stream is not None else None
+    done = reacharm.run(paths, out_dir=out, plots=plots, fmu=plant_fmu, jobs=1, progress=progress)
+    rows = [(r.name, o) for r in done for o in r.runs]
+    comparisons = [{"scenario": r.name, **c} for r in done for c in r.comparisons]
+    return all(r.passed for r in done), rows, comparisons
 
 
 def run_cli(*argv):
@@ -73,7 +83,7 @@ def test_run_writes_summary_csv_and_plots(tmp_path, plant_fmu, capsys):
 
     with open(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == runner.CSV_COLUMNS
+    assert rows[0] == results.CSV_COLUMNS
     assert len(rows) == 1 + 301
     data = np.array(rows[1:], dtype=float)
     np.testing.assert_allclose(data[:, 0], np.arange(301) * 1e-3, atol=1e-12)
@@ -121,7 +131,7 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, plant, monkeypatch):
         return real(self, target, controller, **kw)
 
     monkeypatch.setattr(Plant, "run", flaky)
-    ok, rows, _ = runner.run_scenarios([write(tmp_path, SCENARIO)], tmp_path / "res", plant, plots=False)
+    ok, rows, _ = run_scenarios([write(tmp_path, SCENARIO)], tmp_path / "res", plant.path, plots=False)
     assert not ok
     assert [o.error is None for _, o in rows] == [False, True]
     summary = json.loads((tmp_path / "res" / "tiny" / "summary.json").read_text())
@@ -135,12 +145,12 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, plant, monkeypatch):
 def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monkeypatch, where):
     scen = write(tmp_path, SCENARIO)
     out = tmp_path / "res"
-    runner.run_scenarios([scen], out, plant, plots=False)
+    run_scenarios([scen], out, plant.path, plots=False)
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
     calls = []
     if where == "run":
-        real = runner.execute
+        real = runs.execute
 
         def interrupted(*a, **k):
             calls.append(1)
@@ -148,16 +158,16 @@ def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monk
                 raise KeyboardInterrupt
             return real(*a, **k)
 
-        monkeypatch.setattr(runner, "execute", interrupted)
+        monkeypatch.setattr(runs, "execute", interrupted)
         exc = KeyboardInterrupt
     else:
         def broken(*a, **k):
             raise RuntimeError("disk full while plotting")
 
-        monkeypatch.setattr(plots, "plot_scenario", broken)
+        monkeypatch.setattr(figures, "draw_scenario", broken)
         exc = RuntimeError
     with pytest.raises(exc):
-        runner.run_scenarios([scen], out, plant, plots=True)
+        run_scenarios([scen], out, plant.path, plots=True)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert [p.name for p in out.iterdir()] == ["tiny"]  # no temp dirs left behind
@@ -165,8 +175,8 @@ def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monk
 
 def test_write_atomically_replaces_a_complete_result(tmp_path):
     dest = tmp_path / "x"
-    runner.write_atomically(dest, lambda d: (d / "a").write_text("1"))
-    runner.write_atomically(dest, lambda d: (d / "b").write_text("2"))
+    write_atomically(dest, lambda d: (d / "a").write_text("1"))
+    write_atomically(dest, lambda d: (d / "b").write_text("2"))
     assert sorted(p.name for p in dest.iterdir()) == ["b"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
 
@@ -175,7 +185,7 @@ def test_progress_without_tty_prints_one_line_per_run(tmp_path, plant, capsys):
     import io
 
     stream = io.StringIO()
-    runner.run_scenarios([write(tmp_path, SCENARIO)], tmp_path / "res", plant, plots=False, stream=stream)
+    run_scenarios([write(tmp_path, SCENARIO)], tmp_path / "res", plant.path, plots=False, stream=stream)
     lines = stream.getvalue().splitlines()
     assert len(lines) == 2 and lines[0].startswith("[1/2] tiny/short_k10_ke20_zeta0: ok")
 
@@ -183,12 +193,11 @@ def test_progress_without_tty_prints_one_line_per_run(tmp_path, plant, capsys):
 def test_stick_figure_geometry_is_the_model_geometry(plant):
     """The drawing's end point is the FMU's x, its muscle segments have the lengths of Eq. (1)."""
     import reference_arm as ra
-    from reacharm.controller import Controller
-    from reacharm.cosim import simulate
+    from reacharm.controllers import Controller
 
-    r = simulate(plant, [-0.4, 0.2], Controller(k=10.0, ke=10.0), t_end=0.5)
+    r = plant.run([-0.4, 0.2], Controller(k=10.0, ke=10.0), t_end=0.5)
     for i in (0, 250, 500):
-        joints, muscles = plots.arm_geometry(r.theta[i], plant.parameter_defaults)
+        joints, muscles = figures_run.arm_geometry(r.theta[i], plant.parameter_defaults)
         np.testing.assert_allclose(joints[-1], r.x[i], atol=1e-9)
         np.testing.assert_allclose(np.linalg.norm(muscles[:, 1] - muscles[:, 0], axis=1),
                                    ra.muscle_lengths(r.theta[i]), rtol=1e-9)
@@ -201,7 +210,7 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     # the 339-run workspace sweep runs on two workers in tests/test_parallel.py
     files = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml")
                    if p.name != "workspace_sweep.yaml")
-    ok, rows, comparisons = runner.run_scenarios(files, tmp_path / "res", plant, plots=False)
+    ok, rows, comparisons = run_scenarios(files, tmp_path / "res", plant.path, plots=False)
     failing = [(s, o.spec.run_id, o.error or [c["source"] for c in o.checks if not c["passed"]])
                for s, o in rows if not o.passed]
     failing += [c for c in comparisons if not c["passed"]]
@@ -218,7 +227,7 @@ class Tty(io.StringIO):
 
 def test_progress_bar_on_a_terminal():
     stream = Tty()
-    bar = runner.Progress(2, stream, width=10)
+    bar = Progress(2, stream, width=10)
     bar.start("a")
     bar.finish("a", "ok", 0.1)
     bar.finish("b", "ok", 0.1)
@@ -229,7 +238,7 @@ def test_progress_bar_on_a_terminal():
 
 def test_progress_bar_counts_failures_and_reports_each_on_its_own_line():
     stream = Tty()
-    bar = runner.Progress(3, stream, width=6)
+    bar = Progress(3, stream, width=6)
     bar.finish("s/a", "ok", 0.1)
     bar.finish("s/b", "failed: run 'b' failed at t = 0.1 s: diverged", None, failed=True)
     bar.finish("s/c", "ok", 0.1)

@@ -1,7 +1,7 @@
 """Scenario files: schema errors name file, field path and expectation; sweeps expand right.
 
 No FMU needed: the FMU's parameter table is stood in for by the reference model's defaults
-under their FMI names, and the start point by the paper's (0.0, 0.60).
+under their FMI names, and the start point by the reference model's forward kinematics.
 """
 
 import math
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm.scenario import ScenarioError, load
+from reacharm.experiments.scenario import ScenarioError, from_dict, load
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -30,10 +30,22 @@ def fmi_parameters() -> dict[str, float]:
 PARAMS = fmi_parameters()
 
 
-def start_point(overrides):
-    values = {**PARAMS, **overrides}
-    theta = [values[f"theta0[{i}]"] for i in (1, 2, 3)]
-    return ra.end_point(theta, ra.params(L=[values[f"L[{i}]"] for i in (1, 2, 3)]))
+class ReferenceModel:
+    """What the loader asks of the arm, answered by the independent reference model."""
+
+    parameter_defaults = PARAMS
+
+    def reach(self, overrides):
+        values = {**PARAMS, **overrides}
+        return sum(values[f"L[{i}]"] for i in (1, 2, 3))
+
+    def start_point(self, overrides):
+        values = {**PARAMS, **overrides}
+        theta = [values[f"theta0[{i}]"] for i in (1, 2, 3)]
+        return ra.end_point(theta, ra.params(L=[values[f"L[{i}]"] for i in (1, 2, 3)]))
+
+
+MODEL = ReferenceModel()
 
 
 BASE = """\
@@ -56,13 +68,13 @@ def write(tmp_path, text, name="s.yaml") -> Path:
 
 
 def load_text(tmp_path, text):
-    return load(write(tmp_path, text), PARAMS, start_point)
+    return load(write(tmp_path, text), MODEL)
 
 
 def error_of(tmp_path, text) -> ScenarioError:
     path = write(tmp_path, text)
     with pytest.raises(ScenarioError) as info:
-        load(path, PARAMS, start_point)
+        load(path, MODEL)
     err = info.value
     assert str(err).startswith(f"{path}: {err.path}: ")
     return err
@@ -197,7 +209,7 @@ def test_ring_around_the_start(tmp_path):
                                          "ring: {n: 8, radius: 0.1, start_angle_deg: 180}"))
     assert list(s.targets) == list("ABCDEFGH")
     pts = np.array(list(s.targets.values()))
-    start = start_point({})
+    start = MODEL.start_point({})
     np.testing.assert_allclose(np.linalg.norm(pts - start, axis=1), 0.1, atol=1e-12)
     np.testing.assert_allclose(s.targets["A"], start + [-0.1, 0.0], atol=1e-12)
     np.testing.assert_allclose(s.targets["C"], start + [0.0, -0.1], atol=1e-12)
@@ -288,6 +300,29 @@ def test_shipped_scenarios_are_valid():
     assert {f.name for f in files} >= {"paper_short_range.yaml", "paper_middle_range.yaml",
                                        "paper_virtual_damper.yaml", "all_range.yaml", "quick.yaml"}
     for f in files:
-        s = load(f, PARAMS, start_point)
+        s = load(f, MODEL)
         assert s.runs and s.checks, f"{f.name} has no runs or no checks"
         assert s.name == f.stem
+
+
+def test_a_scenario_built_in_code_is_the_same_as_its_file(tmp_path):
+    """from_dict takes the parsed document; errors name the given source."""
+    import yaml
+
+    in_code = from_dict(yaml.safe_load(BASE), source="demo-in-code", model=MODEL)
+    on_disk = load_text(tmp_path, BASE)
+    assert [r.describe() for r in in_code.runs] == [r.describe() for r in on_disk.runs]
+    with pytest.raises(ScenarioError) as info:
+        from_dict({**yaml.safe_load(BASE), "controller": {"k": -1}}, source="demo-in-code", model=MODEL)
+    assert str(info.value) == "demo-in-code: controller.k: expected a number > 0, got -1"
+
+
+def test_ke_defaults_to_the_controllers_default(tmp_path):
+    """No ke: the same 25 N as the Python and the Modelica controller."""
+    from reacharm.controllers import DEFAULT_KE, TaskSpaceController
+
+    s = load_text(tmp_path, BASE.replace("  ke: 25\n", ""))
+    assert s.runs[0].ke == DEFAULT_KE == TaskSpaceController().ke
+    text = (Path(__file__).resolve().parents[1] / "modelica" / "ReachingArm" / "Controllers"
+            / "TaskSpaceController.mo").read_text()
+    assert f"ke[9](each unit = \"N\") = {{{', '.join(['25'] * 9)}}}" in text

@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 
 import reference_arm as ref
-from reacharm import cli, cosim, lyapunov, stability
-from reacharm.controller import Controller
-from reacharm.cosim import Plant
-from reacharm.modelexchange import ModelExchange
-from reacharm.scenario import load
+from reacharm import api, cli, simulate
+from reacharm.analysis import lyapunov
+from reacharm.controllers import Controller
+from reacharm.engines import ArmModel
+from reacharm.engines.modelexchange import ModelExchange
+from reacharm.experiments.scenario import load
+from reacharm.outputs import stability
 
 MIDDLE = [-0.40, 0.20]
 SCENARIO = """\
@@ -88,12 +90,12 @@ def test_json_holds_the_equilibrium_and_its_modes(cli_run):
 
 
 def test_a_run_without_equilibrium_is_reported_and_the_others_go_on(plant_fmu, scenario_file, tmp_path):
-    with Plant(plant_fmu) as plant:
-        sc = load(scenario_file, plant.parameter_defaults, plant.start_point)
-        # stop the first run mid-reach: no rest point near its end
-        sc.runs[0] = dataclasses.replace(sc.runs[0], t_end=0.3)
-        entries = stability.analyze_scenario(sc, plant)
-        stability.write_outputs(tmp_path, sc, entries, fmu=plant.path)
+    with ArmModel(plant_fmu) as model:
+        sc = load(scenario_file, model)
+    # stop the first run mid-reach: no rest point near its end
+    sc.runs[0] = dataclasses.replace(sc.runs[0], t_end=0.3)
+    entries = api.stability_entries(sc, fmu=plant_fmu)
+    stability.write_outputs(tmp_path, sc, entries, fmu=plant_fmu)
     bad, good = entries
     assert bad["status"] == "no equilibrium"
     assert "middle_k10_ke10_zeta0" in bad["error"] and "had not come to rest" in bad["error"]
@@ -138,8 +140,8 @@ def test_inertia_and_momentum_from_directional_derivatives(me):
 
 @pytest.mark.parametrize("ke, zeta", [(25.0, 0.0), (5.0, 1.0)])
 def test_energy_and_lyapunov_function_decrease(plant_fmu, me, ke, zeta):
-    r = cosim.simulate(plant_fmu, MIDDLE, Controller(k=10.0, ke=ke, zeta=zeta), t_end=3.0)
-    mon = lyapunov.monitors(r, me)
+    r = simulate(MIDDLE, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=3.0)
+    mon = lyapunov.along_run(r, me)
     s = mon["summary"]
     # Eq. (18)-(20): E never increases while no input saturates
     assert s["energy_monotone"]["value"] is True

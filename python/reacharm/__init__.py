@@ -1,7 +1,36 @@
 """reacharm: reaching movements of a musculo-skeletal redundant arm (3 links, 9 muscles).
 
 The arm lives in Modelica (``modelica/ReachingArm``) and is exported as an FMI 2.0 FMU;
-the task-space controller of the paper (Eq. 14, Eq. 43) drives it from Python.
+the task-space controller of the paper (Eq. 14, Eq. 43) drives it from Python. The public
+API (see :mod:`reacharm.api`)::
+
+    import reacharm
+    scenario = reacharm.load_scenario("scenarios/quick.yaml")   # validated, nothing simulated
+    (result,) = reacharm.run(scenario, outputs=["lm"])         # in memory
+    run = result.runs[0].result                                # named numpy arrays
+    reacharm.save_results([result], "results")                 # files, when you want them
+    stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
+
+Layers (each imports only the ones before it): ``build`` (Modelica -> FMU), ``engines``
+(simulation), ``controllers``, ``analysis``, ``experiments`` (scenarios, runs, parallel),
+``outputs`` (files, figures, report), ``api``, ``cli``.
 """
 
 __version__ = "0.1.0"
+
+from .api import (analyze_stability, build_fmus, linearize, load_scenario, run,  # noqa: E402
+                  save_results, simulate)
+from .build import BuildError  # noqa: E402
+from .controllers import Controller, TaskSpaceController  # noqa: E402
+from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine  # noqa: E402
+from .experiments.runs import RunOutcome  # noqa: E402
+from .experiments.scenario import RunSpec, Scenario, ScenarioError  # noqa: E402
+from .experiments.sweep import Interrupted, ScenarioResult  # noqa: E402
+
+__all__ = [
+    "__version__",
+    "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
+    "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
+    "TaskSpaceController", "Controller",
+    "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",
+]

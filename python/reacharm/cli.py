@@ -1,26 +1,217 @@
-"""Command line: ``reacharm build-fmu | run | report | stability``.
+"""Command line: ``reacharm build-fmu | run | stability | report``.
 
-Each sub-command lives in the module that does its job; this file only wires them up.
+Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
+else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
+(scenario file, FMU, options), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from . import build, runner, stability
+from . import api
+from .build import MODELS, BuildError
+from .engines import ENGINES, FmuError
+from .experiments.scenario import ScenarioError
+
+__all__ = ["main"]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+def _error(text: str) -> int:
+    print(f"error: {text}", file=sys.stderr)
+    return 2
+
+
+# ---------------------------------------------------------------------- build-fmu
+def _cmd_build(args) -> int:
+    models = list(MODELS) if args.model == "all" else [args.model]
+    try:
+        for model in models:
+            paths = api.build_fmus(model, force=args.force, cc=args.cc, fmu_dir=args.build_dir,
+                                   modelica_dir=args.modelica_dir)
+            print(paths[model])
+    except BuildError as exc:
+        return _error(exc)
+    return 0
+
+
+# ---------------------------------------------------------------------- run
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a number of worker processes >= 1, got {text!r}")
+    return n
+
+
+def _cmd_run(args) -> int:
+    from .experiments import parallel
+    from .experiments.sweep import Interrupted
+    from .outputs.progress import Progress
+    from .outputs.tables import comparison_lines, run_table
+
+    if args.dask is not None:
+        if args.dask != "local" and args.jobs is not None:
+            return _error("--jobs sets the workers of --dask local; a cluster at a scheduler address has its own")
+        try:
+            parallel.require_dask()
+        except parallel.DaskError as e:
+            return _error(e)
+    try:
+        from .engines import ArmModel, EngineSpec
+
+        spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
+        with ArmModel(spec.plant_fmu) as model:
+            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
+    except (FmuError, ScenarioError) as e:
+        return _error(e)
+    progress = Progress()
+    try:
+        results = api.run(scenarios, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
+                          dask=args.dask, ellipsoids=args.ellipsoids, out_dir=args.out, plots=not args.no_plots,
+                          progress=progress)
+    except (FmuError, ScenarioError, parallel.DaskError) as e:
+        return _error(e)
+    except Interrupted as e:
+        kept = ", ".join(r.name for r in e.complete) or "none"
+        text = f"interrupted: results kept in {args.out} for {len(e.complete)} complete scenario(s): {kept}"
+        if e.dropped:
+            text += f"; not written (incomplete): {', '.join(e.dropped)}"
+        print(text, file=sys.stderr)
+        return 130
+    rows = [(r.name, o) for r in results for o in r.runs]
+    comparisons = [{"scenario": r.name, **c} for r in results for c in r.comparisons]
+    print(run_table(rows))
+    if comparisons:
+        print()
+        print(comparison_lines(comparisons))
+    failed_runs = sum(1 for _, o in rows if o.error)
+    failed = sum(1 for _, o in rows if not o.passed) + sum(1 for c in comparisons if not c["passed"])
+    ok = all(r.passed for r in results)
+    print()
+    print(f"{len(rows)} runs, {failed_runs} failed to finish; "
+          f"{'all checks pass' if ok else f'{failed} run(s)/comparison(s) failing'}; results in {args.out}")
+    return 0 if ok else 1
+
+
+# ---------------------------------------------------------------------- stability
+def _cmd_stability(args) -> int:
+    from .engines import ArmModel, EngineSpec
+    from .outputs import stability as files
+
+    try:
+        spec = EngineSpec.resolve("python", args.fmu, fmu_dir=args.fmu_dir)
+        with ArmModel(spec.plant_fmu) as model:
+            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
+            defaults = model.parameter_defaults
+        with spec.open() as engine:
+            api.check_scenarios(scenarios, engine)
+    except (FmuError, ScenarioError) as e:
+        return _error(e)
+    if args.t_end is not None:
+        for s in scenarios:
+            steps = round(args.t_end / s.dt)
+            if not args.t_end > 0 or steps < 1 or abs(steps * s.dt - args.t_end) > 1e-9 * args.t_end:
+                return _error(f"--t-end {args.t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
+    ok = True
+    for scenario in scenarios:
+        entries = api.stability_entries(scenario, fmu=spec.fmu, t_end=args.t_end)
+        files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
+        print(f"== {scenario.name}")
+        print(files.format_table(entries))
+        print(f"results in {Path(args.out) / scenario.name}")
+        ok = ok and all(e["status"] == "ok" and e["stable_on_manifold"] for e in entries)
+    return 0 if ok else 1
+
+
+# ---------------------------------------------------------------------- report
+def _cmd_report(args) -> int:
+    from .outputs import report
+
+    try:
+        path = report.write_report(args.dir, args.output)
+    except (FileNotFoundError, ValueError) as e:
+        return _error(e)
+    print(path)
+    return 0
+
+
+# ---------------------------------------------------------------------- the parser
+def _fmu_dir(p) -> None:
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="where the FMUs are built and found (default: fmu/build of a source checkout, "
+                        "else the user cache; or $REACHARM_FMU_DIR)")
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(
         prog="reacharm",
         description="Reaching movements of a musculo-skeletal redundant arm (FMI 2.0 co-simulation).",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    build.register(sub)
-    runner.register(sub)
-    stability.register(sub)
-    args = parser.parse_args(argv)
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("build-fmu", help="build the FMUs from the Modelica source (skips when up to date)")
+    p.add_argument("--model", default="all", help=f"model to build: {', '.join(MODELS)} or 'all' (default)")
+    p.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
+    p.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
+    p.add_argument("--modelica-dir", type=Path, default=None,
+                   help="Modelica source directory (default: the shipped modelica/)")
+    p.add_argument("--build-dir", "--fmu-dir", dest="build_dir", type=Path, default=None,
+                   help="output directory (default: fmu/build of a source checkout, else the user cache)")
+    p.set_defaults(func=_cmd_build)
+
+    p = sub.add_parser("run", help="run scenario files, write summaries, CSVs and plots")
+    p.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO", help="scenario YAML file(s)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--engine", choices=ENGINES, default="python",
+                   help="python: the plant FMU under the Python controller block (default, the reference); "
+                        "fmu: the closed-loop FMU with the Modelica controller (fast path)")
+    p.add_argument("--fmu", type=Path, default=None,
+                   help="FMU of the engine (default: MusculoskeletalArm.fmu, or ClosedLoopReach.fmu with "
+                        "--engine fmu, in the FMU directory; built if missing)")
+    p.add_argument("--plant-fmu", type=Path, default=None,
+                   help="with --engine fmu: the plant FMU used for E, V and the ellipsoids "
+                        "(default: MusculoskeletalArm.fmu in the FMU directory)")
+    _fmu_dir(p)
+    ell = p.add_mutually_exclusive_group()
+    ell.add_argument("--ellipsoids", dest="ellipsoids", action="store_true", default=None,
+                     help="compute and draw the damping ellipsoid along every run (Eq. 41)")
+    ell.add_argument("--no-ellipsoids", dest="ellipsoids", action="store_false",
+                     help="skip the ellipsoids even where the scenario asks for them")
+    p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
+                   help="run the runs in N local worker processes (default: one per core; 1: in this "
+                        "process); with --dask local, the number of Dask workers")
+    p.add_argument("--dask", metavar="SCHEDULER", default=None,
+                   help="send the runs to the Dask cluster at SCHEDULER (e.g. tcp://host:8786), or 'local' "
+                        "for a LocalCluster on this machine; needs pip install 'reacharm[dask]'")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("stability", help="equilibria, closed-loop eigenvalues and stability on the "
+                                         "self-motion manifold of every run of scenario files")
+    p.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO", help="scenario YAML file(s)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    p.add_argument("--t-end", type=float, default=None, dest="t_end",
+                   help="simulate every run this long instead of the scenario's t_end (s), e.g. to "
+                        "fit the late-time decay of slow runs")
+    p.add_argument("--fmu", type=Path, default=None,
+                   help="arm FMU to use (default: MusculoskeletalArm.fmu in the FMU directory, built if missing)")
+    _fmu_dir(p)
+    p.set_defaults(func=_cmd_stability)
+
+    p = sub.add_parser("report", help="one self-contained HTML page of every scenario in DIR")
+    p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
+    p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
+    p.set_defaults(func=_cmd_report)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

@@ -5,7 +5,7 @@ plain data class out:
 
 * :func:`linearize_plant`: A, B, C, D of the arm FMU at an operating point, from the
   FMU's directional derivatives (``fmi2GetDirectionalDerivative``, Model Exchange).
-* :func:`linearize_controller` and :func:`closed_loop`: the static controller of
+* :func:`linearize_controller` and :func:`linearize_closed_loop`: the static controller of
   Eq. (14)/(43) differentiated with respect to the plant outputs it reads
   (x, v, J, W, p) and the target, saturation included, closed around the plant with
   ``control.interconnect``. The controller is the Python block, so its gain comes from
@@ -17,7 +17,7 @@ plain data class out:
 Linearising at rest. The muscle law has kinks at vm = 0 (|vm| in p, the two branches of c).
 At exactly omega = 0 the FMU's directional derivative takes one side of each: d|vm|/dvm =
 sign(0) = 0 and the shortening branch c = 0.25/b, which gives dF/dvm = -(0.25 abar/b + c0)
-instead of the one-sided slopes -(1.25 abar/b + c0) (equal on both sides, MODEL_NOTES).
+instead of the one-sided slopes -(1.25 abar/b + c0) (equal on both sides, docs/model.md).
 So at rest :func:`linearize_plant` evaluates the exact Jacobians at omega = +h d and
 omega = -h d (h = :data:`REST_PROBE`, d a fixed direction with every vm_i != 0) and averages
 them. For A and B the two sides agree; the output p = b/(b + |vm|) has one-sided slopes
@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from .controller import N_MUSCLES
+from ..controllers import N_MUSCLES
 
 __all__ = [
     "STATES",
@@ -53,7 +53,7 @@ __all__ = [
     "operating_point",
     "linearize_plant",
     "linearize_controller",
-    "closed_loop",
+    "linearize_closed_loop",
     "closed_loop_matrix",
     "find_equilibrium",
     "modes",
@@ -133,7 +133,7 @@ def linearize_plant(me, state, abar, *, outputs=CONTROLLER_OUTPUTS, rest: str = 
                     direction=None, probe: float = REST_PROBE, name: str = "arm") -> control.StateSpace:
     """Linearisation d(der(x), y)/d(x, u) of the arm FMU at (``state``, ``abar``).
 
-    ``me`` is a :class:`reacharm.modelexchange.ModelExchange`; ``state`` is
+    ``me`` is a :class:`reacharm.engines.modelexchange.ModelExchange`; ``state`` is
     (theta, omega) in the FMU's state order, ``abar`` the 9 inputs (N). A, B, C, D come from
     ``fmi2GetDirectionalDerivative``. ``rest`` says what to do at the kink vm = 0 (module
     docstring): ``"average"`` (default) averages the Jacobians at omega = +-probe d when
@@ -203,8 +203,8 @@ def linearize_controller(controller, y, target, *, name: str = "controller") -> 
                       inputs=list(CONTROLLER_OUTPUTS + TARGET_INPUTS), outputs=list(INPUTS), name=name)
 
 
-def closed_loop(me, controller, target, state, *, rest: str = "average", direction=None,
-                probe: float = REST_PROBE, name: str = "closed_loop") -> control.StateSpace:
+def linearize_closed_loop(me, controller, target, state, *, rest: str = "average", direction=None,
+                          probe: float = REST_PROBE, name: str = "closed_loop") -> control.StateSpace:
     """Closed reaching loop linearised at ``state``: states (theta, omega), inputs xd, outputs x.
 
     Plant (:func:`linearize_plant`) and controller (:func:`linearize_controller`) are
@@ -391,7 +391,7 @@ def modes(sys: control.StateSpace, J, *, zero_tol: float | None = None,
           max_angle_deg: float = 2.0) -> ModeAnalysis:
     """Eigenvalues, damping and the self-motion mode of a closed-loop linearisation.
 
-    ``sys`` has states (theta, omega) (as from :func:`closed_loop`), ``J`` is the task
+    ``sys`` has states (theta, omega) (as from :func:`linearize_closed_loop`), ``J`` is the task
     Jacobian (2x3, the FMU's output) at the same point. The eigenvalue of smallest modulus
     is the self-motion mode when |lambda| <= ``zero_tol`` (default 1e-6 max|lambda|, at
     least 1e-8 1/s) and the theta part of its eigenvector is within ``max_angle_deg`` of

@@ -1,15 +1,16 @@
-"""``reacharm build-fmu``: Modelica source -> FMI 2.0 FMU, rebuilt only when an input changed.
+"""Modelica source -> FMI 2.0 FMU, rebuilt only when an input changed (``reacharm build-fmu``).
 
-Pipeline: pymoca flattens the Modelica package, :mod:`reacharm.modelica_compile` makes a
-causal ODE and C code, :mod:`reacharm.fmu_package` compiles it with the generic FMI layer in
-``fmu/src`` and zips ``fmu/build/<Model>.fmu``. A stamp file next to the FMU holds the hash
-of every input (Modelica files, FMI layer, generator code, tool versions); when it matches,
-the build is skipped.
+Pipeline: pymoca flattens the Modelica package, :mod:`.modelica_compile` makes a causal ODE
+and C code, :mod:`.fmu_package` compiles it with the generic FMI layer and zips
+``<fmu dir>/<Model>.fmu``. The sources and the default FMU directory come from
+:mod:`reacharm.resources` (a source checkout: ``modelica/``, ``fmu/src``, ``fmu/build``; an
+installed wheel: packaged data and the user cache). A stamp file next to the FMU holds the
+hash of every input (Modelica files, FMI layer, generator code, tool versions); when it
+matches, the build is skipped.
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import sys
@@ -17,10 +18,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-MODELICA_DIR = ROOT / "modelica"
-FMI_SRC_DIR = ROOT / "fmu" / "src"
-BUILD_DIR = ROOT / "fmu" / "build"
+from .. import resources
+
+__all__ = ["BuildError", "ModelConfig", "MODELS", "fmu_path", "ensure_fmu"]
 
 
 class BuildError(Exception):
@@ -53,7 +53,8 @@ MODELS: dict[str, ModelConfig] = {
 
 
 def fmu_path(model: str = "MusculoskeletalArm", build_dir: Path | None = None) -> Path:
-    return (build_dir or BUILD_DIR) / f"{model}.fmu"
+    """Where ``ensure_fmu(model)`` puts the FMU (default directory: :func:`reacharm.resources.default_fmu_dir`)."""
+    return Path(build_dir or resources.default_fmu_dir()) / f"{model}.fmu"
 
 
 def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | None) -> str:
@@ -64,12 +65,14 @@ def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | 
     h.update(json.dumps([model, config.modelica_name, config.description, sorted(config.state_rename.items()),
                          casadi.__version__, pymoca.__version__, cc or ""]).encode())
     here = Path(__file__).resolve().parent
-    inputs = sorted(modelica_dir.rglob("*.mo")) + sorted(modelica_dir.rglob("package.order"))
-    inputs += sorted(FMI_SRC_DIR.glob("*")) + sorted((ROOT / "fmu" / "include").glob("*"))
-    inputs += [here / "modelica_compile.py", here / "fmu_package.py", here / "fmu_spec.py", here / "build.py"]
-    for path in inputs:
+    src, include = resources.fmi_src_dir(), resources.fmi_include_dir()
+    # inputs are named relative to their root, so that a checkout and a wheel hash alike
+    inputs = [(modelica_dir, p) for p in sorted(modelica_dir.rglob("*.mo")) + sorted(modelica_dir.rglob("package.order"))]
+    inputs += [(src.parent, p) for p in sorted(src.glob("*"))] + [(include.parent, p) for p in sorted(include.glob("*"))]
+    inputs += [(here, here / name) for name in ("modelica_compile.py", "fmu_package.py", "fmu_spec.py", "pipeline.py")]
+    for root, path in inputs:
         if path.is_file():
-            h.update(str(path.relative_to(path.anchor)).encode() if not path.is_relative_to(ROOT) else str(path.relative_to(ROOT)).encode())
+            h.update(path.relative_to(root).as_posix().encode())
             h.update(path.read_bytes())
     return h.hexdigest()
 
@@ -83,14 +86,19 @@ def ensure_fmu(
     cc: str | None = None,
     log=None,
 ) -> Path:
-    """Return the path of ``fmu/build/<model>.fmu``, building it first if it is missing or stale."""
+    """Return the path of ``<build_dir>/<model>.fmu``, building it first if it is missing or stale.
+
+    ``build_dir`` defaults to :func:`reacharm.resources.default_fmu_dir`, ``modelica_dir`` to
+    the shipped Modelica source; ``cc`` is the C compiler (default ``$CC`` or gcc); ``log``
+    receives the progress lines (default: stderr).
+    """
     from . import fmu_package, modelica_compile
 
     if model not in MODELS:
         raise BuildError(f"unknown model {model!r}; known models: {', '.join(MODELS)}")
     config = MODELS[model]
-    build_dir = Path(build_dir or BUILD_DIR)
-    modelica_dir = Path(modelica_dir or MODELICA_DIR)
+    build_dir = Path(build_dir or resources.default_fmu_dir())
+    modelica_dir = Path(modelica_dir or resources.modelica_dir())
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if not modelica_dir.is_dir():
         raise BuildError(f"Modelica source directory {modelica_dir} does not exist")
@@ -101,7 +109,7 @@ def ensure_fmu(
         return out
 
     t0 = time.perf_counter()
-    log(f"reacharm: building {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out} from {config.modelica_name}")
+    log(f"reacharm: building {_shown(out)} from {config.modelica_name}")
     try:
         flat, tree = modelica_compile.flatten(modelica_dir, config.modelica_name)
         causal = modelica_compile.causalise(flat, tree, config.modelica_name, config.state_rename)
@@ -113,7 +121,12 @@ def ensure_fmu(
         raise BuildError(str(exc)) from None
     except fmu_package.FmuBuildError as exc:
         raise BuildError(str(exc)) from None
-    stamp.write_text(fingerprint + "\n")
+    except OSError as exc:  # an unwritable or full build directory
+        raise BuildError(f"cannot build {model}.fmu in {build_dir}: {exc}") from None
+    try:
+        stamp.write_text(fingerprint + "\n")
+    except OSError as exc:
+        raise BuildError(f"cannot write {stamp}: {exc.strerror}") from None
     log(
         f"reacharm: {out.name}: {causal.n_blocks} equation blocks (largest {causal.largest_block}), "
         f"{spec.nx} states, {spec.nu} inputs, {spec.ny} outputs, {spec.np} parameters, "
@@ -122,23 +135,9 @@ def ensure_fmu(
     return out
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("build-fmu", help="build fmu/build/<Model>.fmu from the Modelica source (skips when up to date)")
-    p.add_argument("--model", default="all", help=f"model to build: {', '.join(MODELS)} or 'all' (default)")
-    p.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
-    p.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
-    p.add_argument("--modelica-dir", type=Path, default=None, help="Modelica source directory (default: modelica/)")
-    p.add_argument("--build-dir", type=Path, default=None, help="output directory (default: fmu/build/)")
-    p.set_defaults(func=_cmd_build)
-
-
-def _cmd_build(args) -> int:
-    models = list(MODELS) if args.model == "all" else [args.model]
+def _shown(path: Path) -> str:
+    """``path`` relative to the working directory when it is below it (shorter log lines)."""
     try:
-        for model in models:
-            path = ensure_fmu(model, force=args.force, cc=args.cc, modelica_dir=args.modelica_dir, build_dir=args.build_dir)
-            print(path)
-    except BuildError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)

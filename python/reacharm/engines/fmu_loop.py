@@ -2,17 +2,18 @@
 
 ``ClosedLoopReach.fmu`` (``modelica/ReachingArm/Examples/ClosedLoopReach.mo``) holds the
 musculo-skeletal arm and the task-space controller of Eq. (14)/(43) connected in Modelica:
-no inputs, the controller is part of the ODE. :class:`ClosedLoopPlant` runs it behind the
-interface of :class:`reacharm.cosim.Plant`, so the runner and the metrics take either engine:
+no inputs, the controller is part of the ODE. :class:`FmuLoopEngine` runs it behind the
+same interface as :class:`reacharm.engines.cosim.CosimEngine`, so the experiments and the
+metrics take either engine:
 
-    python engine (cosim.Plant)    outputs(t) -> Python controller -> abar held over dt -> doStep
-    fmu engine (ClosedLoopPlant)   one doStep per logged sample, controller inside the integrator
+    python engine (CosimEngine)    outputs(t) -> Python controller -> abar held over dt -> doStep
+    fmu engine (FmuLoopEngine)     one doStep per logged sample, controller inside the integrator
 
 ``dt`` is therefore only the logging interval here; the python engine's zero-order hold
 makes the two paths differ by O(dt) (tests/test_closed_loop.py measures it).
 
-The closed-loop FMU exposes only some plant parameters (theta0, l0, c0); an override of any
-other plant parameter is refused with a pointer to the python engine.
+An override of a plant parameter that the closed-loop FMU does not expose is refused with
+a pointer to the python engine.
 """
 
 from __future__ import annotations
@@ -23,18 +24,19 @@ import time as _time
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 
-from .controller import N_MUSCLES, Controller
-from .cosim import FmuSession, RunResult, SimulationError, layout, real_parameters, scalar_names, step_count
-from .modelexchange import read_description
+from ..controllers import N_MUSCLES, TaskSpaceController
+from .errors import SimulationError
+from .model import arm_reach
+from .result import RunResult, layout, scalar_names, step_count
+from .session import FMICallException, FmuSession, read_description, real_parameters, resolve_outputs
 
-__all__ = ["ClosedLoopPlant", "CONTROLLER_PARAMETERS"]
+__all__ = ["FmuLoopEngine", "CONTROLLER_PARAMETERS", "LOGGED"]
 
 CONTROLLER_PARAMETERS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("xd", (2,)), ("k", ()), ("ke", (N_MUSCLES,)), ("zeta", ()),
 )
-"""Parameters of ClosedLoopReach.fmu set from the target and the Controller of each run."""
+"""Parameters of ClosedLoopReach.fmu set from the target and the controller of each run."""
 
 # FMU outputs logged at every communication point, in this order.
 LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -46,6 +48,7 @@ LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("abarRaw", (N_MUSCLES,)),
     ("F", (N_MUSCLES,)),
     ("Ekin", ()),
+    ("E", ()),
 )
 
 
@@ -54,17 +57,17 @@ def _array_names(names) -> str:
     return ", ".join(dict.fromkeys(re.sub(r"\[\d+\]$", "", n) for n in names))
 
 
-class ClosedLoopPlant(FmuSession):
-    """ClosedLoopReach.fmu, extracted and instantiated once, reset between runs.
+class FmuLoopEngine(FmuSession):
+    """ClosedLoopReach.fmu, extracted and instantiated once, reset between runs (``engine="fmu"``).
 
-    A drop-in replacement for :class:`reacharm.cosim.Plant`: the same :meth:`run`,
-    :meth:`start_point`, :meth:`check_parameters`, :attr:`parameter_defaults` (the arm's
-    parameters, read from ``plant_fmu``, so scenario files validate unchanged), :attr:`path`
-    (the closed-loop FMU) and :meth:`close` / context manager.
+    :attr:`parameter_defaults` are the arm's parameters, read from ``plant_fmu``, so that
+    scenario files validate the same on both engines; :attr:`path` is the closed-loop FMU.
     """
 
+    kind = "fmu"
+
     def __init__(self, closed_loop_fmu, plant_fmu, instance_name: str = "reach"):
-        names, self._layout, start = layout(LOGGED)
+        names, _, _ = layout(LOGGED)
         needed = names + [n for name, shape in CONTROLLER_PARAMETERS for n in scalar_names(name, shape)]
         super().__init__(closed_loop_fmu, instance_name, needed=needed)
         self.plant_path = Path(plant_fmu)
@@ -74,6 +77,12 @@ class ClosedLoopPlant(FmuSession):
         # every parameter of the FMU is set on every run: the FMU's own defaults for the
         # controller, the arm FMU's defaults for the shared plant parameters
         self._fmu_defaults = {**own, **{n: self.parameter_defaults[n] for n in self.supported_parameters}}
+        self._configure(())
+
+    def _configure(self, outputs) -> None:
+        logged = LOGGED + tuple(o for o in outputs if o[0] not in dict(LOGGED))
+        names, self._layout, start = layout(logged)
+        self._outputs = tuple(outputs)
         self._n_out = start
         self._vr_out = (ctypes.c_uint * start)(*[self.value_references[n] for n in names])
         self._out_buf = (ctypes.c_double * start)()
@@ -94,7 +103,7 @@ class ClosedLoopPlant(FmuSession):
                 f"the fmu engine supports only {_array_names(self.supported_parameters)} and the "
                 f"controller gains; use the python engine for other arm parameters")
 
-    def _values(self, parameters, target=None, controller: Controller | None = None) -> dict[str, float]:
+    def _values(self, parameters, target=None, controller: TaskSpaceController | None = None) -> dict[str, float]:
         """Every FMU parameter for one run (KeyError/ValueError for a bad override)."""
         parameters = dict(parameters or {})
         self.check_parameters(parameters)
@@ -119,19 +128,22 @@ class ClosedLoopPlant(FmuSession):
             raise
 
     # ------------------------------------------------------------------ one run
-    def run(self, target, controller: Controller, *, t_end=5.0, dt=1e-3, parameters=None,
-            tolerance=1e-6, run_id="run") -> RunResult:
+    def run(self, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3, parameters=None,
+            tolerance=1e-6, run_id="run", outputs=()) -> RunResult:
         """Simulate one reach from rest at ``theta0`` to ``target``, logged every ``dt``.
 
-        Same arguments and result as :meth:`reacharm.cosim.Plant.run`; ``abar`` is the
-        saturated controller output at each sample, ``saturated`` marks samples where some
-        unsaturated component (the FMU's ``abarRaw``) is negative. Raises
-        :class:`~reacharm.cosim.SimulationError` when the run fails (FMU error, NaN, end
-        point beyond reach), with the samples logged before the failure.
+        Same arguments and result as :meth:`reacharm.engines.cosim.CosimEngine.run`;
+        ``abar`` is the saturated controller output at each sample, ``abar_raw`` the FMU's
+        ``abarRaw`` (negative: that input is saturated). Raises
+        :class:`~reacharm.engines.errors.SimulationError` when the run fails (FMU error, NaN,
+        end point beyond reach), with the samples logged before the failure.
         """
         n = step_count(t_end, dt)
         target = np.array(target, dtype=float).reshape(2)
         values = self._values(parameters, target, controller)
+        extra = resolve_outputs(self.path, self.model_description, outputs)
+        if tuple(extra) != self._outputs:
+            self._configure(extra)
         wall0 = _time.perf_counter()
         self._messages.clear()
         try:
@@ -139,7 +151,7 @@ class ClosedLoopPlant(FmuSession):
         except FMICallException as e:
             self._state = "error"
             raise SimulationError(run_id, 0.0, f"FMU initialisation failed: {e}") from None
-        reach = self.reach
+        reach = arm_reach({**self.parameter_defaults, **dict(parameters or {})})
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 
         log = np.empty((n + 1, self._n_out))
@@ -149,12 +161,9 @@ class ClosedLoopPlant(FmuSession):
         vr_out, out_buf, out, n_out = self._vr_out, self._out_buf, self._out, self._n_out
 
         def fail(i, reason):
-            if self._messages:
-                reason += " (FMU: " + "; ".join(self._messages[-3:]) + ")"
-            self._state = "error"
             partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
                                    log[:i], wall0)
-            return SimulationError(run_id, i * dt, reason, partial)
+            return self.failure(run_id, i * dt, reason, partial)
 
         i = 0
         try:
@@ -175,6 +184,10 @@ class ClosedLoopPlant(FmuSession):
         return self._result(run_id, target, controller, parameters, t_end, dt, tolerance, log, wall0)
 
     def _result(self, run_id, target, controller, parameters, t_end, dt, tolerance, log, wall0) -> RunResult:
-        saturated = self.column(log, "abarRaw").min(axis=1) < 0.0 if len(log) else np.zeros(0, bool)
-        return self.run_result(run_id, target, controller, parameters, t_end, dt, tolerance, log,
-                               self.column(log, "abar"), saturated, wall0)
+        raw = self.column(log, "abarRaw")
+        result = self.run_result(run_id=run_id, target=target, controller=controller, parameters=parameters,
+                                 t_end=t_end, dt=dt, tolerance=tolerance, log=log,
+                                 abar=self.column(log, "abar"), abar_raw=raw, wall0=wall0, kind=self.kind)
+        # abarRaw is the same signal as abar_raw: keep the one name every engine has
+        result.signals.pop("abarRaw", None)
+        return result

@@ -14,7 +14,7 @@ beta: Eq. (33), I2 - beta^2 k J H J^T > 0, makes V positive definite in (theta_d
 and Eq. (34) needs beta k / 4 < 1. We take half of the largest beta allowed by both over the
 run, beta = 1/2 min(1 / sqrt(k max_t lambda_max(J H J^T)), 4 / k); then I2 - beta^2 k J H J^T
 >= 3/4 I2 along the whole run. Whether dV/dt <= -gamma V (Eq. 37) holds also depends on
-Eq. (34)-(35), which are not checked here: :func:`monitors` measures the largest gamma with
+Eq. (34)-(35), which are not checked here: :func:`along_run` measures the largest gamma with
 V(t) <= V(0) exp(-gamma t) over the run instead (Eq. 38).
 """
 
@@ -22,11 +22,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import metrics
-from .controller import N_MUSCLES
-from .modelexchange import ModelExchange
+from ..controllers import N_MUSCLES
+from ..engines.modelexchange import ModelExchange
 
-__all__ = ["inertia_matrix", "momentum", "choose_beta", "lyapunov_V", "monitors"]
+__all__ = ["inertia_matrix", "momentum", "choose_beta", "lyapunov_V", "along_run", "energy_monotone",
+           "ENERGY_RTOL"]
+
+ENERGY_RTOL = 1e-6
+"""Tolerated increase of E between two samples, relative to E(0) (numerical noise)."""
 
 _OMEGA = tuple(f"omega[{i}]" for i in (1, 2, 3))
 _J = tuple(f"J[{i},{j}]" for i in (1, 2) for j in (1, 2, 3))
@@ -52,7 +55,7 @@ def choose_beta(k: float, jhj_max: float) -> float:
 def lyapunov_V(result, me: ModelExchange, beta: float) -> np.ndarray:
     """V(t) of Eq. (29) along a run, with H theta_dot and J from the FMU (J)."""
     k = result.controller.k
-    V = np.array(result.E, dtype=float)  # Eq. (19), reacharm.metrics.energy
+    V = np.array(result.E, dtype=float)  # Eq. (19)
     for i in range(len(result.time)):
         state = np.concatenate([result.theta[i], result.omega[i]])
         J = np.array(list(me.outputs(state, result.abar[i], _J).values())).reshape(2, 3)
@@ -61,14 +64,14 @@ def lyapunov_V(result, me: ModelExchange, beta: float) -> np.ndarray:
     return V
 
 
-def monitors(result, fmu, *, beta: float | None = None, beta_stride: int = 50) -> dict:
+def along_run(result, fmu, *, beta: float | None = None, beta_stride: int = 50) -> dict:
     """E(t), V(t) and their checks for one run.
 
     ``fmu`` is the FMU path or a :class:`ModelExchange` with the run's parameters. ``beta``
     defaults to :func:`choose_beta` from the largest lambda_max(J H J^T) over every
     ``beta_stride``-th sample. Returns arrays ``time``, ``E``, ``V`` and a ``summary`` dict:
     beta and its rule, the smallest eigenvalue of I2 - beta^2 k J H J^T met (Eq. 33),
-    ``energy_monotone`` (:func:`reacharm.metrics.energy_monotone`: E never increases over
+    ``energy_monotone`` (:func:`energy_monotone`: E never increases over
     steps where no input saturates), the largest increase of V and the Eq. (38) rate gamma.
     """
     own = not isinstance(fmu, ModelExchange)
@@ -103,7 +106,7 @@ def monitors(result, fmu, *, beta: float | None = None, beta_stride: int = 50) -
             "beta_rule": rule,
             "max_lambda_JHJt_kg_m2": jhj_max,
             "min_eig_I_minus_beta2_k_JHJt": cond33,
-            "energy_monotone": metrics.energy_monotone(E, result.saturated),
+            "energy_monotone": energy_monotone(E, result.saturated),
             "E0_J": float(E[0]),
             "E_end_J": float(E[-1]),
             "V_positive": bool(np.all(V > 0)),
@@ -115,3 +118,27 @@ def monitors(result, fmu, *, beta: float | None = None, beta_stride: int = 50) -
     finally:
         if own:
             me.close()
+
+
+def energy_monotone(E, saturated, rtol=ENERGY_RTOL) -> dict:
+    """Check that E never increases over intervals where no input saturates (Eq. 18-20).
+
+    ``saturated[i]`` is True when some component of the unclamped abar was < 0 at sample i.
+    An interval [t_i, t_i+1] is checked only when neither end is saturated. Increases up to
+    ``rtol * E(0)`` count as numerical noise.
+    """
+    E = np.asarray(E)
+    saturated = np.asarray(saturated, dtype=bool)
+    free = ~(saturated[:-1] | saturated[1:])
+    dE = np.diff(E)[free]
+    tol = float(rtol * abs(E[0]))
+    max_increase = float(max(0.0, dE.max())) if dE.size else 0.0
+    return {
+        "value": bool(max_increase <= tol),
+        "max_increase_J": max_increase,
+        "tolerance_J": tol,
+        "tolerance_rule": f"increase <= {rtol:g} * E(0) per communication step",
+        "intervals_checked": int(free.sum()),
+        "intervals_total": int(len(E) - 1),
+        "E0_J": float(E[0]),
+    }

@@ -8,27 +8,26 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.lyapunov import ENERGY_RTOL, energy_monotone
+
 __all__ = [
     "settling_time",
     "overshoot",
     "path_deviation",
-    "energy",
     "energy_monotone",
     "convergence_time",
     "reach_metrics",
+    "of_run",
     "SETTLING_FRACTION",
     "SETTLING_MIN_DISPLACEMENT",
     "ENERGY_RTOL",
 ]
 
 SETTLING_FRACTION = 0.02
-"""Settling band: 2 % of a coordinate's own displacement |x_d - x(0)| (MODEL_NOTES)."""
+"""Settling band: 2 % of a coordinate's own displacement |x_d - x(0)| (docs/model.md)."""
 
 SETTLING_MIN_DISPLACEMENT = 1e-3
 """Below this displacement (m) a coordinate "barely moves": use an absolute 1 mm band."""
-
-ENERGY_RTOL = 1e-6
-"""Tolerated increase of E between two samples, relative to E(0) (numerical noise)."""
 
 
 def settling_time(time, y, y_target) -> dict:
@@ -83,36 +82,6 @@ def path_deviation(x, target) -> float:
     return float(np.linalg.norm(x - nearest, axis=1).max())
 
 
-def energy(Ekin, x, target, k) -> np.ndarray:
-    """E = 1/2 theta_dot^T H theta_dot + k/2 |x - x_d|^2 (Eq. 19); ``Ekin`` from the FMU."""
-    dx = np.asarray(x) - target
-    return np.asarray(Ekin) + 0.5 * k * np.einsum("ij,ij->i", dx, dx)
-
-
-def energy_monotone(E, saturated, rtol=ENERGY_RTOL) -> dict:
-    """Check that E never increases over intervals where no input saturates (Eq. 18-20).
-
-    ``saturated[i]`` is True when some component of the unclamped abar was < 0 at sample i.
-    An interval [t_i, t_i+1] is checked only when neither end is saturated. Increases up to
-    ``rtol * E(0)`` count as numerical noise.
-    """
-    E = np.asarray(E)
-    saturated = np.asarray(saturated, dtype=bool)
-    free = ~(saturated[:-1] | saturated[1:])
-    dE = np.diff(E)[free]
-    tol = float(rtol * abs(E[0]))
-    max_increase = float(max(0.0, dE.max())) if dE.size else 0.0
-    return {
-        "value": bool(max_increase <= tol),
-        "max_increase_J": max_increase,
-        "tolerance_J": tol,
-        "tolerance_rule": f"increase <= {rtol:g} * E(0) per communication step",
-        "intervals_checked": int(free.sum()),
-        "intervals_total": int(len(E) - 1),
-        "E0_J": float(E[0]),
-    }
-
-
 def convergence_time(time, x, target, tol) -> float | None:
     """First time from which ``|x - x_d| <= tol`` holds until the end, ``None`` if never."""
     err = np.linalg.norm(np.asarray(x) - target, axis=1)
@@ -124,14 +93,16 @@ def convergence_time(time, x, target, tol) -> float | None:
     return float(time[outside[-1] + 1])
 
 
-def reach_metrics(time, x, v, F, Ekin, saturated, target, k) -> dict:
-    """All summary metrics of one reach (the ``metrics`` block of ``summary.json``)."""
+def reach_metrics(time, x, v, F, E, saturated, target) -> dict:
+    """All summary metrics of one reach (the ``metrics`` block of ``summary.json``).
+
+    ``E`` is the closed-loop energy of Eq. (19) at every sample (``RunResult.E``).
+    """
     target = np.asarray(target, dtype=float)
     time = np.asarray(time)
     x = np.asarray(x)
     sx = settling_time(time, x[:, 0], target[0])
     sy = settling_time(time, x[:, 1], target[1])
-    E = energy(Ekin, x, target, k)
     return {
         "final_error_m": float(np.linalg.norm(x[-1] - target)),
         "settling_time_s": {"x": sx["value"], "y": sy["value"]},
@@ -144,3 +115,8 @@ def reach_metrics(time, x, v, F, Ekin, saturated, target, k) -> dict:
         "energy_monotone": energy_monotone(E, saturated),
         "saturated_fraction": float(np.mean(saturated)),
     }
+
+
+def of_run(result) -> dict:
+    """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult`."""
+    return reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target)

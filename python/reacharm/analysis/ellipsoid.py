@@ -6,7 +6,7 @@ The part of the closed loop that damps the motion, tau_D = -W P (A C + C0) W^T t
     D = (J^T)^+ W P (A C + C0) W^T J^+                                   (Eq. 41)
 
 A = diag(abar), C = diag(c_i) with c_i = 0.25/b_i if vm_i >= 0 else 2.25/b_i, b_i = 0.9 l0_i,
-C0 = c0 I. (The leading minus printed in Eq. 41 contradicts F_D = -D xdot; MODEL_NOTES.)
+C0 = c0 I. (The leading minus printed in Eq. 41 contradicts F_D = -D xdot; docs/model.md.)
 For |xdot| <= 1 the damping forces fill the ellipse F_D^T D^-T D^-1 F_D <= 1 (Eq. 42), whose
 semi-axes are the eigenvalues of the symmetric matrix D (N s/m) along its eigenvectors.
 
@@ -16,27 +16,12 @@ parameters: nothing of the arm is re-derived here.
 
 from __future__ import annotations
 
-import csv
-from pathlib import Path
-
 import numpy as np
 
-from .controller import N_MUSCLES
-from .modelexchange import ModelExchange
+from ..controllers import N_MUSCLES
+from ..engines.modelexchange import ModelExchange
 
-__all__ = [
-    "damping_matrix",
-    "ellipse_axes",
-    "along_run",
-    "summary",
-    "write_csv",
-    "plot_on_path",
-    "plot_ellipsoids",
-    "CSV_COLUMNS",
-]
-
-CSV_COLUMNS = ("time", "x[1]", "x[2]", "D[1,1]", "D[1,2]", "D[2,2]", "major_Ns_per_m",
-               "minor_Ns_per_m", "angle_major_deg", "angle_to_shoulder_deg")
+__all__ = ["damping_matrix", "ellipse_axes", "along_run", "summary"]
 
 _J = tuple(f"J[{i},{j}]" for i in (1, 2) for j in (1, 2, 3))
 _W = tuple(f"W[{i},{j}]" for i in (1, 2, 3) for j in range(1, N_MUSCLES + 1))
@@ -85,7 +70,7 @@ def ellipse_axes(D) -> tuple[float, float, float]:
 def along_run(result, fmu, *, stride: int = 1) -> dict[str, np.ndarray]:
     """The damping ellipsoid at every ``stride``-th sample of a run.
 
-    ``result`` is a :class:`reacharm.cosim.RunResult`; ``fmu`` the arm FMU's path or a
+    ``result`` is a :class:`reacharm.engines.RunResult`; ``fmu`` the arm FMU's path or a
     :class:`~reacharm.modelexchange.ModelExchange` already set to the run's parameters.
     Returns arrays ``time``, ``x`` (N,2), ``speed`` |v|, ``D`` (N,2,2), ``major``, ``minor`` (N s/m),
     ``angle_rad`` (major axis from +x) and ``angle_to_shoulder_deg``: the angle between the
@@ -134,88 +119,3 @@ def summary(ell: dict[str, np.ndarray]) -> dict:
         name = key if key.endswith("_deg") else f"{key}_Ns_per_m"
         out[name] = {k: float(ell[key][i]) for k, i in picks.items()}
     return out
-
-
-def write_csv(path, ell: dict[str, np.ndarray]) -> Path:
-    """Axis lengths and orientation over time (:data:`CSV_COLUMNS`) to ``path``."""
-    path = Path(path)
-    D = ell["D"]
-    rows = np.column_stack([ell["time"], ell["x"], D[:, 0, 0], D[:, 0, 1], D[:, 1, 1], ell["major"],
-                            ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(CSV_COLUMNS)
-        w.writerows([[f"{v:.10g}" for v in row] for row in rows])
-    return path
-
-
-def plot_on_path(ax, ell: dict[str, np.ndarray], *, n: int = 12, scale: float | None = None,
-                 color="C0", label: str | None = None) -> float:
-    """Draw the end-point path and ``n`` damping ellipses on it, evenly spaced along the path.
-
-    ``scale`` (m per N s/m) maps axis lengths to the drawing; by default the largest
-    drawn major semi-axis is 6 % of the path's extent. Returns the scale used.
-    """
-    from matplotlib.patches import Ellipse
-
-    x = ell["x"]
-    picks = _picks_along_path(x, n)
-    if scale is None:
-        extent = max(float(np.ptp(x[:, 0])), float(np.ptp(x[:, 1])), 0.05)
-        scale = 0.06 * extent / float(np.max(ell["major"][picks]))
-    ax.plot(x[:, 0], x[:, 1], color=color, lw=1.0, label=label)
-    for i in picks:
-        ax.add_patch(Ellipse(tuple(x[i]), 2 * scale * ell["major"][i], 2 * scale * ell["minor"][i],
-                             angle=float(np.degrees(ell["angle_rad"][i])), fill=False, color=color,
-                             lw=0.9))
-    ax.plot(x[picks, 0], x[picks, 1], ".", color=color, ms=3)
-    return scale
-
-
-def _picks_along_path(x, n: int) -> np.ndarray:
-    """Sample indices at ``n`` equal steps of arc length (the first and the last included)."""
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
-    if s[-1] == 0.0:
-        return np.array([0])
-    return np.unique(np.searchsorted(s, np.linspace(0.0, s[-1], n)).clip(0, len(x) - 1))
-
-
-def plot_ellipsoids(ells: dict[str, dict], path, *, targets: dict[str, np.ndarray] | None = None,
-                    title: str = "", n: int = 12) -> Path:
-    """One panel per run (Figs. 17-18): path, damping ellipses and the shoulder; PNG to ``path``.
-
-    All panels share one scale so their ellipse sizes compare.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ids = list(ells)
-    cols = min(3, len(ids))
-    rows = -(-len(ids) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.4 * rows), squeeze=False)
-    every = [float(np.max(e["major"])) for e in ells.values()]
-    extent = max(max(float(np.ptp(e["x"][:, 0])), float(np.ptp(e["x"][:, 1]))) for e in ells.values())
-    scale = 0.1 * max(extent, 0.05) / max(every)
-    for ax, rid in zip(axes.flat, ids):
-        e = ells[rid]
-        plot_on_path(ax, e, n=n, scale=scale)
-        ax.plot([0.0], [0.0], "ks", ms=6)
-        ax.annotate("shoulder", (0.0, 0.0), textcoords="offset points", xytext=(5, 5), fontsize=8)
-        if targets and rid in targets:
-            ax.plot(*targets[rid], "r+", ms=10)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_title(f"{rid}\nmajor axis {np.min(e['major']):.2g}..{np.max(e['major']):.2g} N s/m", fontsize=9)
-    for ax in list(axes.flat)[len(ids):]:
-        ax.set_visible(False)
-    fig.suptitle(f"{title}  dynamic damping ellipsoid D (Eq. 41); "
-                 f"drawn scale {scale * 1e3:.3g} mm per N s/m", fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

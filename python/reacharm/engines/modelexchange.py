@@ -2,7 +2,7 @@
 
 :class:`ModelExchange` holds one instantiated ``FMU2Model`` and evaluates, at any state and
 input, the derivatives, named outputs and directional derivatives. It is what the linear
-analysis (``linear.py``) and the physics tests use: no integration, just ``f(x, u)`` and
+analysis (:mod:`reacharm.analysis.linear`) and the physics tests use: no integration, just ``f(x, u)`` and
 its Jacobians straight from the FMU's C code.
 """
 
@@ -13,23 +13,13 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi2 import FMU2Model
 
+from .errors import FmuError
+from .session import read_description
 
-class FmuError(Exception):
-    """The FMU file is missing, is not an FMU, or lacks what was asked of it."""
-
-
-def read_description(fmu: str | Path):
-    """fmpy's ModelDescription of ``fmu``, with a clear error when the file is missing or broken."""
-    fmu = Path(fmu)
-    if not fmu.is_file():
-        raise FmuError(f"{fmu}: FMU not found (build it with `reacharm build-fmu`)")
-    try:
-        return read_model_description(str(fmu))
-    except Exception as exc:  # fmpy raises zipfile, XML and its own errors
-        raise FmuError(f"{fmu}: not a readable FMI 2.0 FMU: {exc}") from None
+__all__ = ["ModelExchange"]
 
 
 class ModelExchange:

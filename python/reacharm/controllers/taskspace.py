@@ -18,21 +18,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Controller", "N_MUSCLES"]
+__all__ = ["TaskSpaceController", "Controller", "N_MUSCLES", "DEFAULT_KE", "DEFAULT_K"]
 
 N_MUSCLES = 9
+DEFAULT_K = 10.0
+"""Virtual spring stiffness k (N/m) of the paper's experiments (Table 3)."""
+DEFAULT_KE = 25.0
+"""Internal force ke (N) when none is given: the same default as the Modelica controller."""
 
 
 @dataclass(frozen=True)
-class Controller:
+class TaskSpaceController:
     """Virtual spring (``k``, N/m), internal forces ``ke`` (N) and virtual damper ``zeta``.
 
     ``ke`` is a scalar (the paper's ``ke * (1, ..., 1)``) or a 9-vector; ``zeta`` is the
     dimensionless damping ratio of Eq. (43) (``zeta = 0``: Eq. 14).
     """
 
-    k: float = 10.0
-    ke: float | tuple[float, ...] = 25.0
+    k: float = DEFAULT_K
+    ke: float | tuple[float, ...] = DEFAULT_KE
     zeta: float = 0.0
 
     def __post_init__(self):
@@ -58,6 +62,11 @@ class Controller:
     def task_force(self, x, v, target) -> np.ndarray:
         """Virtual spring(-damper) force magnitude ``f = k dx + zeta sqrt(k) xdot`` (2,)."""
         return self.k * (np.asarray(x) - target) + self._damping * np.asarray(v)
+
+    def spring_energy(self, x, target) -> np.ndarray:
+        """Potential of the virtual spring, k/2 |x - x_d|^2 (J), per row of ``x``: the second term of Eq. (19)."""
+        dx = np.asarray(x, dtype=float) - np.asarray(target, dtype=float)
+        return 0.5 * self.k * np.einsum("...i,...i->...", dx, dx)
 
     def unsaturated(self, x, v, J, W, p, target) -> np.ndarray:
         """abar of Eq. (14)/(43) before saturation (9,).
@@ -90,3 +99,7 @@ class Controller:
     def describe(self) -> dict:
         """Plain-data gains for logs and summaries."""
         return {"k": self.k, "ke": self.ke, "zeta": self.zeta}
+
+
+Controller = TaskSpaceController
+"""Short name of :class:`TaskSpaceController`."""

@@ -1,6 +1,6 @@
-"""Where the runs of ``reacharm run`` execute: in this process, in local worker processes, on Dask.
+"""Where the runs execute: in this process, in local worker processes, on Dask.
 
-Every strategy takes the same list of :class:`reacharm.runner.Task` and yields
+Every strategy takes the same list of :class:`reacharm.experiments.runs.Task` and yields
 ``(task, RunOutcome, seconds)`` as the runs finish:
 
     Serial        --jobs 1       one after the other on the caller's engine, in this process
@@ -10,8 +10,8 @@ Every strategy takes the same list of :class:`reacharm.runner.Task` and yields
 A worker opens its engine once (the FMU extracted and instantiated, and a Model Exchange
 instance for V and the ellipsoids) and resets it between runs; the engine sets every
 parameter on every run, so a run's result depends on its task only and
-:func:`reacharm.runner.run_loaded`, which writes the results in task order, writes the same
-files whatever the strategy and however many workers. A run that fails inside a worker,
+:func:`reacharm.experiments.sweep.run_scenarios`, which collects the results in task order,
+gives the same results whatever the strategy and however many workers. A run that fails inside a worker,
 even by killing the worker process, comes back as a failed outcome naming the run and the
 reason; the others go on. On Ctrl-C (KeyboardInterrupt in the caller) the runs not started
 are cancelled, the ones running are let finish (a second Ctrl-C kills them) and the workers
@@ -39,10 +39,11 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__, runner
-from .runner import Monitors, RunOutcome, Task
+from .. import __version__
+from ..engines import EngineSpec
+from .runs import RunMonitors, RunOutcome, Task, run_task
 
-__all__ = ["Engine", "Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "default_jobs",
+__all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "open_worker", "default_jobs",
            "require_dask", "DASK_MISSING"]
 
 DASK_MISSING = "--dask needs the optional dependency dask[distributed]: pip install 'reacharm[dask]'"
@@ -80,34 +81,14 @@ def _failed(task: Task, reason: str) -> RunOutcome:
     return RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {reason}")
 
 
-@dataclass(frozen=True)
-class Engine:
-    """What a worker opens: the engine (``python`` or ``fmu``) and its FMU files."""
-
-    kind: str
-    fmu: Path  # the engine's FMU: the plant (python) or the closed loop (fmu)
-    plant_fmu: Path  # the plant FMU, for the monitors (the same file for the python engine)
-
-    @classmethod
-    def resolve(cls, kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None) -> "Engine":
-        """The FMU files of ``kind``, the default ones built first if missing or stale."""
-        if kind == "fmu":
-            return cls(kind, Path(fmu or runner._ensure("ClosedLoopReach")),
-                       Path(plant_fmu or runner._ensure("MusculoskeletalArm")))
-        fmu = Path(fmu or runner._ensure("MusculoskeletalArm"))
-        return cls(kind, fmu, fmu)
-
-    def open_plant(self):
-        return runner._open_plant(self.fmu, self.kind, self.plant_fmu)
-
-    def open(self):
-        """(engine, monitors) of one worker."""
-        plant = self.open_plant()
-        try:
-            return plant, Monitors(self.plant_fmu)
-        except BaseException:
-            plant.close()
-            raise
+def open_worker(spec: EngineSpec):
+    """(engine, monitors) of one worker: the engine and a Model Exchange instance of the plant."""
+    engine = spec.open()
+    try:
+        return engine, RunMonitors(spec.plant_fmu)
+    except BaseException:
+        engine.close()
+        raise
 
 
 def _close(worker) -> None:
@@ -118,27 +99,32 @@ def _close(worker) -> None:
 
 # ---------------------------------------------------------------------- in this process
 class Serial:
-    """The runs one after the other on ``plant`` (and ``monitors``) in this process."""
+    """The runs one after the other on ``engine`` (and ``monitors``) in this process."""
 
     shares_files = True  # the run CSVs are written where the results go, not sent back
 
-    def __init__(self, plant, monitors: Monitors | None = None, *, owns_monitors: bool = False):
-        self.plant = plant
+    def __init__(self, engine, monitors: RunMonitors | None = None, *, owns_monitors: bool = False,
+                 owns_engine: bool = False):
+        self.engine = engine
         self.monitors = monitors
         self._owns = owns_monitors
+        self._owns_engine = owns_engine
 
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
         for task in tasks:
             if started is not None:
                 started(task)
             t0 = time.perf_counter()
-            o = runner.run_task(task, self.plant, self.monitors)
+            o = run_task(task, self.engine, self.monitors)
             yield task, o, time.perf_counter() - t0
 
     def close(self) -> None:
         if self._owns and self.monitors is not None:
             self.monitors.close()
             self.monitors = None
+        if self._owns_engine and self.engine is not None:
+            self.engine.close()
+            self.engine = None
 
     def __enter__(self):
         return self
@@ -151,11 +137,11 @@ class Serial:
 _WORKER = None  # in a pool worker: (engine, monitors), or why they could not be opened
 
 
-def _pool_init(engine: Engine) -> None:
+def _pool_init(engine: EngineSpec) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     global _WORKER
     try:
-        _WORKER = engine.open()
+        _WORKER = open_worker(engine)
     except Exception as e:
         _WORKER = f"cannot open the engine in worker process {os.getpid()}: {e}"
         return
@@ -167,7 +153,7 @@ def _pool_task(task: Task) -> tuple[RunOutcome, float]:
     t0 = time.perf_counter()
     if isinstance(_WORKER, str):
         return _failed(task, _WORKER), 0.0
-    o = runner.run_task(task, *_WORKER)
+    o = run_task(task, *_WORKER)
     return o, time.perf_counter() - t0
 
 
@@ -181,7 +167,7 @@ class LocalPool:
 
     shares_files = True
 
-    def __init__(self, engine: Engine, jobs: int, *, start_method: str = "spawn"):
+    def __init__(self, engine: EngineSpec, jobs: int, *, start_method: str = "spawn"):
         if jobs < 1:
             raise ValueError(f"jobs must be >= 1, got {jobs}")
         self.engine = engine
@@ -301,7 +287,7 @@ class Shipment:
     digest: str
 
     @classmethod
-    def of(cls, engine: Engine) -> "Shipment":
+    def of(cls, engine: EngineSpec) -> "Shipment":
         files, names = {}, []
         for path in (engine.fmu, engine.plant_fmu):
             data = Path(path).read_bytes()
@@ -311,7 +297,7 @@ class Shipment:
         digest = hashlib.sha256(("\0".join([engine.kind] + names)).encode()).hexdigest()
         return cls(engine.kind, files, names[0], names[1], digest)
 
-    def unpack(self, directory: Path) -> Engine:
+    def unpack(self, directory: Path) -> EngineSpec:
         """Write the files into ``directory`` (once; safe against other threads and processes)."""
         directory.mkdir(parents=True, exist_ok=True)
         for name, data in self.files.items():
@@ -320,7 +306,7 @@ class Shipment:
                 tmp = directory / f".{name}.{os.getpid()}.{threading.get_ident()}"
                 tmp.write_bytes(data)
                 os.replace(tmp, path)
-        return Engine(self.kind, directory / self.fmu, directory / self.plant_fmu)
+        return EngineSpec(self.kind, directory / self.fmu, directory / self.plant_fmu)
 
 
 _THREAD = threading.local()  # on a Dask worker: one engine per worker thread, by shipment digest
@@ -337,7 +323,7 @@ def _dask_worker_engine(shipment: Shipment):
 
     # the worker's own directory, which Dask removes with the worker
     directory = Path(get_worker().local_directory) / f"reacharm-fmu-{shipment.digest[:16]}"
-    worker = shipment.unpack(directory).open()
+    worker = open_worker(shipment.unpack(directory))
     close = multiprocessing.util.Finalize(None, _close, args=(worker,), exitpriority=10)
     _THREAD.engine = (shipment.digest, worker, close)
     return worker
@@ -349,7 +335,7 @@ def _dask_task(task: Task, shipment: Shipment) -> tuple[RunOutcome, float]:
         worker = _dask_worker_engine(shipment)
     except Exception as e:
         return _failed(task, f"cannot open the engine on the Dask worker: {e}"), 0.0
-    o = runner.run_task(task, *worker)
+    o = run_task(task, *worker)
     return o, time.perf_counter() - t0
 
 
@@ -358,7 +344,7 @@ def _worker_version() -> str:
 
 
 def dask_setup(worker) -> None:
-    """Dask preload hook of the ``--dask local`` workers (``preload=["reacharm.parallel"]``).
+    """Dask preload hook of the ``--dask local`` workers (``preload=["reacharm.experiments.parallel"]``).
 
     Ctrl-C at a terminal reaches every process of the group; the client alone decides.
     """
@@ -373,7 +359,7 @@ class DaskCluster:
     workers write them into the results' staging directories themselves.
     """
 
-    def __init__(self, engine: Engine, address: str, jobs: int | None = None):
+    def __init__(self, engine: EngineSpec, address: str, jobs: int | None = None):
         distributed = require_dask()
         self._cluster = None
         self.shares_files = address == "local"
@@ -448,12 +434,15 @@ class DaskCluster:
 
 
 # ---------------------------------------------------------------------- the choice
-def open_executor(engine: Engine, plant, *, runs: int, jobs: int | None = None, dask: str | None = None):
+def open_executor(spec: EngineSpec, engine=None, *, runs: int, jobs: int | None = None, dask: str | None = None):
     """The strategy for ``runs`` runs: ``dask`` set: a Dask cluster; else up to ``jobs``
-    (default: all cores) local worker processes; one worker is ``plant`` in this process."""
+    (default: all cores) local worker processes; one worker runs in this process, on
+    ``engine`` if given (else one is opened from ``spec`` and closed with the executor)."""
     jobs = min(jobs or default_jobs(), max(runs, 1))
     if dask is not None:
-        return DaskCluster(engine, dask, jobs if dask == "local" else None)
+        return DaskCluster(spec, dask, jobs if dask == "local" else None)
     if jobs <= 1:
-        return Serial(plant, Monitors(engine.plant_fmu), owns_monitors=True)
-    return LocalPool(engine, jobs)
+        if engine is None:
+            return Serial(*open_worker(spec), owns_monitors=True, owns_engine=True)
+        return Serial(engine, RunMonitors(spec.plant_fmu), owns_monitors=True)
+    return LocalPool(spec, jobs)

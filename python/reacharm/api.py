@@ -1,0 +1,248 @@
+"""The public API: load scenarios, run them, keep the results in memory, save them, analyse them.
+
+Everything the command line does is a call here; the names are re-exported by
+``reacharm`` itself::
+
+    import reacharm
+
+    scenario = reacharm.load_scenario("scenarios/quick.yaml")
+    (result,) = reacharm.run(scenario, outputs=["lm", "tau"])
+    run = result.runs[0].result            # a RunResult: named numpy arrays
+    run["x"], run["lm"], run.abar, run.E
+    reacharm.save_results([result], "results")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from .build import MODELS, ensure_fmu
+from .controllers import TaskSpaceController
+from .engines import ArmModel, EngineSpec, FmuError, RunResult, open_engine
+from .experiments import parallel
+from .experiments.runs import RunOutcome
+from .experiments.scenario import Scenario, ScenarioError, from_dict, load
+from .experiments.sweep import ScenarioResult, run_scenarios
+
+__all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize",
+           "stability_entries", "build_fmus", "check_scenarios"]
+
+
+def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
+               cc: str | None = None, modelica_dir: Path | None = None, log=None) -> dict[str, Path]:
+    """Build (or reuse, when up to date) the FMUs; returns their paths by model name.
+
+    Raises :class:`reacharm.build.BuildError` saying which input is wrong and why.
+    """
+    names = list(MODELS) if models == "all" else [models] if isinstance(models, str) else list(models)
+    return {m: ensure_fmu(m, force=force, build_dir=fmu_dir, cc=cc, modelica_dir=modelica_dir, log=log)
+            for m in names}
+
+
+def load_scenario(source, *, model: ArmModel | None = None) -> Scenario:
+    """A validated scenario from a YAML file (path) or from a dict built in code.
+
+    Validation reads the plant FMU's modelDescription.xml (parameter names and defaults); it
+    runs nothing, except one evaluation of the FMU for a target ring centred on the start.
+    ``model`` is the :class:`~reacharm.engines.ArmModel` to validate against (default: the
+    default plant FMU, built first if needed). Raises
+    :class:`~reacharm.experiments.scenario.ScenarioError` naming the file and the field.
+    """
+    if isinstance(source, Mapping):
+        return from_dict(dict(source), model=model)
+    return load(source, model=model)
+
+
+def check_scenarios(scenarios: Sequence[Scenario], engine) -> None:
+    """Raise ScenarioError for duplicate scenario names and for overrides ``engine`` cannot set."""
+    names: dict[str, Path] = {}
+    for s in scenarios:
+        if s.name in names:
+            raise ScenarioError(s.path, "name", f"a scenario name not used by {names[s.name]}", s.name)
+        names[s.name] = s.path
+        try:
+            engine.check_parameters(s.parameters)
+        except (KeyError, ValueError) as e:
+            raise ScenarioError(s.path, "model", "", message=str(e.args[0] if e.args else e)) from None
+
+
+def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
+        outputs: Sequence[str] = (), ellipsoids: bool | None = None, out_dir: Path | None = None,
+        plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
+        fmu_dir: Path | None = None, progress=None) -> list[ScenarioResult]:
+    """Run every run of one or more scenarios; one :class:`ScenarioResult` per scenario.
+
+    ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them (all are loaded
+    and validated before any run starts). ``engine``: ``"python"`` (the plant FMU under the
+    Python controller) or ``"fmu"`` (the closed-loop FMU). ``jobs``: worker processes (1:
+    this process; None: one per core); ``dask``: a scheduler address or ``"local"``.
+    ``outputs``: further FMU outputs to log in every run (``"lm"``, ``"tau"``, ...).
+    ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``.
+
+    Without ``out_dir`` everything stays in memory: each run's
+    :class:`~reacharm.experiments.runs.RunOutcome` holds its
+    :class:`~reacharm.engines.RunResult` (``outcome.result``), metrics and checks. With
+    ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
+    does, figures unless ``plots=False``) and the returned results keep no samples.
+    ``progress`` is an object with ``begin(total)``, ``started(task)`` and
+    ``finished(task, outcome, seconds)`` (e.g. :class:`reacharm.outputs.progress.Progress`). Ctrl-C raises
+    :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
+    """
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    items = scenarios if isinstance(scenarios, (list, tuple)) else [scenarios]
+    with ArmModel(spec.plant_fmu) as model:
+        loaded = [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
+        with spec.open() as eng:
+            check_scenarios(loaded, eng)
+            total = sum(len(s.runs) for s in loaded)
+            if hasattr(progress, "begin"):
+                progress.begin(total)
+            with parallel.open_executor(spec, eng, runs=total, jobs=jobs, dask=dask) as executor:
+                sink = None
+                if out_dir is not None:
+                    from .outputs.results import ScenarioWriter
+
+                    sink = ScenarioWriter(out_dir, loaded, plots=plots,
+                                          shares_files=getattr(executor, "shares_files", False))
+                return run_scenarios(
+                    loaded, executor, sink=sink, ellipsoids=ellipsoids, outputs=outputs, engine=spec.kind,
+                    fmu=spec.fmu, plant_fmu=spec.plant_fmu, parameter_defaults=eng.parameter_defaults,
+                    start_point=model.start_point,
+                    started=getattr(progress, "started", None), finished=getattr(progress, "finished", None))
+
+
+def simulate(target, controller: TaskSpaceController | None = None, *, engine: str = "python",
+             t_end: float = 5.0, dt: float = 1e-3, parameters: Mapping[str, float] | None = None,
+             tolerance: float = 1e-6, outputs: Sequence[str] = (), run_id: str = "run",
+             fmu: Path | None = None, plant_fmu: Path | None = None) -> RunResult:
+    """One reach to ``target`` (m) without a scenario: the engine's :class:`RunResult`.
+
+    ``controller`` defaults to ``TaskSpaceController()`` (k = 10, ke = 25, zeta = 0);
+    ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). For many
+    runs, open one engine (:func:`reacharm.engines.open_engine`) and call its ``run``.
+    """
+    with open_engine(engine, fmu, plant_fmu) as eng:
+        return eng.run(target, controller or TaskSpaceController(), t_end=t_end, dt=dt, parameters=parameters,
+                       tolerance=tolerance, run_id=run_id, outputs=outputs)
+
+
+def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
+    """Write in-memory results to ``out_dir/<scenario name>/`` (atomically); returns the directories."""
+    from .outputs.results import save
+
+    items = [results] if isinstance(results, ScenarioResult) else list(results)
+    return save(items, Path(out_dir), plots=plots)
+
+
+def _result_of(run) -> RunResult:
+    result = run.result if isinstance(run, RunOutcome) else run
+    if not isinstance(result, RunResult):
+        raise TypeError("expected a RunResult or a RunOutcome that holds one (a failed run has none)")
+    return result
+
+
+def analyze_stability(run, *, fmu: Path | None = None):
+    """The linear stability of a finished run at the equilibrium it comes to rest at.
+
+    ``run`` is a :class:`RunResult` or a :class:`RunOutcome`; ``fmu`` the plant FMU
+    (default: the run's plant). Returns a
+    :class:`reacharm.analysis.stability.StabilityAnalysis` (``.system`` is the closed loop
+    as a ``control.StateSpace``, ``.modes`` its eigen-structure).
+    """
+    from .analysis import stability
+
+    result = _result_of(run)
+    return stability.analyze(result, fmu or _plant_of(result))
+
+
+def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path | None = None):
+    """The closed loop of a run linearised as a named ``control.StateSpace``.
+
+    ``at="equilibrium"`` refines the run's end to its rest point first (Newton);
+    ``at="end"`` linearises at the last logged state as it is. ``rest`` chooses the
+    treatment of the kink at vm = 0 (see :mod:`reacharm.analysis.linear`).
+    """
+    import numpy as np
+
+    from .analysis import linear
+    from .engines.modelexchange import ModelExchange
+
+    result = _result_of(run)
+    with ModelExchange(fmu or _plant_of(result), parameters=result.parameters, instance_name="linearize") as me:
+        target = np.asarray(result.target, dtype=float)
+        if at == "equilibrium":
+            state = linear.find_equilibrium(me, result.controller, target, result.theta[-1],
+                                            label=f"run {result.run_id!r}").state
+        elif at == "end":
+            state = np.concatenate([result.theta[-1], result.omega[-1]])
+        else:
+            raise ValueError(f"at must be 'equilibrium' or 'end', got {at!r}")
+        return linear.linearize_closed_loop(me, result.controller, target, state, rest=rest,
+                                            name=f"closed_loop_{result.run_id}")
+
+
+def _plant_of(result: RunResult) -> Path:
+    """The plant FMU a run used (the fmu engine's FMU is the closed loop: use the default plant)."""
+    if result.engine == "python" and result.fmu:
+        return Path(result.fmu)
+    return ArmModel.default().path
+
+
+def stability_entries(scenario: Scenario, *, fmu: Path | None = None, t_end: float | None = None,
+                      stream=None) -> list[dict]:
+    """Run every run of ``scenario`` (python engine, in this process) and analyse it.
+
+    Returns one plain entry per run for :mod:`reacharm.outputs.stability`: the run's
+    description, ``status`` / ``error`` (a failed run or a missing equilibrium is reported,
+    not raised) and the analysis. ``t_end`` simulates every run that long instead.
+    """
+    import sys
+
+    from .engines.modelexchange import ModelExchange
+
+    stream = stream or sys.stderr
+    horizon = scenario if t_end is None else scenario.with_simulation(t_end=t_end)
+    horizon = dataclasses.replace(horizon, lyapunov=False, ellipsoids=False, checks=[], comparisons=[])
+    (result,) = run(horizon, engine="python", jobs=1, fmu=fmu)
+    instances: dict[tuple, ModelExchange] = {}  # one Model Exchange instance per parameter set
+    entries = []
+    try:
+        for i, o in enumerate(result.runs, 1):
+            key = tuple(sorted(o.spec.parameters.items()))
+            if key not in instances:
+                instances[key] = ModelExchange(result.plant_fmu, parameters=dict(o.spec.parameters),
+                                               instance_name=f"stability{len(instances)}")
+            entry = _stability_entry(o, instances[key])
+            state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
+            print(f"[{i}/{len(result.runs)}] {scenario.name}/{o.spec.run_id}: {state}", file=stream)
+            entries.append(entry)
+    finally:
+        for me in instances.values():
+            me.close()
+    return entries
+
+
+def _stability_entry(o: RunOutcome, me) -> dict:
+    """One run's entry of ``stability.json``; failures become a status, not an exception."""
+    import numpy as np
+
+    from .analysis import linear, stability
+
+    entry = o.spec.describe()
+    entry.update(status="ok", error=None)
+    if o.error is not None:
+        entry.update(status="run failed", error=f"{o.error}: no equilibrium to analyse")
+        return entry
+    r = o.result
+    err_end = float(np.linalg.norm(r.x[-1] - np.asarray(o.spec.target)))
+    entry["run_end"] = {"time_s": float(r.time[-1]), "theta_rad": r.theta[-1].tolist(),
+                        "omega_rad_s": r.omega[-1].tolist(), "error_m": err_end}
+    try:
+        entry.update(stability.analyze(r, me, label=o.spec.run_id).describe())
+    except linear.EquilibriumError as e:
+        entry.update(status="no equilibrium", error=str(e))
+    except (np.linalg.LinAlgError, ValueError, FmuError) as e:
+        entry.update(status="analysis failed", error=f"run {o.spec.run_id!r}: linearisation failed: {e}")
+    return entry

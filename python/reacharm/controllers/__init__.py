@@ -1,0 +1,9 @@
+"""Controllers in Python: the task-space controller of the paper (Eq. 14, Eq. 43).
+
+The package is ``controllers`` rather than ``control`` so that it never shadows
+python-control.
+"""
+
+from .taskspace import DEFAULT_K, DEFAULT_KE, N_MUSCLES, Controller, TaskSpaceController
+
+__all__ = ["TaskSpaceController", "Controller", "N_MUSCLES", "DEFAULT_K", "DEFAULT_KE"]

@@ -1,0 +1,98 @@
+"""Engines: what simulates one reach and returns its samples in memory.
+
+Two implementations of one declared interface, :class:`Engine`:
+
+    python   :class:`.cosim.CosimEngine`      the plant FMU in Co-Simulation under the Python
+                                               controller block (the reference)
+    fmu      :class:`.fmu_loop.FmuLoopEngine` the closed-loop FMU: arm and Modelica controller
+
+plus point evaluation of an FMU (:class:`.modelexchange.ModelExchange`), the arm's
+description for validation (:class:`.model.ArmModel`) and the errors
+(:class:`FmuError`, :class:`SimulationError`). :class:`EngineSpec` names an engine and its
+FMU files: it is what a worker process receives and opens.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .errors import FmuError, SimulationError
+from .model import ArmModel, arm_reach
+from .result import RunResult, step_count
+
+__all__ = ["Engine", "EngineSpec", "ENGINES", "open_engine", "ArmModel", "arm_reach", "RunResult",
+           "FmuError", "SimulationError", "step_count"]
+
+ENGINES = ("python", "fmu")
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """One instantiated engine: runs reaches one after the other, reset in between."""
+
+    kind: str  # "python" or "fmu"
+    path: Path  # the engine's FMU
+    parameter_defaults: dict[str, float]  # the arm's Real parameters and their defaults
+
+    def check_parameters(self, parameters) -> None:
+        """KeyError for an unknown arm parameter, ValueError for one this engine cannot set."""
+
+    def start_point(self, parameters=None) -> np.ndarray:
+        """End point at t = 0 (m) for these overrides."""
+
+    def run(self, target, controller, *, t_end: float = 5.0, dt: float = 1e-3, parameters=None,
+            tolerance: float = 1e-6, run_id: str = "run", outputs=()) -> RunResult:
+        """One reach from rest; :class:`SimulationError` when it diverges."""
+
+    def close(self) -> None:
+        """Free the FMU instance and its extracted files."""
+
+
+def _ensure(model: str, fmu_dir: Path | None) -> Path:
+    from ..build import BuildError, ensure_fmu
+
+    try:
+        return ensure_fmu(model, build_dir=fmu_dir)
+    except BuildError as e:
+        raise FmuError(f"cannot build {model}.fmu: {e}") from None
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    """An engine by kind and FMU files: a plain, picklable value that any worker can open."""
+
+    kind: str
+    fmu: Path  # the engine's FMU: the plant (python) or the closed loop (fmu)
+    plant_fmu: Path  # the plant FMU (the same file for the python engine)
+
+    @classmethod
+    def resolve(cls, kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
+                *, fmu_dir: Path | None = None) -> "EngineSpec":
+        """The FMU files of ``kind``; the default ones (in ``fmu_dir``) are built first if missing or stale."""
+        if kind not in ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {kind!r}")
+        if kind == "fmu":
+            return cls(kind, Path(fmu or _ensure("ClosedLoopReach", fmu_dir)),
+                       Path(plant_fmu or _ensure("MusculoskeletalArm", fmu_dir)))
+        fmu = Path(fmu or plant_fmu or _ensure("MusculoskeletalArm", fmu_dir))
+        return cls(kind, fmu, fmu)
+
+    def open(self) -> Engine:
+        """Extract and instantiate the engine (:class:`FmuError` if the FMU is unusable)."""
+        if self.kind == "fmu":
+            from .fmu_loop import FmuLoopEngine
+
+            return FmuLoopEngine(self.fmu, self.plant_fmu)
+        from .cosim import CosimEngine
+
+        return CosimEngine(self.fmu)
+
+
+def open_engine(kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,
+                fmu_dir: Path | None = None) -> Engine:
+    """An instantiated engine of ``kind`` (``"python"`` or ``"fmu"``); use it as a context manager."""
+    return EngineSpec.resolve(kind, fmu, plant_fmu, fmu_dir=fmu_dir).open()

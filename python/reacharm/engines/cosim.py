@@ -1,0 +1,189 @@
+"""The python engine: the arm FMU (FMI 2.0 Co-Simulation) in closed loop with the Python controller.
+
+One communication step of length ``dt`` (zero-order hold on the input) is
+
+    outputs(t) -> controller -> setReal(abar) -> doStep(t, dt)
+
+and every step is logged into preallocated arrays. A :class:`CosimEngine` holds one
+extracted and instantiated FMU and resets it (``fmi2Reset``) between runs, so a sweep
+extracts and loads the FMU once per worker.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time as _time
+
+import numpy as np
+from fmpy.fmi2 import fmi2True
+
+from ..controllers import N_MUSCLES, TaskSpaceController
+from .errors import SimulationError
+from .model import arm_reach
+from .result import RunResult, layout, step_count
+from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
+
+__all__ = ["CosimEngine", "LOGGED", "INPUTS"]
+
+# FMU outputs and states logged at every communication point, in this order. Matrices are
+# read row by row (J[1,1], J[1,2], ...), so a reshape gives the matrix. The muscle forces F
+# (and any extra output asked for) come last: they may depend on the input, so they are read
+# after abar(t) is set, and F(t) is the force of the input held over [t, t + dt].
+LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
+    ("x", (2,)),
+    ("v", (2,)),
+    ("J", (2, 3)),
+    ("W", (3, N_MUSCLES)),
+    ("p", (N_MUSCLES,)),
+    ("theta", (3,)),
+    ("omega", (3,)),
+    ("Ekin", ()),
+    ("F", (N_MUSCLES,)),
+)
+_PRE_INPUT = len(LOGGED) - 1  # everything before F
+INPUTS = tuple(f"abar[{i}]" for i in range(1, N_MUSCLES + 1))
+
+
+class CosimEngine(FmuSession):
+    """The arm FMU under the Python controller block (``engine="python"``).
+
+    Use as a context manager (or call :meth:`close`) to free the instance and delete the
+    extracted files.
+    """
+
+    kind = "python"
+
+    def __init__(self, fmu_path, instance_name: str = "arm"):
+        names, _, _ = layout(LOGGED)
+        super().__init__(fmu_path, instance_name, needed=names + list(INPUTS))
+        self.parameter_defaults = real_parameters(self.model_description)
+        self._vr_in = (ctypes.c_uint * N_MUSCLES)(*[self.value_references[n] for n in INPUTS])
+        self._in_buf = (ctypes.c_double * N_MUSCLES)()
+        self._in = np.frombuffer(self._in_buf, dtype=np.float64)
+        self._configure(())
+
+    def _configure(self, outputs) -> None:
+        """Buffers for the logged outputs plus ``outputs`` ((name, shape) pairs) after F."""
+        logged = LOGGED + tuple(o for o in outputs if o[0] not in dict(LOGGED))
+        names, self._layout, start = layout(logged)
+        self._outputs = tuple(outputs)
+        self._n_out = start
+        n_pre = self._layout[LOGGED[_PRE_INPUT][0]][0].start
+        vrs = [self.value_references[n] for n in names]
+        self._vr_pre = (ctypes.c_uint * n_pre)(*vrs[:n_pre])
+        self._vr_post = (ctypes.c_uint * (start - n_pre))(*vrs[n_pre:])
+        self._out_buf = (ctypes.c_double * start)()
+        # numpy views sharing memory with the ctypes buffers: no copies per step
+        self._out = np.frombuffer(self._out_buf, dtype=np.float64)
+        self._post_buf = (ctypes.c_double * (start - n_pre)).from_buffer(self._out_buf, n_pre * 8)
+
+    def check_parameters(self, parameters) -> None:
+        """Raise KeyError naming every name that is not a Real parameter of the FMU."""
+        unknown = [n for n in parameters if n not in self.parameter_defaults]
+        if unknown:
+            raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
+
+    def _start(self, parameters, tolerance):
+        """Bring the FMU to the start of a run: reset, parameters, initialisation."""
+        parameters = dict(parameters or {})
+        self.check_parameters(parameters)
+        values = {**self.parameter_defaults, **parameters}
+        self.restart(values, tolerance)
+        return values
+
+    def initial_outputs(self, parameters=None) -> dict[str, np.ndarray]:
+        """The logged outputs at t = 0 (arm at rest at ``theta0``, zero input)."""
+        try:
+            self._start(parameters, None)
+            c = self._slave.component
+            self._slave.fmi2GetReal(c, self._vr_pre, len(self._vr_pre), self._out_buf)
+            self._slave.fmi2GetReal(c, self._vr_post, len(self._vr_post), self._post_buf)
+        except FMICallException:
+            self._state = "error"
+            raise
+        return {name: self._out[sl].reshape(shape).copy() for name, (sl, shape) in self._layout.items()}
+
+    def start_point(self, parameters=None) -> np.ndarray:
+        """End point at t = 0 for these parameter overrides (m)."""
+        return self.initial_outputs(parameters)["x"]
+
+    # ------------------------------------------------------------------ one run
+    def run(self, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3, parameters=None,
+            tolerance=1e-6, run_id="run", outputs=()) -> RunResult:
+        """Simulate one reach from rest at ``theta0`` to ``target``.
+
+        ``dt`` is the communication step (zero-order hold on abar), ``tolerance`` the FMU's
+        relative integration tolerance, ``parameters`` overrides of FMU parameters by FMI
+        name (SI units, radians), ``outputs`` further FMU outputs to log (array names such
+        as ``"lm"`` or scalar names such as ``"lm[3]"``). Raises
+        :class:`~reacharm.engines.errors.SimulationError` naming the run and the time if
+        the run diverges, with the samples logged before.
+        """
+        n = step_count(t_end, dt)
+        target = np.array(target, dtype=float).reshape(2)
+        extra = resolve_outputs(self.path, self.model_description, outputs)
+        if tuple(extra) != self._outputs:
+            self._configure(extra)
+        wall0 = _time.perf_counter()
+        try:
+            values = self._start(parameters, tolerance)
+        except FMICallException as e:
+            self._state = "error"
+            raise SimulationError(run_id, 0.0, f"FMU initialisation failed: {e}") from None
+        reach = arm_reach(values)
+        reach2 = (reach * (1.0 + 1e-6)) ** 2
+
+        log = np.empty((n + 1, self._n_out))
+        abar_raw = np.empty((n + 1, N_MUSCLES))
+        lay = self._layout
+        sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
+        slave = self._slave
+        comp = slave.component
+        get, put, step = slave.fmi2GetReal, slave.fmi2SetReal, slave.fmi2DoStep
+        vr_pre, vr_post, vr_in = self._vr_pre, self._vr_post, self._vr_in
+        n_pre, n_post = len(vr_pre), len(vr_post)
+        out_buf, post_buf, in_buf, out, u = self._out_buf, self._post_buf, self._in_buf, self._out, self._in
+        control = controller.unsaturated
+
+        self._messages.clear()
+
+        def fail(i, reason):
+            partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
+                                   log[:i], abar_raw[:i], wall0)
+            return self.failure(run_id, i * dt, reason, partial)
+
+        i = 0
+        try:
+            while True:
+                get(comp, vr_pre, n_pre, out_buf)
+                x = out[sx]
+                if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
+                    log[i] = out
+                    raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
+                a = control(x, out[sv], out[sJ].reshape(2, 3), out[sW].reshape(3, N_MUSCLES),
+                            out[sp], target)
+                abar_raw[i] = a
+                np.maximum(a, 0.0, out=u)
+                put(comp, vr_in, N_MUSCLES, in_buf)
+                get(comp, vr_post, n_post, post_buf)
+                log[i] = out
+                if i == n:
+                    break
+                step(comp, i * dt, dt, fmi2True)
+                i += 1
+        except FMICallException as e:
+            raise fail(i, f"FMU error: {e}") from None
+        except np.linalg.LinAlgError as e:
+            raise fail(i, f"singular Wbar Wbar^T in the controller ({e})") from None
+        if not np.isfinite(log).all() or not np.isfinite(abar_raw).all():
+            first = int(np.flatnonzero(~(np.isfinite(log).all(1) & np.isfinite(abar_raw).all(1)))[0])
+            raise fail(first, "non-finite values in the outputs or the controller input")
+        return self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
+                            log, abar_raw, wall0)
+
+    def _result(self, run_id, target, controller, parameters, t_end, dt, tolerance, log, abar_raw,
+                wall0) -> RunResult:
+        return self.run_result(run_id=run_id, target=target, controller=controller, parameters=parameters,
+                               t_end=t_end, dt=dt, tolerance=tolerance, log=log,
+                               abar=np.maximum(abar_raw, 0.0), abar_raw=abar_raw, wall0=wall0,
+                               kind=self.kind)

@@ -1,0 +1,210 @@
+"""One FMU instance's life cycle and what both co-simulation engines share.
+
+:class:`FmuSession` extracts and instantiates a Co-Simulation FMU once and resets it between
+runs; :func:`read_description`, :func:`real_parameters` and :func:`array_variables` read
+what an engine needs from modelDescription.xml without instantiating anything.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import time as _time
+from pathlib import Path
+
+import numpy as np
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from .errors import FmuError
+from .result import RunResult, scalar_names
+
+__all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
+           "FMICallException"]
+
+_INDEXED = re.compile(r"^(.*)\[(\d+)(?:,(\d+))?\]$")
+
+
+def read_description(fmu: str | Path):
+    """fmpy's ModelDescription of ``fmu``, with a clear error when the file is missing or broken."""
+    fmu = Path(fmu)
+    if not fmu.is_file():
+        raise FmuError(f"{fmu}: FMU not found (build it with `reacharm build-fmu`)")
+    try:
+        return read_model_description(str(fmu))
+    except Exception as exc:  # fmpy raises zipfile, XML and its own errors
+        raise FmuError(f"{fmu}: not a readable FMI 2.0 FMU: {exc}") from None
+
+
+def real_parameters(md) -> dict[str, float]:
+    """Real parameters of a model description and their default (start) values."""
+    return {v.name: float(v.start) for v in md.modelVariables
+            if v.causality == "parameter" and v.type == "Real"}
+
+
+def array_variables(md, causalities=("output", "local")) -> dict[str, tuple[int, ...]]:
+    """Array (and scalar) variables of these causalities by base name: ``{"J": (2, 3), "Ekin": ()}``.
+
+    States count as ``local`` (their causality in our FMUs); the shape comes from the
+    largest index of each base name.
+    """
+    shapes: dict[str, list[int]] = {}
+    for v in md.modelVariables:
+        if v.causality not in causalities or v.type != "Real" or v.name.startswith("der("):
+            continue
+        m = _INDEXED.match(v.name)
+        if m is None:
+            shapes.setdefault(v.name, [])
+            continue
+        dims = [int(m.group(2))] + ([int(m.group(3))] if m.group(3) else [])
+        old = shapes.setdefault(m.group(1), [0] * len(dims))
+        shapes[m.group(1)] = [max(a, b) for a, b in zip(old, dims)]
+    return {k: tuple(v) for k, v in shapes.items()}
+
+
+def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
+    """``(name, shape)`` for each requested output, by array name (``lm``) or scalar name (``lm[3]``).
+
+    Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name.
+    """
+    arrays = array_variables(md)
+    scalars = {v.name for v in md.modelVariables if v.type == "Real"}
+    out = []
+    for name in names:
+        if name in arrays:
+            out.append((name, arrays[name]))
+        elif name in scalars and _INDEXED.match(name):
+            out.append((name, ()))
+        else:
+            raise FmuError(f"{path.name}: no output named {name!r}; it has {', '.join(sorted(arrays))}")
+    return out
+
+
+class FmuSession:
+    """One Co-Simulation instance of an FMU, extracted and instantiated once, reset between runs.
+
+    The life cycle shared by both engines: load with a logger that keeps the FMU's own
+    messages for the :class:`~reacharm.engines.errors.SimulationError`, :meth:`restart` for
+    each run (reset, or a fresh instance after an fmi2Error), :meth:`close`. Use as a
+    context manager.
+    """
+
+    def __init__(self, fmu_path, instance_name: str, needed=()):
+        self.path = Path(fmu_path)
+        md = read_description(self.path)
+        if md.coSimulation is None:
+            raise FmuError(f"{self.path}: the FMU has no Co-Simulation interface")
+        self.model_description = md
+        self.instance_name = instance_name
+        self.value_references = {v.name: v.valueReference for v in md.modelVariables}
+        self.units = {v.name: (v.unit or (v.declaredType.unit if v.declaredType else None) or "")
+                      for v in md.modelVariables}
+        missing = [n for n in needed if n not in self.value_references]
+        if missing:
+            raise FmuError(f"{self.path}: the FMU lacks the variables {', '.join(missing)}")
+        self._unzipdir = Path(extract(str(self.path)))
+        self._slave: FMU2Slave | None = None
+        self._state = "closed"
+        try:
+            self._instantiate()
+        except Exception as e:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            raise FmuError(f"{self.path}: cannot load or instantiate the FMU: {e}") from None
+
+    def _log(self, component, instance, status, category, message):
+        # the FMU's own account of a failure goes into the SimulationError, not to stdout
+        # (the FMU passes its message pre-formatted with '%' escaped, as FMI's printf-style
+        # logger expects; fmpy's native formatting proxy is one global, not per instance)
+        if status >= 1:  # fmi2Warning and worse
+            self._messages.append(message.decode("utf-8", "replace").replace("%%", "%"))
+
+    def _instantiate(self):
+        md = self.model_description
+        self._messages: list[str] = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(self._unzipdir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.instance_name,
+        )
+        self._slave.instantiate(callbacks=self._callbacks)
+        self._state = "instantiated"
+
+    def _free(self):
+        if self._slave is not None:
+            try:
+                if self._state == "running":
+                    self._slave.terminate()
+            except FMICallException:
+                pass
+            self._slave.freeInstance()
+        self._slave = None
+        self._state = "closed"
+
+    def restart(self, values: dict[str, float], tolerance) -> None:
+        """Bring the FMU to the start of a run: reset (or reload after an error), set
+        ``values`` (every parameter: a run never inherits the previous run's values,
+        whatever the FMU's reset does), initialise."""
+        if self._state == "error":
+            # after fmi2Error only freeing is always allowed: load a new instance
+            # from the same extracted files
+            self._free()
+            self._instantiate()
+        elif self._state in ("running", "initialized"):
+            self._slave.terminate()
+            self._slave.reset()
+        elif self._state == "closed":
+            raise RuntimeError(f"{self.path.name} has been closed")
+        self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+        self._slave.setReal([self.value_references[n] for n in values], list(values.values()))
+        self._slave.enterInitializationMode()
+        self._slave.exitInitializationMode()
+        self._state = "running"
+
+    def close(self):
+        """Free the FMU instance and delete the extracted files."""
+        self._free()
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def failure(self, run_id: str, t: float, reason: str, partial: RunResult | None):
+        """The :class:`SimulationError` of a run that stopped at ``t``, with the FMU's last messages."""
+        from .errors import SimulationError
+
+        if self._messages:
+            reason += " (FMU: " + "; ".join(self._messages[-3:]) + ")"
+        self._state = "error"
+        return SimulationError(run_id, t, reason, partial)
+
+    def column(self, log: np.ndarray, name: str) -> np.ndarray:
+        """The samples of logged variable ``name`` from the rows of ``log`` (one row per sample)."""
+        sl, shape = self._layout[name]
+        return log[:, sl].reshape((len(log),) + shape)
+
+    def run_result(self, *, run_id, target, controller, parameters, t_end, dt, tolerance, log,
+                   abar, abar_raw, wall0, kind: str) -> RunResult:
+        """A :class:`RunResult` from the logged rows; the engine supplies the controller signals."""
+        signals = {name: self.column(log, name) for name in self._layout}
+        signals["abar"] = abar
+        signals["abar_raw"] = abar_raw
+        saturated = abar_raw.min(axis=1) < 0.0 if len(abar_raw) else np.zeros(0, bool)
+        units = {name: self.units.get(scalar_names(name, shape)[0], "")
+                 for name, (_, shape) in self._layout.items()}
+        units.update(abar="N", abar_raw="N")
+        return RunResult(
+            run_id=run_id, target=target, controller=controller,
+            parameters=dict(parameters or {}), t_end=t_end, dt=dt, tolerance=tolerance,
+            time=np.arange(len(log)) * dt, signals=signals, saturated=saturated,
+            wall_time_s=_time.perf_counter() - wall0, engine=kind, fmu=str(self.path), units=units,
+        )

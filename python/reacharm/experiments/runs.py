@@ -1,0 +1,158 @@
+"""One run of a scenario: simulate it, score it, check it, monitor it.
+
+A run is a pure function of its :class:`Task` and a worker's engine (:func:`run_task`), so
+the runs can go to any worker: in this process, to local worker processes or to a Dask
+cluster (:mod:`.parallel`). The result is a :class:`RunOutcome`: the engine's
+:class:`~reacharm.engines.RunResult` (the samples, in memory), the metrics, the check
+results and the monitors (E and V of Eq. 19 and 29, the damping ellipsoid of Eq. 41).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..analysis import ellipsoid, lyapunov
+from ..engines import RunResult, SimulationError
+from ..engines.modelexchange import ModelExchange
+from .checks import Check
+from .scenario import RunSpec, Scenario
+
+__all__ = ["RunOutcome", "RunMonitors", "Task", "execute", "run_task", "tasks_of", "ELLIPSOID_STRIDE"]
+
+ELLIPSOID_STRIDE = 10  # ellipsoid every 10th sample: 10 ms at the default 1 ms step
+
+
+class RunMonitors:
+    """Per-worker Model Exchange instance of the plant FMU for V (Eq. 29) and the damping ellipsoid.
+
+    The plant's W, J, p and H theta_dot at each logged state come from the FMU itself
+    (outputs and directional derivatives), for either engine.
+    """
+
+    def __init__(self, plant_fmu: Path):
+        self.me = ModelExchange(plant_fmu, instance_name="monitors")
+
+    def __call__(self, result: RunResult, ellipsoids: bool, lyapunov_V: bool = True) -> tuple[dict | None, dict | None]:
+        if not (ellipsoids or lyapunov_V):
+            return None, None
+        self.me.reset(result.parameters)
+        mon = lyapunov.along_run(result, self.me) if lyapunov_V else None
+        ell = ellipsoid.along_run(result, self.me, stride=ELLIPSOID_STRIDE) if ellipsoids else None
+        return mon, ell
+
+    def close(self) -> None:
+        self.me.close()
+
+
+@dataclass
+class RunOutcome:
+    """A run's spec with its result (``None`` when it failed), metrics and check results.
+
+    ``files`` holds what the worker rendered for the result files (e.g. the CSV bytes), if
+    the task asked for it. The samples (``result``, the arrays of ``monitors`` and
+    ``ellipsoid``) may have been dropped once written (:meth:`without_samples`); everything
+    the summary and the table need stays.
+    """
+
+    spec: RunSpec
+    result: RunResult | None
+    error: str | None
+    metrics: dict | None = None
+    checks: list[dict] = field(default_factory=list)
+    monitors: dict | None = None  # lyapunov.along_run: time, E, V, summary
+    ellipsoid: dict | None = None  # ellipsoid.along_run
+    wall_time_s: float | None = None
+    files: dict | None = None
+
+    @property
+    def run_id(self) -> str:
+        return self.spec.run_id
+
+    @property
+    def passed(self) -> bool:
+        return self.error is None and all(c["passed"] for c in self.checks)
+
+    def without_samples(self, *, keep_files: bool = False) -> "RunOutcome":
+        """A copy without the arrays along the run (the V summary stays); with ``keep_files``
+        the rendered files and the ellipsoid, which the run's files are written from, stay."""
+        mon = {"summary": self.monitors["summary"]} if self.monitors else None
+        return replace(self, result=None, monitors=mon, files=self.files if keep_files else None,
+                       ellipsoid=self.ellipsoid if keep_files else None)
+
+
+def execute(spec: RunSpec, checks: Sequence[Check], engine, monitors: RunMonitors | None = None,
+            ellipsoids: bool = False, *, lyapunov_V: bool = True, outputs: Sequence[str] = ()) -> RunOutcome:
+    """Simulate one run on ``engine``, score it and evaluate the checks that apply to it.
+
+    With ``monitors``, V(t) (``lyapunov_V``) and the damping ellipsoid (``ellipsoids``) are
+    computed along the run; ``outputs`` are further FMU outputs to log.
+    """
+    from . import metrics
+
+    try:
+        result = engine.run(spec.target, spec.controller(), t_end=spec.t_end, dt=spec.dt,
+                            parameters=spec.parameters, tolerance=spec.tolerance, run_id=spec.run_id,
+                            outputs=tuple(outputs))
+    except SimulationError as e:
+        return RunOutcome(spec, None, str(e))
+    result.target_name = spec.target_name
+    m = metrics.of_run(result)
+    mon, ell = monitors(result, ellipsoids, lyapunov_V) if monitors is not None else (None, None)
+    return RunOutcome(spec, result, None, m, [c.evaluate(result, m) for c in checks], mon, ell,
+                      wall_time_s=result.wall_time_s)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run as a worker gets it: everything :func:`run_task` needs, and nothing of the worker.
+
+    ``finish`` is applied to the outcome where the run executed (it must be picklable: a
+    module-level function or an instance of a module-level class), e.g. to write the run's
+    files there and drop the samples before they travel back.
+    """
+
+    index: int  # position among all runs of the command: results are reported in this order
+    spec: RunSpec
+    checks: tuple[Check, ...]
+    lyapunov_V: bool
+    ellipsoids: bool
+    outputs: tuple[str, ...] = ()
+    finish: Callable[[RunOutcome], RunOutcome] | None = None
+
+    @property
+    def label(self) -> str:
+        return f"{self.spec.scenario}/{self.spec.run_id}"
+
+
+def run_task(task: Task, engine, monitors: RunMonitors | None) -> RunOutcome:
+    """Execute one run on a worker's engine, then ``task.finish`` there.
+
+    Any exception is the run's failure, not the sweep's: it comes back as a failed outcome
+    naming the run and the reason.
+    """
+    try:
+        o = execute(task.spec, task.checks, engine, monitors, task.ellipsoids, lyapunov_V=task.lyapunov_V,
+                    outputs=task.outputs)
+        if task.finish is not None:
+            o = task.finish(o)
+    except Exception as e:
+        return RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {type(e).__name__}: {e}")
+    return o
+
+
+def tasks_of(scenarios: Sequence[Scenario], ellipsoids: bool | None = None, outputs: Sequence[str] = (),
+             finish: Sequence[Callable | None] | None = None) -> list[Task]:
+    """Every run of ``scenarios``, numbered in order.
+
+    ``ellipsoids`` None follows each scenario's ``outputs.ellipsoids``; True or False
+    overrides it. ``finish``: per scenario, the :attr:`Task.finish` of its runs.
+    """
+    tasks = []
+    for si, scenario in enumerate(scenarios):
+        for spec in scenario.runs:
+            tasks.append(Task(len(tasks), spec, tuple(scenario.checks_for(spec)), scenario.lyapunov,
+                              scenario.ellipsoids if ellipsoids is None else ellipsoids, tuple(outputs),
+                              finish[si] if finish is not None else None))
+    return tasks

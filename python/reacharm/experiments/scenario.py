@@ -1,0 +1,365 @@
+"""Scenario files: YAML descriptions of reach experiments, validated and expanded into runs.
+
+A scenario names model parameter overrides (by FMU parameter name), controller gains,
+a reach set of targets, simulation settings and checks. Every list-valued gain expands
+into a sweep grid; each grid point and target is one :class:`RunSpec`. Example::
+
+    name: paper_short_range
+    description: Section 4, Figs. 6-9
+    model:                      # FMU parameters; theta0 in degrees, the rest SI
+      theta0: [51.357, 56.431, 30.0]
+    controller:                 # a mapping, or a list of mappings (groups)
+      k: 10
+      ke: [5, 10, 15, 20, 25, 30]   # a list is a sweep; a 9-vector ke is [[...9 values]]
+      zeta: 0
+    targets:
+      points: {short: [-0.20, 0.40]}
+      # ring: {n: 8, radius: 0.1, center: start, start_angle_deg: 180, labels: [A, B, ...]}
+      # grid: {x: {min: -0.5, max: 0.5, n: 11}, y: {min: 0.0, max: 0.6, n: 7},
+      #        radius: {min: 0.25, max: 0.6}}   # optional: keep points this far from the shoulder
+    simulation: {t_end: 5.0, dt: 0.001, tolerance: 1.0e-6}
+    checks:                     # a mapping, or a list of mappings with optional `where`
+      - where: {ke: [25, 30]}   # also target: [names], target_x / target_y: {min: .., max: ..}
+        convergence: {tol: 0.002, after: 4.0}
+        settling_time: {x: 2.0, y: 2.5}
+        overshoot: 0.01
+        max_force: 60
+        energy_monotone: true
+    compare:                    # relations between runs, paired by target
+      - {metric: max_force_N, less: {ke: 5, zeta: 1}, than: {ke: 25, zeta: 0}}
+    outputs: {ellipsoids: false, lyapunov: true}   # the defaults
+
+Grid targets are named ``x<x>_y<y>`` (millimetre precision, e.g. ``x-0.250_y0.400``).
+
+:func:`load` reads a file, :func:`from_dict` takes a document built in code; neither runs
+the FMU (parameter names and defaults come from the plant FMU's modelDescription.xml; only a
+target ring centred on the start evaluates the FMU once, for the start point). Every error
+is a :class:`ScenarioError` naming the file, the field path and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..controllers import DEFAULT_KE, TaskSpaceController
+from .checks import Check, Comparison, read_checks, read_comparisons
+from .schema import NAME, Reader, ScenarioError, YamlLoader, read_ke, target_ref
+
+__all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
+
+_DEGREES = "theta0"  # given in degrees in scenario files, radians in the FMU
+
+
+# ---------------------------------------------------------------------- data classes
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs: a pure description, executable by any worker."""
+
+    scenario: str
+    run_id: str
+    target_name: str
+    target: tuple[float, float]
+    k: float
+    ke: float | tuple[float, ...]
+    zeta: float
+    parameters: Mapping[str, float]
+    t_end: float
+    dt: float
+    tolerance: float
+
+    def controller(self) -> TaskSpaceController:
+        return TaskSpaceController(k=self.k, ke=self.ke, zeta=self.zeta)
+
+    def describe(self) -> dict:
+        return {
+            "id": self.run_id,
+            "target_name": self.target_name,
+            "target": list(self.target),
+            "controller": {"k": self.k, "ke": list(self.ke) if isinstance(self.ke, tuple) else self.ke,
+                           "zeta": self.zeta},
+            "parameters": dict(self.parameters),
+            "simulation": {"t_end": self.t_end, "dt": self.dt, "tolerance": self.tolerance},
+        }
+
+
+@dataclass(frozen=True)
+class TargetGrid:
+    """``targets.grid``: the grid lines and which cell each grid target occupies."""
+
+    x: tuple[float, ...]
+    y: tuple[float, ...]
+    cells: Mapping[str, tuple[int, int]]  # target name -> (index into x, index into y)
+
+
+@dataclass
+class Scenario:
+    """A validated scenario and its expanded runs."""
+
+    path: Path
+    name: str
+    description: str
+    parameters: dict[str, float]  # FMU overrides, SI units (theta0 in rad)
+    targets: dict[str, tuple[float, float]]
+    runs: list[RunSpec]
+    checks: list[Check] = field(default_factory=list)
+    comparisons: list[Comparison] = field(default_factory=list)
+    t_end: float = 5.0
+    dt: float = 1e-3
+    tolerance: float = 1e-6
+    ellipsoids: bool = False  # outputs.ellipsoids: damping ellipsoid along every run (Eq. 41)
+    lyapunov: bool = True  # outputs.lyapunov: V(t) of Eq. (29) along every run
+    grid: TargetGrid | None = None  # targets.grid, if the scenario has one
+
+    def checks_for(self, spec: RunSpec) -> list[Check]:
+        return [c for c in self.checks if c.applies(spec)]
+
+    def run(self, run_id: str) -> RunSpec:
+        """The run named ``run_id`` (KeyError listing the ids when there is none)."""
+        for spec in self.runs:
+            if spec.run_id == run_id:
+                return spec
+        raise KeyError(f"{self.path}: no run {run_id!r}; the runs are {', '.join(s.run_id for s in self.runs)}")
+
+    def with_simulation(self, *, t_end: float | None = None, dt: float | None = None,
+                        tolerance: float | None = None) -> "Scenario":
+        """A copy whose runs use other simulation settings (e.g. a longer ``t_end``)."""
+        change = {k: float(v) for k, v in (("t_end", t_end), ("dt", dt), ("tolerance", tolerance)) if v is not None}
+        runs = [dataclasses.replace(s, **change) for s in self.runs]
+        return dataclasses.replace(self, runs=runs, **change)
+
+
+# ---------------------------------------------------------------------- the loader
+_TOP = ("name", "description", "model", "controller", "targets", "simulation", "checks", "compare", "outputs")
+_GROUP = ("k", "ke", "zeta", "targets")
+
+
+def load(path, model=None) -> Scenario:
+    """Read, validate and expand one scenario file.
+
+    ``model`` is what the overrides and targets are checked against: an
+    :class:`reacharm.engines.ArmModel` (parameter names and defaults of the plant FMU, its
+    reach, its start point) or any object with ``parameter_defaults``, ``reach(overrides)``
+    and ``start_point(overrides)``; default: the model of the default plant FMU.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ScenarioError(path, "(file)", "a readable file", message=f"cannot read: {e.strerror}") from None
+    try:
+        doc = yaml.load(text, Loader=YamlLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "(yaml)"
+        raise ScenarioError(path, where, "valid YAML",
+                            message=f"invalid YAML: {getattr(e, 'problem', e)}") from None
+    return from_dict(doc, source=path, model=model)
+
+
+def from_dict(doc, *, source="<scenario>", model=None) -> Scenario:
+    """Validate and expand a scenario document (the parsed YAML, or a dict built in code).
+
+    ``source`` names the document in error messages and in the results; ``model`` as in
+    :func:`load`.
+    """
+    own = model is None
+    if own:
+        from ..engines import ArmModel
+
+        model = ArmModel.default()
+    try:
+        return _expand(Reader(source), doc, Path(str(source)), model)
+    finally:
+        if own:
+            model.close()
+
+
+def _expand(r: Reader, doc, path: Path, model) -> Scenario:
+    parameters = model.parameter_defaults
+    doc = r.mapping(doc, "", _TOP, required=("name", "controller", "targets", "simulation"))
+
+    name = r.string(doc["name"], "name", NAME)
+    description = r.string(doc.get("description", ""), "description")
+    overrides = _model(r, doc.get("model", {}) or {}, parameters)
+
+    sim = r.mapping(doc["simulation"], "simulation", ("t_end", "dt", "tolerance"), required=("t_end",))
+    t_end = r.number(sim["t_end"], "simulation.t_end", positive=True)
+    dt = r.number(sim.get("dt", 1e-3), "simulation.dt", positive=True)
+    tolerance = r.number(sim.get("tolerance", 1e-6), "simulation.tolerance", positive=True)
+    steps = round(t_end / dt)
+    if steps < 1 or abs(steps * dt - t_end) > 1e-9 * t_end:
+        r.fail("simulation.t_end", f"a whole number of steps dt = {dt:g} s", t_end)
+
+    reach = model.reach(overrides) if "L[1]" in parameters else math.inf
+    targets, grid = _targets(r, doc["targets"], reach, overrides, model.start_point)
+
+    groups = doc["controller"]
+    group_list = groups if isinstance(groups, list) else [groups]
+    base = "controller" if not isinstance(groups, list) else None
+    if isinstance(groups, list) and not groups:
+        r.fail("controller", "a mapping or a non-empty list of mappings", groups)
+
+    runs: list[RunSpec] = []
+    seen = set()
+    for gi, group in enumerate(group_list):
+        gpath = base or f"controller[{gi}]"
+        group = r.mapping(group, gpath, _GROUP, required=("k",))
+        ks = r.values(group["k"], f"{gpath}.k", lambda v, p: r.number(v, p, positive=True))
+        kes = r.values(group.get("ke", DEFAULT_KE), f"{gpath}.ke", lambda v, p: read_ke(r, v, p))
+        zetas = r.values(group.get("zeta", 0.0), f"{gpath}.zeta", lambda v, p: r.number(v, p, minimum=0))
+        names = list(targets)
+        if "targets" in group:
+            names = r.values(group["targets"], f"{gpath}.targets", lambda v, p: target_ref(r, v, p, targets))
+        for tname, k, ke, zeta in itertools.product(names, ks, kes, zetas):
+            key = (tname, k, ke, zeta)
+            if key in seen:
+                continue
+            seen.add(key)
+            runs.append(RunSpec(
+                scenario=name, run_id=_run_id(tname, k, ke, zeta), target_name=tname,
+                target=targets[tname], k=k, ke=ke, zeta=zeta, parameters=dict(overrides),
+                t_end=t_end, dt=dt, tolerance=tolerance,
+            ))
+
+    outputs = r.mapping(doc.get("outputs", {}) or {}, "outputs", ("ellipsoids", "lyapunov"))
+    ellipsoids = outputs.get("ellipsoids", False)
+    lyapunov = outputs.get("lyapunov", True)
+    for key, value in (("ellipsoids", ellipsoids), ("lyapunov", lyapunov)):
+        if not isinstance(value, bool):
+            r.fail(f"outputs.{key}", "true or false", value)
+
+    checks = read_checks(r, doc.get("checks", []), targets)
+    comparisons = read_comparisons(r, doc.get("compare", []), targets, runs)
+    return Scenario(path=path, name=name, description=description, parameters=overrides,
+                    targets=targets, runs=runs, checks=checks, comparisons=comparisons,
+                    t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
+                    grid=grid)
+
+
+def _run_id(target: str, k: float, ke, zeta: float) -> str:
+    ke_s = "-".join(f"{e:g}" for e in ke) if isinstance(ke, tuple) else f"{ke:g}"
+    return f"{target}_k{k:g}_ke{ke_s}_zeta{zeta:g}"
+
+
+def _model(r: Reader, model, parameters: Mapping[str, float]) -> dict[str, float]:
+    """FMU parameter overrides, by scalar name (``L[1]``) or array name (``L: [...]``)."""
+    if not isinstance(model, dict):
+        r.fail("model", "a mapping of FMU parameter names to values", model)
+    arrays: dict[str, int] = {}
+    for pname in parameters:
+        m = re.match(r"^(\w+)\[(\d+)\]$", pname)
+        if m:
+            arrays[m.group(1)] = max(arrays.get(m.group(1), 0), int(m.group(2)))
+    out: dict[str, float] = {}
+    for key, value in model.items():
+        path = f"model.{key}"
+        key = str(key)
+        scale = math.pi / 180.0 if key.split("[")[0] == _DEGREES else 1.0
+        unit = " (degrees)" if scale != 1.0 else ""
+        if key in parameters:
+            out[key] = r.number(value, path) * scale
+        elif key in arrays:
+            n = arrays[key]
+            if not isinstance(value, list) or len(value) != n:
+                r.fail(path, f"a list of {n} numbers{unit}", value)
+            for i, v in enumerate(value):
+                out[f"{key}[{i + 1}]"] = r.number(v, f"{path}[{i}]") * scale
+        else:
+            known = sorted(set(arrays) | {p for p in parameters if "[" not in p})
+            r.fail(path, f"an FMU parameter name (one of {', '.join(known)}, or NAME[i])",
+                   f"unknown key {key!r}")
+    return out
+
+
+def _targets(r: Reader, spec, reach: float, overrides,
+             start_point) -> tuple[dict[str, tuple[float, float]], TargetGrid | None]:
+    spec = r.mapping(spec, "targets", ("points", "ring", "grid"))
+    if not spec:
+        r.fail("targets", "at least one of points, ring, grid", spec)
+    out: dict[str, tuple[float, float]] = {}
+
+    def add(tname, point, path):
+        if tname in out:
+            r.fail(path, "a target name not used before", tname)
+        if not math.hypot(*point) < reach:
+            r.fail(path, f"a target within reach (|x_d| < L1 + L2 + L3 = {reach:.3f} m)", list(point))
+        out[tname] = point
+
+    if "points" in spec:
+        points = spec["points"]
+        if not isinstance(points, dict) or not points:
+            r.fail("targets.points", "a mapping of target names to points [x, y]", points)
+        for tname, point in points.items():
+            path = f"targets.points.{tname}"
+            r.string(tname, path, NAME)
+            add(tname, r.point(point, path), path)
+    if "ring" in spec:
+        ring = r.mapping(spec["ring"], "targets.ring",
+                         ("n", "radius", "center", "start_angle_deg", "labels"), required=("n", "radius"))
+        n = r.integer(ring["n"], "targets.ring.n")
+        radius = r.number(ring["radius"], "targets.ring.radius", positive=True)
+        angle0 = r.number(ring.get("start_angle_deg", 0.0), "targets.ring.start_angle_deg")
+        center = ring.get("center", "start")
+        if center == "start":
+            if start_point is None:
+                r.fail("targets.ring.center", "a point [x, y] (no FMU to compute the start)", center)
+            center = tuple(float(c) for c in start_point(dict(overrides)))
+        else:
+            center = r.point(center, "targets.ring.center")
+        labels = ring.get("labels", [chr(ord("A") + i) if n <= 26 else f"T{i + 1}" for i in range(n)])
+        if not isinstance(labels, list) or len(labels) != n:
+            r.fail("targets.ring.labels", f"a list of {n} target names", labels)
+        for i, label in enumerate(labels):
+            path = f"targets.ring.labels[{i}]"
+            label = r.string(label, path, NAME)
+            a = math.radians(angle0 + 360.0 * i / n)
+            add(label, (center[0] + radius * math.cos(a), center[1] + radius * math.sin(a)), path)
+    grid = _grid(r, spec["grid"], add) if "grid" in spec else None
+    return out, grid
+
+
+def _grid(r: Reader, spec, add) -> TargetGrid:
+    """``targets.grid``: x and y lines, optionally only the points in a ring around the shoulder."""
+    spec = r.mapping(spec, "targets.grid", ("x", "y", "radius"), required=("x", "y"))
+    lines = {}
+    for axis in ("x", "y"):
+        p = f"targets.grid.{axis}"
+        line = r.mapping(spec[axis], p, ("min", "max", "n"), required=("min", "max", "n"))
+        lo, hi = r.number(line["min"], f"{p}.min"), r.number(line["max"], f"{p}.max")
+        n = r.integer(line["n"], f"{p}.n")
+        if n == 1 and hi != lo:
+            r.fail(f"{p}.max", f"min = {lo:g} (a single grid line, n = 1)", hi)
+        if n > 1 and not hi > lo:
+            r.fail(f"{p}.max", f"a number > min = {lo:g}", hi)
+        lines[axis] = tuple(round(float(v), 12) for v in np.linspace(lo, hi, n))
+    rmin, rmax = 0.0, math.inf
+    if "radius" in spec:
+        p = "targets.grid.radius"
+        ring = r.mapping(spec["radius"], p, ("min", "max"))
+        rmin = r.number(ring.get("min", 0.0), f"{p}.min", minimum=0)
+        if "max" in ring:
+            rmax = r.number(ring["max"], f"{p}.max", positive=True)
+        if not rmax > rmin:
+            r.fail(f"{p}.max", f"a number > min = {rmin:g}", rmax)
+    cells = {}
+    for j, y in enumerate(lines["y"]):
+        for i, x in enumerate(lines["x"]):
+            if rmin <= math.hypot(x, y) <= rmax:
+                name = f"x{x:.3f}_y{y:.3f}".replace("-0.000", "0.000")
+                add(name, (x, y), "targets.grid")
+                cells[name] = (i, j)
+    if not cells:
+        r.fail("targets.grid.radius", "limits that keep at least one grid point",
+               {"min": rmin, "max": rmax})
+    return TargetGrid(lines["x"], lines["y"], cells)
+
+

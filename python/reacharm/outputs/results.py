@@ -1,0 +1,254 @@
+"""The result files of a scenario, written atomically:
+
+    DIR/<scenario name>/summary.json
+    DIR/<scenario name>/runs/<run id>.csv             (with E(t), Eq. 19, and V(t), Eq. 29)
+    DIR/<scenario name>/runs/<run id>.ellipsoid.csv   (damping ellipsoid, Eq. 41, if computed)
+    DIR/<scenario name>/plots/*.png                   (workspace.png for grid targets)
+
+:func:`save` writes in-memory :class:`~reacharm.experiments.sweep.ScenarioResult` objects;
+:class:`ScenarioWriter` is the same as a sink of
+:func:`reacharm.experiments.sweep.run_scenarios`, writing each run's files as soon as the
+run is in (by the worker itself when it shares this file system), so a long sweep never
+holds every sample in memory. Each scenario's directory is filled in a hidden staging
+directory and swapped in when all its runs are in; files of other commands in it
+(``reacharm stability``) are kept.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..analysis import ellipsoid
+from . import jsonio
+from .atomic import staging_dir, swap_in
+
+__all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "render_csv",
+           "write_ellipsoid_csv", "provenance", "run_entry", "summary", "ScenarioWriter", "WriteRunFiles",
+           "save"]
+
+CSV_COLUMNS = (
+    ["time", "x[1]", "x[2]", "v[1]", "v[2]"]
+    + [f"theta[{i}]" for i in (1, 2, 3)] + [f"omega[{i}]" for i in (1, 2, 3)]
+    + [f"abar[{i}]" for i in range(1, 10)] + [f"F[{i}]" for i in range(1, 10)]
+    + ["E", "V"]
+)
+ELLIPSOID_COLUMNS = ("time", "x[1]", "x[2]", "D[1,1]", "D[1,2]", "D[2,2]", "major_Ns_per_m",
+                     "minor_Ns_per_m", "angle_major_deg", "angle_to_shoulder_deg")
+
+NOTES = {
+    "settling_time_s": "last time the coordinate is outside a band of 2 % of its own displacement "
+                       "|x_d - x(0)| around the target (absolute 1 mm band if it moves < 1 mm); "
+                       "null: not settled by t_end",
+    "overshoot_m": "largest travel past the target along the unit vector from the start to the target",
+    "max_path_deviation_m": "largest distance of the end point from the straight segment start-target",
+    "max_force_N": "largest muscle force F_i over all muscles and samples",
+    "energy_monotone": "E = Ekin + k/2 |x - x_d|^2 (Eq. 19) does not increase over any communication "
+                       "step where no unclamped abar component is negative at either end; increases "
+                       "up to 1e-6 E(0) are tolerated as numerical noise",
+    "abar": "saturated input max(0, abar) held over [t, t + dt] (zero-order hold)",
+    "E": "Eq. (19), in the run CSV",
+    "V": "Eq. (29), V = E + beta k dx' J H theta_dot, in the run CSV; beta in each run's lyapunov entry",
+    "ellipsoid": "dynamic damping ellipsoid D = (J')^+ W P (A C + C0) W' J^+ (Eq. 41 without its "
+                 "leading minus); axes in N s/m, angle of the major axis from +x",
+    "timing_fields": "fields that record when or how fast the runs went, not what they gave; every other "
+                     "field is the same however the runs were spread over workers (--jobs, --dask)",
+}
+# summary.json fields that depend on the clock or the machine, not on the model ("runs[]." per run)
+TIMING_FIELDS = ("created", "runs[].wall_time_s")
+
+# what `reacharm run` writes into DIR/<scenario name>; anything else there belongs to other commands
+RUN_OUTPUTS = ("summary.json", "runs", "plots")
+
+
+# ---------------------------------------------------------------------- file contents
+def render_csv(result, mon: dict | None) -> bytes:
+    """The run CSV (:data:`CSV_COLUMNS`); V is NaN without the Lyapunov monitor."""
+    nan = np.full(len(result.time), np.nan)
+    V = mon["V"] if mon is not None else nan
+    data = np.column_stack([result.time, result.x, result.v, result.theta, result.omega,
+                            result.abar, result.F, result.E, V])
+    buf = io.BytesIO()
+    np.savetxt(buf, data, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g")
+    return buf.getvalue()
+
+
+def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
+    """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path``."""
+    path = Path(path)
+    D = ell["D"]
+    rows = np.column_stack([ell["time"], ell["x"], D[:, 0, 0], D[:, 0, 1], D[:, 1, 1], ell["major"],
+                            ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(ELLIPSOID_COLUMNS)
+        w.writerows([[f"{v:.10g}" for v in row] for row in rows])
+    return path
+
+
+def provenance(scenario, fmu) -> dict:
+    """Header of every result file of a scenario: what was run, from which file, with which FMU."""
+    return {
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "file": str(scenario.path),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "reacharm_version": __version__,
+        "fmu": str(fmu) if fmu else None,
+    }
+
+
+def run_entry(o) -> dict:
+    """The entry of one run (a RunOutcome) in ``summary.json``."""
+    entry = o.spec.describe()
+    entry["status"] = "ok" if o.error is None else "failed"
+    entry["error"] = o.error
+    entry["wall_time_s"] = o.wall_time_s
+    entry["metrics"] = o.metrics
+    entry["checks"] = o.checks
+    entry["passed"] = o.passed
+    entry["csv"] = f"runs/{o.spec.run_id}.csv" if o.error is None else None
+    entry["lyapunov"] = o.monitors["summary"] if o.monitors else None
+    entry["ellipsoid"] = ({"csv": f"runs/{o.spec.run_id}.ellipsoid.csv", **ellipsoid.summary(o.ellipsoid)}
+                          if o.ellipsoid else None)
+    return jsonio.jsonable(entry)
+
+
+def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu) -> dict:
+    return jsonio.jsonable({
+        **provenance(scenario, fmu),
+        "timing_fields": list(TIMING_FIELDS),
+        "parameters": scenario.parameters,
+        "targets": {k: list(v) for k, v in scenario.targets.items()},
+        "notes": NOTES,
+        "runs": list(entries),
+        "comparisons": list(comparisons),
+        "passed": all(e["passed"] for e in entries) and all(c["passed"] for c in comparisons),
+    })
+
+
+# ---------------------------------------------------------------------- writing
+def _draws_runs(scenario, plots: bool) -> bool:
+    """Whether the figures of ``scenario`` draw every run's samples (a grid gets a heat map instead)."""
+    return plots and scenario.grid is None
+
+
+@dataclass(frozen=True)
+class WriteRunFiles:
+    """A task's finisher (:attr:`reacharm.experiments.runs.Task.finish`): write the run's CSV where it ran.
+
+    With ``directory`` (a worker on this file system) the CSV goes there; without it the
+    CSV bytes travel back in ``outcome.files``. The samples travel back only when
+    ``keep_samples`` (the scenario's figures draw them).
+    """
+
+    directory: str | None
+    keep_samples: bool
+
+    def __call__(self, o):
+        if o.result is not None:
+            data = render_csv(o.result, o.monitors)
+            if self.directory is not None:
+                (Path(self.directory) / f"{o.spec.run_id}.csv").write_bytes(data)
+                o = replace(o, files={"csv_written": True})
+            else:
+                o = replace(o, files={"csv": data})
+        return o if self.keep_samples else o.without_samples(keep_files=True)
+
+
+class ScenarioWriter:
+    """Sink of :func:`~reacharm.experiments.sweep.run_scenarios`: each scenario's files, atomically.
+
+    ``shares_files``: the workers write the run CSVs into the staging directories
+    themselves. ``figures`` draws a complete scenario's figures into a directory (default:
+    :func:`reacharm.outputs.figures.draw_scenario`).
+    """
+
+    def __init__(self, out_dir: Path, scenarios: Sequence, *, plots: bool = True, shares_files: bool = False,
+                 figures=None):
+        self.out_dir = Path(out_dir)
+        self.scenarios = list(scenarios)
+        self.plots = plots
+        self.shares_files = shares_files
+        self.figures = figures
+        self._staging: dict[int, Path] = {}
+        self._entries: dict[int, dict[str, dict]] = {}  # scenario -> run id -> summary entry
+        self.written: list[Path] = []
+
+    def _runs_dir(self, index: int) -> Path:
+        if index not in self._staging:
+            tmp = staging_dir(self.out_dir / self.scenarios[index].name)
+            (tmp / "runs").mkdir()
+            self._staging[index] = tmp
+        return self._staging[index] / "runs"
+
+    def finisher(self, index: int):
+        directory = str(self._runs_dir(index)) if self.shares_files else None
+        return WriteRunFiles(directory, _draws_runs(self.scenarios[index], self.plots))
+
+    def add(self, index: int, task, o):
+        """Write one run's files; returns the outcome without the samples the figures do not need."""
+        runs = self._runs_dir(index)
+        if o.error is None and not (o.files or {}).get("csv_written"):
+            data = (o.files or {}).get("csv")
+            (runs / f"{o.spec.run_id}.csv").write_bytes(data if data is not None else render_csv(o.result, o.monitors))
+        if o.ellipsoid is not None:
+            write_ellipsoid_csv(runs / f"{o.spec.run_id}.ellipsoid.csv", o.ellipsoid)
+        # the entry now: it summarises arrays (the ellipsoid) that are dropped below
+        self._entries.setdefault(index, {})[o.spec.run_id] = run_entry(o)
+        return replace(o, files=None) if _draws_runs(self.scenarios[index], self.plots) else o.without_samples()
+
+    def commit(self, index: int, result) -> None:
+        """Summary and plots into the staging directory, then swap it in."""
+        self._runs_dir(index)
+        tmp = self._staging.pop(index)
+        try:
+            if self.plots:
+                draw = self.figures
+                if draw is None:
+                    from .figures import draw_scenario as draw
+                draw(result, tmp / "plots")
+            known = self._entries.pop(index, {})
+            entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
+            text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
+            (tmp / "summary.json").write_text(text)
+            dest = self.out_dir / result.scenario.name
+            swap_in(tmp, dest, RUN_OUTPUTS)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        self.written.append(self.out_dir / result.scenario.name)
+        # what the caller keeps: no samples once written
+        result.runs[:] = [o.without_samples() for o in result.runs]
+
+    def discard(self) -> None:
+        for tmp in self._staging.values():
+            shutil.rmtree(tmp, ignore_errors=True)
+        self._staging.clear()
+
+
+def save(results: Sequence, out_dir: Path, *, plots: bool = True) -> list[Path]:
+    """Write in-memory scenario results (:class:`~reacharm.experiments.sweep.ScenarioResult`)
+    into ``out_dir``, one directory per scenario, each swapped in atomically; returns them.
+
+    The results keep their samples (the files are written from copies).
+    """
+    out = []
+    for result in results:
+        writer = ScenarioWriter(out_dir, [result.scenario], plots=plots)
+        try:
+            runs = [writer.add(0, None, o) for o in result.runs]
+            copy = replace(result, runs=runs)
+            writer.commit(0, copy)
+        finally:
+            writer.discard()
+        out.extend(writer.written)
+    return out
