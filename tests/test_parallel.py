@@ -327,4 +327,8 @@ def test_the_workspace_sweep_passes_its_checks_on_two_workers(tmp_path, plant_fm
     assert run_cli(ROOT / "scenarios" / "workspace_sweep.yaml", "--out", out, "--fmu", plant_fmu,
                    "--jobs", "2") == 0
     assert "339 runs, 0 failed to finish; all checks pass" in capsys.readouterr().out
+    import compare_summaries
+
+    reference = ROOT / "tests" / "data" / "reference_metrics.json"
+    assert compare_summaries.compare(reference, out, scenarios=["workspace_sweep"]) == []
     assert sorted(p.name for p in (out / "workspace_sweep" / "plots").iterdir()) == ["workspace.png"]

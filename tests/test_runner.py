@@ -216,6 +216,12 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     failing += [c for c in comparisons if not c["passed"]]
     assert ok and not failing, failing
     assert len(rows) == 42 and len(comparisons) == 22
+    # and they give the numbers of tests/data/reference_metrics.json (see tests/compare_summaries.py)
+    import compare_summaries
+
+    reference = Path(__file__).resolve().parent / "data" / "reference_metrics.json"
+    names = [f.stem for f in files]
+    assert compare_summaries.compare(reference, tmp_path / "res", scenarios=names) == []
 
 
 class Tty(io.StringIO):
