@@ -74,7 +74,7 @@ def format_table(entries: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out_dir: Path, scenario: Scenario, entries: Sequence[dict], *, fmu: Path | None = None,
+def write_outputs(out_dir: Path, scenario, entries: Sequence[dict], *, fmu: Path | None = None,
                   t_end: float | None = None, defaults: dict[str, float] | None = None) -> dict[str, Path]:
     """JSON, table, pole map and energy plot into ``out_dir/<scenario name>``.
 
