@@ -2,7 +2,7 @@
 
 Written directly from the paper "On control of reaching movements for musculo-skeletal
 redundant arm model" (equation numbers below are the paper's) and the project notes
-(``MODEL_NOTES.md``), not from any generated code.  The tests use it to check the FMU,
+(``docs/model.md``), not from any generated code.  The tests use it to check the FMU,
 the benchmarks use it for a plain-scipy closed-loop baseline.
 
 System: planar 3-link arm (shoulder, elbow, wrist) in the horizontal plane, no gravity,
@@ -42,7 +42,7 @@ DEFAULTS: dict = {
     "m": np.array([1.93, 1.32, 0.35]),
     "Ic": np.array([0.0141, 0.0120, 0.0010]),
     "lg": np.array([0.165, 0.135, 0.075]),
-    # Table 2 (row l8 read as r8, s8: see MODEL_NOTES.md)
+    # Table 2 (row l8 read as r8, s8: see docs/model.md)
     "r1": 0.055, "s1": 0.080,
     "r2": 0.055, "s2": 0.080,
     "r3": 0.030, "s3": 0.120,

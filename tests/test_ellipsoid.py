@@ -1,6 +1,6 @@
 """The dynamic damping ellipsoid of Section 5 (reacharm.analysis.ellipsoid).
 
-D = (J^T)^+ W P (A C + C0) W^T J^+ (Eq. 41, sign as in MODEL_NOTES) computed from the FMU's
+D = (J^T)^+ W P (A C + C0) W^T J^+ (Eq. 41, sign as in docs/model.md) computed from the FMU's
 outputs along a run, checked against the independent numpy model, for symmetry and
 positive definiteness, and against the paper's description of Figs. 17-18.
 """

@@ -89,7 +89,7 @@ def test_plant_jacobians_match_finite_differences_while_moving(me):
 
 def test_plant_at_rest_averages_the_one_sided_derivatives(me):
     """At omega = 0 the averaged Jacobian equals central differences across the kink,
-    and its damping block is the one-sided slope 1.25 abar/b + c0 of MODEL_NOTES."""
+    and its damping block is the one-sided slope 1.25 abar/b + c0 of docs/model.md."""
     theta = np.asarray(ref.DEFAULTS["theta0"]) + np.array([-0.1, 0.15, 0.1])
     state = np.concatenate([theta, np.zeros(3)])
     abar = np.linspace(4.0, 28.0, 9)

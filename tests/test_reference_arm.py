@@ -138,7 +138,7 @@ def test_force_law_continuity_at_zero_velocity(abar):
         Fm, _ = ra.muscle_force(a, np.full(9, -eps), PRM)
         assert np.all(np.abs(Fp - F0) <= bound * eps)
         assert np.all(np.abs(Fm - F0) <= bound * eps)
-    # both one-sided slopes equal -(1.25 abar / b + c0) (MODEL_NOTES)
+    # both one-sided slopes equal -(1.25 abar / b + c0) (docs/model.md)
     eps = 1e-7
     Fp, _ = ra.muscle_force(a, np.full(9, eps), PRM)
     Fm, _ = ra.muscle_force(a, np.full(9, -eps), PRM)
