@@ -1,4 +1,4 @@
-/* Contract between a generated model (model.c) and the generic FMI 2.0 layer (fmi2_layer.c).
+/* Contract between a generated model (model.c) and the generic FMI 2.0 layer (fmi2_*.c).
  *
  * The FMI layer knows nothing about any particular model: everything model specific is
  * behind this header. A model is an explicit ODE with outputs,

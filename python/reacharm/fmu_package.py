@@ -48,9 +48,14 @@ FMU_DIR = Path(__file__).resolve().parents[2] / "fmu"
 """The generic FMI layer: ``src/`` (layer, integrator, model contract) and ``include/``."""
 
 CONFIG_HEADER = "fmu_config.h"
+# The generic layer, split by job (see fmu/src/fmi2_instance.h), and its integrator; every FMU
+# compiles and ships exactly these next to its model sources.
+LAYER_SOURCES = ("fmi2_instance.h", "fmi2_calls.c", "fmi2_eval.c", "fmi2_api.c", "fmi2_values.c",
+                 "fmi2_me.c", "fmi2_cs.c", "fmi2_state.c", "fmi2_jacobian.c", "dopri5.h",
+                 "dopri5.c", "model_interface.h")
 PLATFORM = "linux64"
 
-# Must match log_category_names in fmu/src/fmi2_layer.c.
+# Must match layer_log_category_names in fmu/src/fmi2_calls.c.
 LOG_CATEGORIES = (
     ("logStatusError", "Errors; always logged"),
     ("logStatusDiscard", "Calls answered with fmi2Discard"),
@@ -167,10 +172,12 @@ def _compiler_command(cc: str | None) -> list[str]:
 
 def _source_files(spec: FmuSpec) -> list[Path]:
     """Layer sources, standard headers and model sources; names must be unique in sources/."""
-    if not (FMU_DIR / "src" / "fmi2_layer.c").is_file():
-        raise FmuBuildError(f"FMI layer sources not found in {FMU_DIR / 'src'}; build_fmu needs "
-                            f"the reacharm source tree")
-    files = sorted((FMU_DIR / "src").glob("*.[ch]")) + sorted((FMU_DIR / "include").glob("*.h"))
+    layer = [FMU_DIR / "src" / name for name in LAYER_SOURCES]
+    missing = [p.name for p in layer if not p.is_file()]
+    if missing:
+        raise FmuBuildError(f"FMI layer sources {', '.join(missing)} not found in "
+                            f"{FMU_DIR / 'src'}; build_fmu needs the reacharm source tree")
+    files = layer + sorted((FMU_DIR / "include").glob("*.h"))
     files = [p.resolve() for p in files]
     for src in spec.model_sources:
         src = Path(src).resolve()
@@ -428,7 +435,7 @@ def _compile(compiler: list[str], sources: Path, c_files: list[str], binary: Pat
 
 def _check_binary(stage: Path, model_identifier: str, guid: str) -> None:
     """Instantiate the fresh binary once, so that a model disagreeing with its FmuSpec (GUID,
-    sizes, start values; see fmi2Instantiate in fmi2_layer.c) fails the build, not a
+    sizes, start values; see fmi2Instantiate in fmi2_api.c) fails the build, not a
     simulation."""
     messages: list[str] = []
 

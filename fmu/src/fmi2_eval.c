@@ -1,0 +1,92 @@
+/* Model evaluation with checks: every call of a model_interface.h function goes through here,
+ * so that a failure or a non-finite result names the function, the variable and the time. */
+#include <math.h>
+
+#include "fmi2_instance.h"
+
+fmi2Status layer_ensure_x0(Instance *c)
+{
+    int i;
+    if (c->mode != MODE_INIT || c->x0_valid)
+        return fmi2OK;
+    if (model_init(c->p, c->x) != 0)
+        return layer_fail(c, "model_init failed for the current parameters");
+    for (i = 0; i < c->nx; i++)
+        if (!isfinite(c->x[i]))
+            return layer_fail(c, "model_init returned %g for state '%s'", c->x[i],
+                              layer_var_name((fmi2ValueReference)i));
+    c->x0_valid = 1;
+    layer_invalidate(c);
+    return fmi2OK;
+}
+
+int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot)
+{
+    Instance *c = ctx;
+    int i;
+    if (model_rhs(t, x, c->u, c->p, xdot) != 0) {
+        layer_reject(c, "model_rhs failed at t = %.17g", t);
+        return 1;
+    }
+    for (i = 0; i < c->nx; i++)
+        if (!isfinite(xdot[i])) {
+            layer_reject(c, "model_rhs returned %g for '%s' at t = %.17g", xdot[i],
+                         layer_var_name((fmi2ValueReference)(c->nx + i)), t);
+            return 1;
+        }
+    return 0;
+}
+
+fmi2Status layer_ensure_rhs(Instance *c)
+{
+    if (layer_ensure_x0(c) != fmi2OK)
+        return fmi2Error;
+    if (c->xdot_valid)
+        return fmi2OK;
+    if (layer_checked_rhs(c, c->time, c->x, c->xdot) != 0) {
+        c->mode = MODE_ERROR;
+        return fmi2Error;
+    }
+    c->xdot_valid = 1;
+    return fmi2OK;
+}
+
+fmi2Status layer_ensure_outputs(Instance *c)
+{
+    int i;
+    if (layer_ensure_x0(c) != fmi2OK)
+        return fmi2Error;
+    if (c->y_valid)
+        return fmi2OK;
+    if (model_outputs(c->time, c->x, c->u, c->p, c->y) != 0)
+        return layer_fail(c, "model_outputs failed at t = %.17g", c->time);
+    for (i = 0; i < c->ny; i++)
+        if (!isfinite(c->y[i]))
+            return layer_fail(c, "model_outputs returned %g for '%s' at t = %.17g", c->y[i],
+                              layer_var_name((fmi2ValueReference)(2 * c->nx + c->nu + i)),
+                              c->time);
+    c->y_valid = 1;
+    return fmi2OK;
+}
+
+fmi2Status layer_ensure_jacobian(Instance *c)
+{
+    int rows = c->nx + c->ny, cols = c->nx + c->nu, r, k;
+    if (c->jac_valid)
+        return fmi2OK;
+    if (model_jacobian(c->time, c->x, c->u, c->p, c->jac) != 0)
+        return layer_fail(c, "model_jacobian failed at t = %.17g", c->time);
+    for (k = 0; k < cols; k++)
+        for (r = 0; r < rows; r++) {
+            double v = c->jac[(size_t)k * rows + r];
+            if (!isfinite(v)) {
+                int row_vr = r < c->nx ? c->nx + r : c->nx + c->nu + r;
+                int col_vr = k < c->nx ? k : c->nx + k;
+                return layer_fail(c, "model_jacobian returned %g for d(%s)/d(%s) at t = %.17g",
+                                  v, layer_var_name((fmi2ValueReference)row_vr),
+                                  layer_var_name((fmi2ValueReference)col_vr), c->time);
+            }
+        }
+    c->jac_valid = 1;
+    return fmi2OK;
+}

@@ -1,0 +1,143 @@
+/* Internal header of the generic FMI 2.0 layer: the instance, its modes and the helpers the
+ * layer's files share. Not part of any model's contract (that is model_interface.h).
+ *
+ * The layer is split by job, as in the FMI project's Reference FMUs:
+ *     fmi2_calls.c     logging, call-sequence and argument checks, the variable table
+ *     fmi2_eval.c      model evaluation with checks (x0, f, g, Jacobian) and its caches
+ *     fmi2_api.c       instantiation, logging control and the common modes
+ *     fmi2_values.c    fmi2Get/Set of variables
+ *     fmi2_me.c        Model Exchange
+ *     fmi2_cs.c        Co-Simulation: fmi2DoStep with the integrator, status
+ *     fmi2_state.c     FMU state snapshots and their serialisation
+ *     fmi2_jacobian.c  directional derivatives
+ * fmu_config.h is written by the packager (reacharm.fmu_package) next to modelDescription.xml
+ * and carries the GUID and sizes it wrote there, so that a binary and its
+ * modelDescription.xml cannot silently disagree. All mutable data lives in the instance: any
+ * number of instances may coexist.
+ *
+ * Error policy: a call that is rejected (illegal call sequence, unknown value reference,
+ * non-finite value, NULL array, wrong size) returns fmi2Error and leaves the instance
+ * untouched. A failed computation (model function returning non-zero or a non-finite
+ * value, integrator failure) returns fmi2Error and puts the instance into the error
+ * state, from which only fmi2Reset, fmi2SetFMUstate, fmi2FreeInstance and inspection
+ * calls lead on, as the standard prescribes.
+ */
+#ifndef REACHARM_FMI2_INSTANCE_H
+#define REACHARM_FMI2_INSTANCE_H
+
+#include <stdarg.h>
+#include <stddef.h>
+
+#include "fmi2Functions.h"
+#include "fmu_config.h"
+#include "model_interface.h"
+
+/* States of the FMI 2.0 state machines (ME and CS share the common ones). */
+typedef enum {
+    MODE_INSTANTIATED = 1 << 0,
+    MODE_INIT = 1 << 1,
+    MODE_EVENT = 1 << 2,      /* ME */
+    MODE_CONTINUOUS = 1 << 3, /* ME */
+    MODE_STEP_COMPLETE = 1 << 4, /* CS */
+    MODE_TERMINATED = 1 << 5,
+    MODE_ERROR = 1 << 6
+} Mode;
+
+#define MODES_ALL                                                                           \
+    (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE         \
+     | MODE_TERMINATED | MODE_ERROR)
+#define MODES_INITIALIZED (MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE | MODE_TERMINATED)
+#define MODES_GET (MODE_INIT | MODES_INITIALIZED | MODE_ERROR)
+#define MODES_SET                                                                           \
+    (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE)
+#define MODES_BEFORE_RUN (MODE_INSTANTIATED | MODE_INIT)
+
+/* Log categories; must match LOG_CATEGORIES in python/reacharm/fmu_package.py. */
+enum { LOG_ERROR = 1, LOG_DISCARD = 2, LOG_CALL = 4, LOG_INTEGRATOR = 8 };
+#define N_LOG_CATEGORIES 4
+#define LOG_ALL ((1u << N_LOG_CATEGORIES) - 1)
+extern const char *const layer_log_category_names[N_LOG_CATEGORIES];
+
+#define DEFAULT_TOLERANCE 1e-6
+#define MAX_STEPS_PER_DOSTEP 1000000L
+
+#define N_VARIABLES (2 * FMU_NX + FMU_NU + FMU_NY + FMU_NP)
+
+typedef enum {
+    VAR_STATE,
+    VAR_DERIVATIVE,
+    VAR_INPUT,
+    VAR_OUTPUT,
+    VAR_PARAMETER,
+    VAR_UNKNOWN
+} VarKind;
+
+typedef struct {
+    /* fixed at instantiation */
+    fmi2CallbackLogger logger;
+    fmi2CallbackFreeMemory free_memory;
+    fmi2CallbackAllocateMemory allocate_memory;
+    fmi2ComponentEnvironment env;
+    char *name;
+    fmi2Type type;
+    unsigned log_mask;
+    int nx, nu, ny, np;
+
+    /* simulation state: what an FMU state snapshot holds */
+    Mode mode;
+    double time, tolerance;
+    double h; /* integrator's step-size proposal, 0 = estimate anew */
+    fmi2Boolean stop_defined;
+    double stop_time;
+    double *values; /* x | u | p, contiguous so that snapshots copy them at once */
+    double *x, *u, *p;
+
+    /* caches of functions of (t, x, u, p), valid while the flag is set */
+    double *xdot, *y, *jac;
+    int xdot_valid, y_valid, jac_valid;
+    int x0_valid; /* in initialization mode x follows model_init(p) lazily */
+    double *work; /* integrator workspace */
+} Instance;
+
+/* Internal helpers are shared between the layer's files but never exported from the FMU. */
+#if defined(__GNUC__)
+#pragma GCC visibility push(hidden)
+#endif
+
+/* fmi2_calls.c: logging */
+void layer_vlog(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, const char *name,
+                fmi2Status status, unsigned category, const char *fmt, va_list ap);
+void layer_log(const Instance *c, fmi2Status status, unsigned category, const char *fmt, ...);
+/* Rejects a call: logs, leaves the instance as it was, returns fmi2Error. */
+fmi2Status layer_reject(const Instance *c, const char *fmt, ...);
+/* A computation failed: logs, enters the error state, returns fmi2Error. */
+fmi2Status layer_fail(Instance *c, const char *fmt, ...);
+const char *layer_mode_name(Mode mode);
+
+/* fmi2_calls.c: call sequence and arguments; each logs the reason when it says no */
+int layer_allowed(const Instance *c, const char *function, unsigned modes);
+int layer_allowed_for(const Instance *c, const char *function, fmi2Type type, unsigned modes);
+int layer_null_arg(const Instance *c, const char *function, const char *arg, const void *p);
+int layer_wrong_size(const Instance *c, const char *function, const char *arg, size_t given,
+                     int expected);
+
+/* fmi2_calls.c: variables */
+const char *layer_var_name(fmi2ValueReference vr);
+VarKind layer_var_kind(const Instance *c, fmi2ValueReference vr, int *index);
+void layer_invalidate(Instance *c);
+/* Bitwise, so that re-setting an unchanged value keeps the caches (and -0.0 != 0.0). */
+int layer_assign(double *dst, double value);
+
+/* fmi2_eval.c: model evaluation at the instance's (time, x, u, p) with checks */
+fmi2Status layer_ensure_x0(Instance *c);
+fmi2Status layer_ensure_rhs(Instance *c);
+fmi2Status layer_ensure_outputs(Instance *c);
+fmi2Status layer_ensure_jacobian(Instance *c);
+/* f(t, x, u, p) as the integrator's callback (ctx is the instance); logs a failure. */
+int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot);
+
+#if defined(__GNUC__)
+#pragma GCC visibility pop
+#endif
+
+#endif
