@@ -522,7 +522,8 @@ def test_invalid_arguments_are_rejected_without_side_effects(unzipped: Path) -> 
     assert "does not match" in host.last_error()
     expect_error(slave.doStep, 0.0, 0.0)
     expect_error(slave.doStep, 0.0, -0.1)
-    expect_error(slave.getRealOutputDerivatives, [VR["pos"]], [1])
+    expect_error(slave.getRealOutputDerivatives, [VR["pos"]], [2])
+    expect_error(slave.setRealInputDerivatives, [VR["F"]], [1], [math.nan])
 
     # none of this disturbed the simulation
     slave.doStep(0.0, 0.5)

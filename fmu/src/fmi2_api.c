@@ -12,8 +12,10 @@ static void set_defaults(Instance *c)
     int i;
     for (i = 0; i < c->nx; i++)
         c->x[i] = 0.0;
-    for (i = 0; i < c->nu; i++)
-        c->u[i] = model_info.u_start[i];
+    for (i = 0; i < c->nu; i++) {
+        c->u[i] = c->u_ref[i] = model_info.u_start[i];
+        c->udot[i] = c->t_ref[i] = 0.0;
+    }
     for (i = 0; i < c->np; i++)
         c->p[i] = model_info.p_start[i];
     c->mode = MODE_INSTANTIATED;
@@ -150,9 +152,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->ny = FMU_NY;
     c->np = FMU_NP;
 
-    n_values = (size_t)(c->nx + c->nu + c->np);
+    n_values = (size_t)(c->nx + 4 * c->nu + c->np);
     n_doubles = n_values + (size_t)c->nx + (size_t)c->ny
-                + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu) + DP5_WORK_SIZE(c->nx);
+                + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu) + (size_t)c->nu
+                + DP5_WORK_SIZE(c->nx);
     c->name = allocate(strlen(instanceName) + 1, 1);
     c->values = allocate(n_doubles + 1, sizeof(double)); /* + 1: never a zero-size request */
     if (!c->name || !c->values) {
@@ -166,10 +169,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->x = c->values;
     c->u = c->x + c->nx;
     c->p = c->u + c->nu;
-    c->xdot = c->p + c->np;
+    c->udot = c->p + c->np;
+    c->u_ref = c->udot + c->nu;
+    c->t_ref = c->u_ref + c->nu;
+    c->n_values = n_values;
+    c->xdot = c->values + n_values;
     c->y = c->xdot + c->nx;
     c->jac = c->y + c->ny;
-    c->work = c->jac + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu);
+    c->u_t = c->jac + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu);
+    c->work = c->u_t + c->nu;
     set_defaults(c);
     layer_log(c, fmi2OK, LOG_CALL, "fmi2Instantiate: %s instance of %s",
               fmuType == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
@@ -236,6 +244,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                             startTime, stopTime);
     c->tolerance = toleranceDefined ? tolerance : DEFAULT_TOLERANCE;
     c->time = startTime;
+    layer_anchor_inputs(c, startTime); /* inputs set so far hold from the start time on */
     c->stop_defined = stopTimeDefined ? fmi2True : fmi2False;
     c->stop_time = stopTimeDefined ? stopTime : 0.0;
     layer_invalidate(c);

@@ -5,6 +5,14 @@
 #include "dopri5.h"
 #include "fmi2_instance.h"
 
+/* FMI 2.0, section 4.2.1: "Inputs and their derivatives are set with respect to the beginning
+ * of a communication time step", and "Restrictions on using the function are the same as for
+ * the fmi2SetReal function". So over the steps after communication point t_c the input is
+ * u(t) = u(t_c) + du/dt (t - t_c). The standard does not let a derivative expire at the next
+ * communication point: like a value set with fmi2SetReal it holds until the host sets it
+ * again. A host that stops calling this function therefore keeps the input ramping with the
+ * last slope, from the point where the value or the slope was last set; setting the slope to
+ * 0 returns to a zero-order hold. Setting a value with fmi2SetReal keeps the slope. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer order[],
                                        const fmi2Real value[])
@@ -21,6 +29,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
     if (layer_null_arg(c, fn, "vr", vr) || layer_null_arg(c, fn, "order", order)
         || layer_null_arg(c, fn, "value", value))
         return fmi2Error;
+    /* Validate everything first so that a rejected call changes nothing. */
     for (i = 0; i < nvr; i++) {
         if (layer_var_kind(c, vr[i], &index) != VAR_INPUT)
             return layer_reject(c, "%s: value reference %u ('%s') is not an input", fn, vr[i],
@@ -28,29 +37,67 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
         if (order[i] < 1)
             return layer_reject(c, "%s: order %d for '%s' must be >= 1", fn, (int)order[i],
                                 layer_var_name(vr[i]));
+        if (order[i] > 1)
+            return layer_reject(c,
+                                "%s: order %d for '%s' is not supported; this FMU interpolates "
+                                "inputs to first order only (order 1)",
+                                fn, (int)order[i], layer_var_name(vr[i]));
         if (!isfinite(value[i]))
             return layer_reject(c, "%s: value %g for '%s' is not finite", fn, value[i],
                                 layer_var_name(vr[i]));
     }
-    /* canInterpolateInputs="false": the call is allowed but has no effect. */
-    layer_log(c, fmi2OK, LOG_CALL, "%s: ignored, inputs are held constant over a step", fn);
+    for (i = 0; i < nvr; i++) {
+        layer_var_kind(c, vr[i], &index);
+        layer_set_input_derivative(c, index, value[i]);
+    }
     return fmi2OK;
 }
 
+/* dy/dt = (dy/dx) dx/dt + (dy/du) du/dt at the current time, from the model's Jacobian; du/dt
+ * is the slope the inputs have from now on. The Jacobian has no time column, so an output
+ * that depends on t explicitly would miss that part (generated models are autonomous). */
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
                                         size_t nvr, const fmi2Integer order[], fmi2Real value[])
 {
+    static const char *const fn = "fmi2GetRealOutputDerivatives";
     Instance *c = comp;
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (!layer_allowed_for(c, "fmi2GetRealOutputDerivatives", fmi2CoSimulation,
+    size_t i;
+    int index, k, rows = c ? c->nx + c->ny : 0;
+    if (!layer_allowed_for(c, fn, fmi2CoSimulation,
                            MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
-    return layer_reject(c,
-                        "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)");
+    if (layer_null_arg(c, fn, "vr", vr) || layer_null_arg(c, fn, "order", order)
+        || layer_null_arg(c, fn, "value", value))
+        return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (layer_var_kind(c, vr[i], &index) != VAR_OUTPUT)
+            return layer_reject(c, "%s: value reference %u ('%s') is not an output", fn, vr[i],
+                                layer_var_name(vr[i]));
+        if (order[i] < 1)
+            return layer_reject(c, "%s: order %d for '%s' must be >= 1", fn, (int)order[i],
+                                layer_var_name(vr[i]));
+        if (order[i] > 1)
+            return layer_reject(c,
+                                "%s: order %d for '%s' is not provided; maxOutputDerivativeOrder "
+                                "is 1",
+                                fn, (int)order[i], layer_var_name(vr[i]));
+    }
+    if (layer_ensure_rhs(c) != fmi2OK || layer_ensure_jacobian(c) != fmi2OK)
+        return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        double sum = 0.0;
+        const double *row;
+        layer_var_kind(c, vr[i], &index);
+        row = c->jac + c->nx + index; /* row of output index, column stride rows */
+        for (k = 0; k < c->nx; k++)
+            sum += row[(size_t)k * rows] * c->xdot[k];
+        for (k = 0; k < c->nu; k++)
+            sum += row[(size_t)(c->nx + k) * rows] * c->udot[k];
+        value[i] = sum;
+    }
+    return fmi2OK;
 }
 
 /* The standard forbids computing past stopTime; allow for the host's round-off. */
@@ -93,6 +140,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
     status = dp5_integrate(layer_checked_rhs, c, c->nx, c->tolerance, c->tolerance,
                            MAX_STEPS_PER_DOSTEP, &c->time, t_end, c->x, c->xdot,
                            &c->xdot_valid, &c->h, c->work, &stats);
+    layer_advance_inputs(c); /* also after a failure: u belongs to the time reached */
     layer_log(c, fmi2OK, LOG_INTEGRATOR,
               "fmi2DoStep: reached t = %.17g of %.17g; %ld accepted, %ld rejected steps, %ld "
               "evaluations, next h = %g",

@@ -20,11 +20,35 @@ fmi2Status layer_ensure_x0(Instance *c)
     return fmi2OK;
 }
 
-int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot)
+static int any_ramp(const Instance *c)
 {
-    Instance *c = ctx;
     int i;
-    if (model_rhs(t, x, c->u, c->p, xdot) != 0) {
+    for (i = 0; i < c->nu; i++)
+        if (c->udot[i] != 0.0)
+            return 1;
+    return 0;
+}
+
+static double input_at(const Instance *c, int i, double t)
+{
+    return c->udot[i] == 0.0 ? c->u_ref[i] : c->u_ref[i] + c->udot[i] * (t - c->t_ref[i]);
+}
+
+/* Inputs at time t; c->u itself unless some input ramps (the zero-order hold stays exact). */
+static const double *inputs_at(Instance *c, double t)
+{
+    int i;
+    if (!any_ramp(c))
+        return c->u;
+    for (i = 0; i < c->nu; i++)
+        c->u_t[i] = input_at(c, i, t);
+    return c->u_t;
+}
+
+static int rhs_at(Instance *c, double t, const double *x, const double *u, double *xdot)
+{
+    int i;
+    if (model_rhs(t, x, u, c->p, xdot) != 0) {
         layer_reject(c, "model_rhs failed at t = %.17g", t);
         return 1;
     }
@@ -37,13 +61,19 @@ int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot)
     return 0;
 }
 
+int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot)
+{
+    Instance *c = ctx;
+    return rhs_at(c, t, x, inputs_at(c, t), xdot);
+}
+
 fmi2Status layer_ensure_rhs(Instance *c)
 {
     if (layer_ensure_x0(c) != fmi2OK)
         return fmi2Error;
     if (c->xdot_valid)
         return fmi2OK;
-    if (layer_checked_rhs(c, c->time, c->x, c->xdot) != 0) {
+    if (rhs_at(c, c->time, c->x, c->u, c->xdot) != 0) {
         c->mode = MODE_ERROR;
         return fmi2Error;
     }
@@ -89,4 +119,43 @@ fmi2Status layer_ensure_jacobian(Instance *c)
         }
     c->jac_valid = 1;
     return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------ */
+/* inputs                                                                                 */
+
+/* A value set now is the value at the start of the next communication step; the slope set
+ * before (if any) goes on from here. */
+void layer_set_input(Instance *c, int i, double value)
+{
+    if (layer_assign(&c->u[i], value))
+        layer_invalidate(c);
+    c->u_ref[i] = value;
+    c->t_ref[i] = c->time;
+}
+
+/* Keeps u(t) continuous: the new slope starts from the value the input has now. */
+void layer_set_input_derivative(Instance *c, int i, double derivative)
+{
+    c->u_ref[i] = c->u[i];
+    c->t_ref[i] = c->time;
+    c->udot[i] = derivative;
+}
+
+void layer_anchor_inputs(Instance *c, double t)
+{
+    int i;
+    for (i = 0; i < c->nu; i++) {
+        c->u_ref[i] = c->u[i];
+        c->t_ref[i] = t;
+    }
+}
+
+/* Same formula as the integrator's evaluations, so the FSAL derivative cache stays exact. */
+void layer_advance_inputs(Instance *c)
+{
+    int i;
+    for (i = 0; i < c->nu; i++)
+        if (layer_assign(&c->u[i], input_at(c, i, c->time)))
+            c->y_valid = c->jac_valid = 0;
 }

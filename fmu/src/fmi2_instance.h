@@ -89,13 +89,19 @@ typedef struct {
     double h; /* integrator's step-size proposal, 0 = estimate anew */
     fmi2Boolean stop_defined;
     double stop_time;
-    double *values; /* x | u | p, contiguous so that snapshots copy them at once */
-    double *x, *u, *p;
+    /* x | u | p | udot | u_ref | t_ref, contiguous so that snapshots copy them at once */
+    double *values;
+    size_t n_values;
+    double *x, *u, *p; /* u: the inputs at the instance's time */
+    /* Co-Simulation interpolates input i to first order about the point where it was last
+     * set: u_i(t) = u_ref_i + udot_i (t - t_ref_i); udot is 0 unless the host sets it. */
+    double *udot, *u_ref, *t_ref;
 
     /* caches of functions of (t, x, u, p), valid while the flag is set */
     double *xdot, *y, *jac;
     int xdot_valid, y_valid, jac_valid;
     int x0_valid; /* in initialization mode x follows model_init(p) lazily */
+    double *u_t;  /* the inputs at an integrator trial time */
     double *work; /* integrator workspace */
 } Instance;
 
@@ -133,8 +139,16 @@ fmi2Status layer_ensure_x0(Instance *c);
 fmi2Status layer_ensure_rhs(Instance *c);
 fmi2Status layer_ensure_outputs(Instance *c);
 fmi2Status layer_ensure_jacobian(Instance *c);
-/* f(t, x, u, p) as the integrator's callback (ctx is the instance); logs a failure. */
+/* f(t, x, u(t), p) as the integrator's callback (ctx is the instance); logs a failure. */
 int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot);
+
+/* fmi2_eval.c: inputs and their first-order interpolation */
+void layer_set_input(Instance *c, int i, double value);
+void layer_set_input_derivative(Instance *c, int i, double derivative);
+/* Re-anchors every input at time t without changing its value (fmi2SetupExperiment). */
+void layer_anchor_inputs(Instance *c, double t);
+/* Moves u to the inputs at the instance's time, after the integrator advanced it. */
+void layer_advance_inputs(Instance *c);
 
 #if defined(__GNUC__)
 #pragma GCC visibility pop

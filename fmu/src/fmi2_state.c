@@ -12,19 +12,19 @@ typedef struct {
     Mode mode;
     fmi2Boolean stop_defined;
     double time, tolerance, h, stop_time;
-    double values[]; /* x | u | p */
+    double values[]; /* Instance.values: x | u | p | udot | u_ref | t_ref */
 } Snapshot;
 
 /* Serialized FMU state: native-endian header of uint32 then doubles. Buffers only travel
  * between instances of the same binary, so native byte order is sufficient. */
 #define SERIAL_MAGIC 0x52414653u /* "RAFS" */
-#define SERIAL_VERSION 1u
+#define SERIAL_VERSION 2u /* 2: inputs carry their derivative and its reference point */
 #define SERIAL_HEADER_WORDS 8
 #define SERIAL_DOUBLES 4 /* time, tolerance, h, stop_time */
 
 static size_t n_state_values(const Instance *c)
 {
-    return (size_t)(c->nx + c->nu + c->np);
+    return c->n_values;
 }
 
 static size_t serialized_size(const Instance *c)
@@ -204,24 +204,38 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     if (layer_null_arg(c, "fmi2DeSerializeFMUstate", "serializedState", serializedState)
         || layer_null_arg(c, "fmi2DeSerializeFMUstate", "FMUstate", FMUstate))
         return fmi2Error;
+    /* The header first, so that a buffer of another layer version or FMU says so. */
+    if (size >= sizeof header)
+        memcpy(header, in, sizeof header);
+    if (size < sizeof header || header[0] != SERIAL_MAGIC)
+        return layer_reject(c, "fmi2DeSerializeFMUstate: not a serialized state of this FMU layer "
+                               "(magic mismatch)");
+    if (header[1] != SERIAL_VERSION)
+        return layer_reject(c,
+                            "fmi2DeSerializeFMUstate: state of layer version %u, this FMU reads "
+                            "version %u only",
+                            (unsigned)header[1], (unsigned)SERIAL_VERSION);
+    if (header[2] != guid_hash() || header[3] != (uint32_t)c->nx || header[4] != (uint32_t)c->nu
+        || header[5] != (uint32_t)c->np)
+        return layer_reject(c, "fmi2DeSerializeFMUstate: state was serialized by a different FMU");
     if (size != serialized_size(c))
         return layer_reject(c,
                             "fmi2DeSerializeFMUstate: %zu bytes given, a state of this FMU has "
                             "%zu",
                             size, serialized_size(c));
-    memcpy(header, in, sizeof header);
-    memcpy(scalars, in + sizeof header, sizeof scalars);
-    if (header[0] != SERIAL_MAGIC || header[1] != SERIAL_VERSION)
-        return layer_reject(c, "fmi2DeSerializeFMUstate: not a serialized state of this FMU layer "
-                         "(magic/version mismatch)");
-    if (header[2] != guid_hash() || header[3] != (uint32_t)c->nx || header[4] != (uint32_t)c->nu
-        || header[5] != (uint32_t)c->np)
-        return layer_reject(c, "fmi2DeSerializeFMUstate: state was serialized by a different FMU");
     if (!valid_mode(header[6]) || header[7] > 1)
         return layer_reject(c, "fmi2DeSerializeFMUstate: corrupt state header");
+    memcpy(scalars, in + sizeof header, sizeof scalars);
     for (i = 0; i < SERIAL_DOUBLES; i++)
         if (!isfinite(scalars[i]))
             return layer_reject(c, "fmi2DeSerializeFMUstate: corrupt state (non-finite time data)");
+    for (i = 0; i < n_state_values(c); i++) {
+        double v;
+        memcpy(&v, in + sizeof header + sizeof scalars + i * sizeof v, sizeof v);
+        if (!isfinite(v))
+            return layer_reject(c, "fmi2DeSerializeFMUstate: corrupt state (value %zu is %g)", i,
+                                v);
+    }
     s = obtain_snapshot(c, "fmi2DeSerializeFMUstate", FMUstate);
     if (!s)
         return fmi2Error;

@@ -95,8 +95,8 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     }
     for (i = 0; i < nvr; i++) {
         VarKind kind = layer_var_kind(c, vr[i], &index);
-        if (kind == VAR_INPUT && layer_assign(&c->u[index], value[i]))
-            layer_invalidate(c);
+        if (kind == VAR_INPUT)
+            layer_set_input(c, index, value[i]);
         else if (kind == VAR_PARAMETER && layer_assign(&c->p[index], value[i])) {
             layer_invalidate(c);
             c->x0_valid = 0;

@@ -48,7 +48,9 @@ int model_rhs(double t, const double *x, const double *u, const double *p, doubl
 int model_outputs(double t, const double *x, const double *u, const double *p, double *y);
 
 /* Dense Jacobian of [xdot; y] (NX + NY rows) with respect to [x; u] (NX + NU columns),
- * stored column-major: jac[col * (NX + NY) + row]. */
+ * stored column-major: jac[col * (NX + NY) + row]. It has no column for t: the output
+ * derivatives of Co-Simulation, dy/dt = dy/dx xdot + dy/du udot, take f and g to depend on t
+ * only through x and u (true of every generated model). */
 int model_jacobian(double t, const double *x, const double *u, const double *p, double *jac);
 
 #endif

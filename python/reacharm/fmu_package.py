@@ -253,8 +253,9 @@ def _model_description(spec: FmuSpec, guid: str, c_files: list[str]) -> bytes:
     cs = ET.SubElement(root, "CoSimulation", {
         **common,
         "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
+        # first-order hold of inputs and dy/dt from the Jacobian (fmi2_cs.c)
+        "canInterpolateInputs": "true",
+        "maxOutputDerivativeOrder": "1",
         "canRunAsynchronuously": "false",
     })
     for interface in (me, cs):
