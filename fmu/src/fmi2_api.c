@@ -18,6 +18,9 @@ static void set_defaults(Instance *c)
     }
     for (i = 0; i < c->np; i++)
         c->p[i] = model_info.p_start[i];
+    for (i = 0; i < model_info.n_bound; i++)
+        c->p_set[i] = 0.0;
+    c->bound_valid = 1; /* the start values are the defaults computed from the start values */
     c->mode = MODE_INSTANTIATED;
     c->time = 0.0;
     c->tolerance = DEFAULT_TOLERANCE;
@@ -38,9 +41,26 @@ static void log_instantiate_error(const fmi2CallbackFunctions *functions, fmi2St
     va_end(ap);
 }
 
-/* Start values as written to modelDescription.xml (+ 1: C has no empty arrays). */
+/* Start values and bound parameters as written to modelDescription.xml (+ 1: C has no empty
+ * arrays). */
 static const double xml_u_start[FMU_NU + 1] = {FMU_U_START 0.0};
 static const double xml_p_start[FMU_NP + 1] = {FMU_P_START 0.0};
+static const int xml_bound[FMU_N_BOUND + 1] = {FMU_BOUND 0};
+
+static int bound_parameters_differ(const fmi2CallbackFunctions *functions, fmi2String name)
+{
+    int k, differ = model_info.n_bound != FMU_N_BOUND
+                    || (model_info.n_bound > 0
+                        && (!model_info.bound || !model_info.bound_defaults));
+    for (k = 0; !differ && k < FMU_N_BOUND; k++)
+        differ = model_info.bound[k] != xml_bound[k];
+    if (differ)
+        log_instantiate_error(functions, name,
+                              "fmi2Instantiate: the model's %d bound parameters (bound, "
+                              "bound_defaults) differ from the %d of modelDescription.xml",
+                              model_info.n_bound, FMU_N_BOUND);
+    return differ;
+}
 
 /* The model's defaults must be the start values the XML announces: hosts rely on them. */
 static int start_values_differ(const fmi2CallbackFunctions *functions, fmi2String name)
@@ -118,7 +138,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               FMU_NU, FMU_NY, FMU_NP);
         return NULL;
     }
-    if (start_values_differ(functions, instanceName))
+    if (start_values_differ(functions, instanceName)
+        || bound_parameters_differ(functions, instanceName))
         return NULL;
 
     /* The standard asks for the environment's memory functions; fall back to the C library
@@ -152,10 +173,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->ny = FMU_NY;
     c->np = FMU_NP;
 
-    n_values = (size_t)(c->nx + 4 * c->nu + c->np);
+    n_values = (size_t)(c->nx + 4 * c->nu + c->np + FMU_N_BOUND);
     n_doubles = n_values + (size_t)c->nx + (size_t)c->ny
                 + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu) + (size_t)c->nu
-                + DP5_WORK_SIZE(c->nx);
+                + FMU_N_BOUND + DP5_WORK_SIZE(c->nx);
     c->name = allocate(strlen(instanceName) + 1, 1);
     c->values = allocate(n_doubles + 1, sizeof(double)); /* + 1: never a zero-size request */
     if (!c->name || !c->values) {
@@ -172,12 +193,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->udot = c->p + c->np;
     c->u_ref = c->udot + c->nu;
     c->t_ref = c->u_ref + c->nu;
+    c->p_set = c->t_ref + c->nu;
     c->n_values = n_values;
     c->xdot = c->values + n_values;
     c->y = c->xdot + c->nx;
     c->jac = c->y + c->ny;
     c->u_t = c->jac + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu);
-    c->work = c->u_t + c->nu;
+    c->p_bound = c->u_t + c->nu;
+    c->work = c->p_bound + FMU_N_BOUND;
     set_defaults(c);
     layer_log(c, fmi2OK, LOG_CALL, "fmi2Instantiate: %s instance of %s",
               fmuType == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",

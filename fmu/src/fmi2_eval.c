@@ -4,9 +4,72 @@
 
 #include "fmi2_instance.h"
 
+/* ------------------------------------------------------------------------------------ */
+/* parameters                                                                             */
+
+static int bound_slot(int j)
+{
+    int k;
+    for (k = 0; k < model_info.n_bound; k++)
+        if (model_info.bound[k] == j)
+            return k;
+    return -1;
+}
+
+void layer_set_parameter(Instance *c, int j, double value)
+{
+    int k = bound_slot(j);
+    if (k >= 0)
+        c->p_set[k] = 1.0; /* even if the value equals the default: the host has chosen it */
+    if (layer_assign(&c->p[j], value)) {
+        layer_invalidate(c);
+        c->x0_valid = 0;
+        c->bound_valid = 0; /* a binding may use it */
+    }
+}
+
+fmi2Status layer_ensure_parameters(Instance *c)
+{
+    int n = model_info.n_bound, pass, k, changed = 0, moved = 1;
+    if (c->bound_valid || n == 0)
+        return fmi2OK;
+    /* A binding may use another bound parameter: repeat until nothing moves. An acyclic
+     * chain of n bindings settles within n + 1 passes. */
+    for (pass = 0; pass <= n && moved; pass++) {
+        moved = 0;
+        if (model_info.bound_defaults(c->p, c->p_bound) != 0)
+            return layer_fail(c, "bound_defaults failed for the current parameters");
+        for (k = 0; k < n; k++) {
+            if (c->p_set[k] != 0.0)
+                continue;
+            if (!isfinite(c->p_bound[k]))
+                return layer_fail(c, "bound_defaults returned %g for parameter '%s'",
+                                  c->p_bound[k],
+                                  layer_var_name((fmi2ValueReference)(2 * c->nx + c->nu + c->ny
+                                                                      + model_info.bound[k])));
+            moved |= layer_assign(&c->p[model_info.bound[k]], c->p_bound[k]);
+        }
+        changed |= moved;
+    }
+    if (moved)
+        return layer_fail(c, "bound parameters do not settle after %d passes (cyclic bindings?)",
+                          n + 1);
+    if (changed) {
+        layer_invalidate(c);
+        c->x0_valid = 0;
+    }
+    c->bound_valid = 1;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------ */
+/* model functions                                                                        */
+
 fmi2Status layer_ensure_x0(Instance *c)
 {
     int i;
+    if (layer_ensure_parameters(c) != fmi2OK)
+        return fmi2Error;
     if (c->mode != MODE_INIT || c->x0_valid)
         return fmi2OK;
     if (model_init(c->p, c->x) != 0)
@@ -102,6 +165,8 @@ fmi2Status layer_ensure_outputs(Instance *c)
 fmi2Status layer_ensure_jacobian(Instance *c)
 {
     int rows = c->nx + c->ny, cols = c->nx + c->nu, r, k;
+    if (layer_ensure_parameters(c) != fmi2OK)
+        return fmi2Error;
     if (c->jac_valid)
         return fmi2OK;
     if (model_jacobian(c->time, c->x, c->u, c->p, c->jac) != 0)

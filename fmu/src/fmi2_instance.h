@@ -89,18 +89,23 @@ typedef struct {
     double h; /* integrator's step-size proposal, 0 = estimate anew */
     fmi2Boolean stop_defined;
     double stop_time;
-    /* x | u | p | udot | u_ref | t_ref, contiguous so that snapshots copy them at once */
+    /* x | u | p | udot | u_ref | t_ref | p_set, contiguous so that snapshots copy them at
+     * once */
     double *values;
     size_t n_values;
     double *x, *u, *p; /* u: the inputs at the instance's time */
     /* Co-Simulation interpolates input i to first order about the point where it was last
      * set: u_i(t) = u_ref_i + udot_i (t - t_ref_i); udot is 0 unless the host sets it. */
     double *udot, *u_ref, *t_ref;
+    /* p_set[k] is 1 once the host has set bound parameter k (model_info.bound[k]), else 0 */
+    double *p_set;
 
     /* caches of functions of (t, x, u, p), valid while the flag is set */
     double *xdot, *y, *jac;
     int xdot_valid, y_valid, jac_valid;
     int x0_valid; /* in initialization mode x follows model_init(p) lazily */
+    int bound_valid; /* unset bound parameters hold their defaults for the current p */
+    double *p_bound; /* the defaults model_info.bound_defaults computes */
     double *u_t;  /* the inputs at an integrator trial time */
     double *work; /* integrator workspace */
 } Instance;
@@ -135,12 +140,16 @@ void layer_invalidate(Instance *c);
 int layer_assign(double *dst, double value);
 
 /* fmi2_eval.c: model evaluation at the instance's (time, x, u, p) with checks */
+fmi2Status layer_ensure_parameters(Instance *c); /* bound parameters follow their bindings */
 fmi2Status layer_ensure_x0(Instance *c);
 fmi2Status layer_ensure_rhs(Instance *c);
 fmi2Status layer_ensure_outputs(Instance *c);
 fmi2Status layer_ensure_jacobian(Instance *c);
 /* f(t, x, u(t), p) as the integrator's callback (ctx is the instance); logs a failure. */
 int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot);
+
+/* fmi2_eval.c: parameters; a set bound parameter is marked, so it keeps the host's value */
+void layer_set_parameter(Instance *c, int j, double value);
 
 /* fmi2_eval.c: inputs and their first-order interpolation */
 void layer_set_input(Instance *c, int i, double value);

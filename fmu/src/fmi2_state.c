@@ -12,13 +12,14 @@ typedef struct {
     Mode mode;
     fmi2Boolean stop_defined;
     double time, tolerance, h, stop_time;
-    double values[]; /* Instance.values: x | u | p | udot | u_ref | t_ref */
+    double values[]; /* Instance.values: x | u | p | udot | u_ref | t_ref | p_set */
 } Snapshot;
 
 /* Serialized FMU state: native-endian header of uint32 then doubles. Buffers only travel
  * between instances of the same binary, so native byte order is sufficient. */
 #define SERIAL_MAGIC 0x52414653u /* "RAFS" */
-#define SERIAL_VERSION 2u /* 2: inputs carry their derivative and its reference point */
+/* 2: inputs carry their derivative and its reference point; bound parameters their marks */
+#define SERIAL_VERSION 2u
 #define SERIAL_HEADER_WORDS 8
 #define SERIAL_DOUBLES 4 /* time, tolerance, h, stop_time */
 
@@ -123,6 +124,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
     c->stop_time = s->stop_time;
     memcpy(c->values, s->values, n_state_values(c) * sizeof(double));
     c->x0_valid = 0;
+    c->bound_valid = 0; /* the snapshot may predate the last recomputation */
     layer_invalidate(c);
     return fmi2OK;
 }
@@ -232,7 +234,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     for (i = 0; i < n_state_values(c); i++) {
         double v;
         memcpy(&v, in + sizeof header + sizeof scalars + i * sizeof v, sizeof v);
-        if (!isfinite(v))
+        /* the marks of bound parameters (last) are 0 or 1 */
+        if (!isfinite(v) || (i + FMU_N_BOUND >= n_state_values(c) && v != 0.0 && v != 1.0))
             return layer_reject(c, "fmi2DeSerializeFMUstate: corrupt state (value %zu is %g)", i,
                                 v);
     }

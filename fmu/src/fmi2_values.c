@@ -41,6 +41,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
             value[i] = c->y[index];
             break;
         case VAR_PARAMETER:
+            if (layer_ensure_parameters(c) != fmi2OK)
+                return fmi2Error;
             value[i] = c->p[index];
             break;
         case VAR_UNKNOWN:
@@ -97,10 +99,8 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         VarKind kind = layer_var_kind(c, vr[i], &index);
         if (kind == VAR_INPUT)
             layer_set_input(c, index, value[i]);
-        else if (kind == VAR_PARAMETER && layer_assign(&c->p[index], value[i])) {
-            layer_invalidate(c);
-            c->x0_valid = 0;
-        }
+        else if (kind == VAR_PARAMETER)
+            layer_set_parameter(c, index, value[i]);
     }
     return fmi2OK;
 }

@@ -13,7 +13,14 @@
  * number k (1-based) having value reference k - 1.
  * (The XML itself is written by reacharm.fmu_package from the generator's FmuSpec. The
  * packager also generates "fmu_config.h" with what it wrote there - FMU_GUID, FMU_NX/NU/NY/NP,
- * the start values - and the layer refuses to instantiate a model_info that differs.)
+ * the start values, the bound parameters - and the layer refuses to instantiate a model_info
+ * that differs.)
+ *
+ * Bound parameters are parameters whose default is computed from other parameters (a
+ * Modelica binding such as l0 = f(theta0)). They stay settable like any parameter. Until the
+ * host sets one (after instantiation or fmi2Reset), the layer recomputes it from the current
+ * parameters before it evaluates anything that uses p and before the host reads it; once set,
+ * the host's value wins. Their start values are the defaults computed from the start values.
  *
  * The functions are shared by all instances of the FMU: they must not keep state between
  * calls. They are evaluated at integrator trial points too; a non-finite result is treated
@@ -21,6 +28,8 @@
  */
 #ifndef REACHARM_MODEL_INTERFACE_H
 #define REACHARM_MODEL_INTERFACE_H
+
+#include <stddef.h> /* NULL */
 
 typedef struct {
     const char *model_identifier;   /* also the shared library's file name */
@@ -31,6 +40,12 @@ typedef struct {
     const double *u_start;          /* NU start values of the inputs */
     const double *p_start;          /* NP default parameter values */
     const char *const *names;       /* 2 NX + NU + NY + NP names, indexed by value reference */
+    int n_bound;                    /* number of bound parameters (see above), 0 if none */
+    const int *bound;               /* their n_bound indices into p (0-based), ascending */
+    /* Their defaults from the current parameters: values[k] for p[bound[k]]. p holds all NP
+     * values, bound ones included, so a binding may use another bound parameter (acyclic).
+     * Returns 0 on success, like the functions below. NULL when n_bound is 0. */
+    int (*bound_defaults)(const double *p, double *values);
 } ModelInfo;
 
 extern const ModelInfo model_info;

@@ -215,9 +215,11 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
         f"#define FMU_NU {spec.nu}\n"
         f"#define FMU_NY {spec.ny}\n"
         f"#define FMU_NP {spec.np}\n"
-        "/* start values, each followed by a comma */\n"
+        "/* start values and bound parameters' indices into p, each followed by a comma */\n"
         f"#define FMU_U_START {_c_list(spec, 'input')}\n"
         f"#define FMU_P_START {_c_list(spec, 'parameter')}\n"
+        f"#define FMU_N_BOUND {len(spec.bound)}\n"
+        f"#define FMU_BOUND {''.join(f'{k}, ' for k in spec.bound)}\n"
         "#endif\n"
     )
 
@@ -297,8 +299,12 @@ _ATTRIBUTES = {
 def _scalar_variable(parent: ET.Element, v: FmuVariable) -> None:
     vr = len(parent)  # value reference = position, see model_interface.h
     attributes = {"name": v.name, "valueReference": str(vr)}
-    if v.description:
-        attributes["description"] = v.description
+    description = v.description
+    if v.computed_from:
+        sentence = f"Computed from {', '.join(v.computed_from)} unless set."
+        description = f"{description.rstrip('. ')}. {sentence}" if description else sentence
+    if description:
+        attributes["description"] = description
     element = ET.SubElement(parent, "ScalarVariable", {**attributes, **_ATTRIBUTES[v.kind]})
     real: dict[str, str] = {}
     if v.unit:

@@ -26,6 +26,8 @@ class FmuVariable:
     description: str = ""
     unit: str | None = None
     start: float | None = None  # inputs and parameters; states start from model_init(p)
+    # a bound parameter: the parameters its default is computed from (ModelInfo.bound_defaults)
+    computed_from: tuple[str, ...] = ()
 
 
 @dataclass
@@ -64,6 +66,11 @@ class FmuSpec:
     def np(self) -> int:
         return len(self.of_kind("parameter"))
 
+    @property
+    def bound(self) -> list[int]:
+        """Indices (among the parameters) of the bound parameters, ascending."""
+        return [v.index for v in self.of_kind("parameter") if v.computed_from]
+
     def check(self) -> None:
         """Raise ValueError unless the variables follow the value-reference layout."""
         order = {k: i for i, k in enumerate(KINDS)}
@@ -80,3 +87,9 @@ class FmuSpec:
             raise ValueError(f"jacobian_sparsity must have shape {shape}")
         if self.parameter_sparsity.shape != (self.nx + self.ny, self.np):
             raise ValueError("parameter_sparsity has the wrong shape")
+        parameters = {v.name for v in self.of_kind("parameter")}
+        for v in self.variables:
+            if v.computed_from and (v.kind != "parameter" or v.name in v.computed_from
+                                    or not set(v.computed_from) <= parameters):
+                raise ValueError(f"{v.name}: computed_from must name other parameters, and only "
+                                 f"a parameter can be computed from them")

@@ -10,8 +10,11 @@ module causalises it:
    affine in its own unknowns (true for this arm: the largest block is the 3x3 mass-matrix
    system ``H der(omega) = ...``); a block that is not gets a :class:`ModelicaError` naming
    its equations;
-3. dependent parameters (bindings such as ``b = 0.9*l0``) are substituted until only the
-   model's free top-level parameters remain.
+3. dependent parameters (bindings such as ``b = 0.9*l0`` inside components, protected
+   aliases) are substituted until only the model's top-level public parameters remain. Those
+   with a literal value are free; those bound to an expression (``l0 = f(theta0)``) stay FMU
+   parameters too, "bound": settable, and computed from the others while the host has not
+   set them (``bound_defaults`` of ``fmu/src/model_interface.h``).
 
 The result is turned into dependency-free C by casadi's ``CodeGenerator`` (right-hand side,
 outputs, their dense Jacobian for directional derivatives, and the initial state), plus a
@@ -24,7 +27,7 @@ import hashlib
 import logging
 import os
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -39,7 +42,11 @@ class ModelicaError(Exception):
 
 @dataclass
 class CausalModel:
-    """Explicit ODE ``der(x) = f(x, u, p)``, outputs ``y = g(x, u, p)``, ``x0 = h(p)`` in SX."""
+    """Explicit ODE ``der(x) = f(x, u, p)``, outputs ``y = g(x, u, p)``, ``x0 = h(p)`` in SX.
+
+    ``p[bound]`` are the bound parameters; ``bound_defaults`` (a function of all of p) their
+    bindings, and ``computed_from`` names the parameters each binding uses directly.
+    """
 
     x: ca.SX
     u: ca.SX
@@ -57,6 +64,9 @@ class CausalModel:
     descriptions: dict[str, str]
     n_blocks: int
     largest_block: int
+    bound: list[int] = field(default_factory=list)
+    bound_defaults: ca.SX = field(default_factory=ca.SX)
+    computed_from: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- pymoca front end
@@ -168,12 +178,28 @@ def _scalar_names(name: str, shape: tuple[int, int]) -> list[str]:
 
 
 def _numeric(value) -> np.ndarray | None:
+    """The value as numbers, or None if it is symbolic (an expression of other variables)."""
     if isinstance(value, ca.MX):
         if value.is_constant():
             return np.array(ca.evalf(value)).ravel(order="F")
         return None
+    if isinstance(value, (list, tuple)):  # pymoca: array bindings element by element
+        parts = [_numeric(e) for e in value]
+        return None if any(p is None for p in parts) else np.concatenate(parts)
     arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
     return None if np.any(np.isnan(arr)) else arr
+
+
+def _as_mx(value, symbol: ca.MX) -> ca.MX | None:
+    """A binding as one MX of the symbol's shape (None if it has none)."""
+    if isinstance(value, ca.MX):
+        return value
+    if isinstance(value, (list, tuple)):
+        return ca.reshape(ca.vertcat(*[ca.MX(e) for e in value]), *symbol.shape)
+    numeric = _numeric(value)
+    if numeric is None:
+        return None
+    return ca.MX(ca.DM(np.broadcast_to(numeric, (symbol.numel(),)).reshape(symbol.shape, order="F")))
 
 
 def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None = None) -> CausalModel:
@@ -185,30 +211,28 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
     inputs = list(model.inputs)
     params = list(model.parameters)
 
-    # Free parameters: public top-level declarations with a literal value. Everything else
-    # (component parameters bound to expressions, aliases) is substituted away.
+    # FMU parameters: public top-level declarations, free (a literal value) or bound (an
+    # expression). Everything else (component parameters, protected aliases) is substituted.
     descriptions = _descriptions(tree, model_name)
-    free, dependent = [], []
+    fmu_params, dependent = [], []  # (variable, its literal value or None when bound)
     for v in params:
         name = v.symbol.name()
-        value = _numeric(v.value)
         top = _top_symbol(tree, model_name, name)
-        if "." not in name and value is not None and top is not None and _is_public(top):
-            free.append((v, value))
+        if "." not in name and top is not None and _is_public(top):
+            if _as_mx(v.value, v.symbol) is None:
+                raise ModelicaError(f"{model_name}: parameter {name} has no value")
+            fmu_params.append((v, _numeric(v.value)))
         else:
             dependent.append(v)
 
     mx_in = [v.symbol for v in states + ders + algs + inputs]
-    mx_p_free = [v.symbol for v, _ in free]
+    mx_p = [v.symbol for v, _ in fmu_params]
     mx_p_dep = [v.symbol for v in dependent]
     dep_values = []
     for v in dependent:
-        value = v.value
-        if not isinstance(value, ca.MX):
-            value = _numeric(value)
-            if value is None:
-                raise ModelicaError(f"parameter {v.symbol.name()} has no value")
-            value = ca.MX(ca.DM(value.reshape(v.symbol.shape, order="F")))
+        value = _as_mx(v.value, v.symbol)
+        if value is None:
+            raise ModelicaError(f"parameter {v.symbol.name()} has no value")
         dep_values.append(value)
     # resolve chains of dependent parameters (alias of alias of ...) by repeated substitution
     dep_all = ca.veccat(*mx_p_dep) if mx_p_dep else ca.MX()
@@ -222,12 +246,12 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
     residual = ca.substitute([residual], mx_p_dep, dep_values)[0]
 
     # to SX, scalar by scalar
-    f_mx = ca.Function("F", [ca.veccat(*mx_in), ca.veccat(*mx_p_free)], [residual])
+    f_mx = ca.Function("F", [ca.veccat(*mx_in), ca.veccat(*mx_p)], [residual])
     f_sx = f_mx.expand()
     nx = sum(v.symbol.numel() for v in states)
     nz = sum(v.symbol.numel() for v in algs)
     nu = sum(v.symbol.numel() for v in inputs)
-    n_p = sum(v.symbol.numel() for v, _ in free)
+    n_p = sum(v.symbol.numel() for v, _ in fmu_params)
     x = ca.SX.sym("x", nx)
     dx = ca.SX.sym("dx", nx)
     z = ca.SX.sym("z", nz)
@@ -269,7 +293,7 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
         start = v.start
         if isinstance(start, ca.MX):
             start = ca.substitute([start], mx_p_dep, dep_values)[0]
-            f0 = ca.Function("x0", [ca.veccat(*mx_p_free)], [ca.vec(start)]).expand()
+            f0 = ca.Function("x0", [ca.veccat(*mx_p)], [ca.vec(start)]).expand()
             x0_parts.append(f0(p))
         else:
             arr = _numeric(start if np.size(start) > 1 else [start] * v.symbol.numel())
@@ -286,18 +310,22 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
         arr = _numeric(v.start)
         arr = np.zeros(v.symbol.numel()) if arr is None else np.broadcast_to(arr, (v.symbol.numel(),))
         input_start += [float(a) for a in arr]
-    parameter_names, parameter_values = [], []
-    for v, value in free:
-        parameter_names += _scalar_names(v.symbol.name(), v.symbol.shape)
-        parameter_values += [float(a) for a in value]
+    parameter_names = [s for v, _ in fmu_params for s in _scalar_names(v.symbol.name(), v.symbol.shape)]
+    bound, bound_defaults, parameter_values = _bound_parameters(
+        fmu_params, mx_p, mx_p_dep, dep_values, p, parameter_names, model_name)
+    deps = ca.jacobian(bound_defaults, p).sparsity() if bound else None
+    computed_from = {
+        parameter_names[j]: tuple(parameter_names[c] for c in range(n_p) if deps.has_nz(k, c))
+        for k, j in enumerate(bound)
+    }
 
     units: dict[str, str | None] = {}
-    for v in states + algs + inputs + [fv for fv, _ in free]:
+    for v in states + algs + inputs + [fv for fv, _ in fmu_params]:
         base = state_rename.get(v.symbol.name(), v.symbol.name())
         for s in _scalar_names(base, v.symbol.shape):
             units[s] = getattr(v, "unit", None) or None
     descr: dict[str, str] = {}
-    for v in states + algs + inputs + [fv for fv, _ in free]:
+    for v in states + algs + inputs + [fv for fv, _ in fmu_params]:
         base = state_rename.get(v.symbol.name(), v.symbol.name())
         text = descriptions.get(v.symbol.name(), "")
         for s in _scalar_names(base, v.symbol.shape):
@@ -309,7 +337,49 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
         parameter_names=parameter_names, parameter_values=parameter_values,
         input_start=input_start, units=units, descriptions=descr,
         n_blocks=n_blocks, largest_block=largest_block,
+        bound=bound, bound_defaults=bound_defaults, computed_from=computed_from,
     )
+
+
+def _bound_parameters(fmu_params, mx_p, mx_p_dep, dep_values, p: ca.SX, names: list[str],
+                      model_name: str) -> tuple[list[int], ca.SX, list[float]]:
+    """Indices into p of the bound parameters, their bindings as SX of p, and the start values
+    of all parameters (bound ones computed from the others' literal values)."""
+    bound, bindings, literal = [], [], []
+    offset = 0
+    for v, value in fmu_params:
+        n = v.symbol.numel()
+        if value is None:
+            expr = ca.substitute([_as_mx(v.value, v.symbol)], mx_p_dep, dep_values)[0]
+            f = ca.Function("bind", [ca.veccat(*mx_p)], [ca.vec(expr)]).expand()
+            bound += range(offset, offset + n)
+            bindings.append(f(p))
+            literal += [np.nan] * n
+        else:
+            literal += [float(a) for a in np.broadcast_to(value, (n,))]
+        offset += n
+    if not bound:
+        return [], ca.SX(), literal
+    defaults = ca.vertcat(*bindings)
+    # A binding may use another bound parameter; Modelica forbids cycles, so check for them.
+    uses = np.array(ca.DM(ca.jacobian(defaults, p[bound]).sparsity(), 1)) != 0
+    placed: set[int] = set()
+    while len(placed) < len(bound):
+        ready = {k for k in range(len(bound)) if k not in placed
+                 and all(j in placed for j in np.flatnonzero(uses[k]))}
+        if not ready:
+            cycle = [names[bound[k]] for k in range(len(bound)) if k not in placed]
+            raise ModelicaError(f"{model_name}: cyclic parameter bindings among {', '.join(cycle)}")
+        placed |= ready
+    # Start values: evaluate until every chain has settled, as the FMI layer does.
+    evaluate = ca.Function("bound_defaults", [p], [defaults])
+    values = np.array(literal)
+    for _ in range(len(bound) + 1):
+        values[bound] = np.array(evaluate(values)).ravel()
+    if not np.all(np.isfinite(values)):
+        bad = [names[j] for j in bound if not np.isfinite(values[j])]
+        raise ModelicaError(f"{model_name}: the bindings of {', '.join(bad)} give no finite default")
+    return bound, defaults, [float(a) for a in values]
 
 
 def _top_symbol(tree, model_name: str, name: str):
@@ -403,6 +473,8 @@ def generate_c(cm: CausalModel, model_identifier: str, out_dir: Path, fingerprin
     jac = ca.Function(prefix + "jacobian", [cm.x, cm.u, cm.p], [ca.densify(ca.jacobian(ca.vertcat(cm.xdot, cm.y), xu))])
     init = ca.Function(prefix + "init", [cm.p], [cm.x0])
     funcs = [rhs, outs, jac, init]
+    if cm.bound:
+        funcs.append(ca.Function(prefix + "bound_defaults", [cm.p], [cm.bound_defaults]))
 
     cfile = f"{model_identifier}_casadi.c"
     gen = ca.CodeGenerator(cfile, {"with_header": True, "casadi_real": "double", "casadi_int": "long long int", "verbose": False})
@@ -446,10 +518,20 @@ def generate_c(cm: CausalModel, model_identifier: str, out_dir: Path, fingerprin
         f"static const double p_start[] = {arr(cm.parameter_values)};",
         "static const char *const names[] = {" + ", ".join(cstr(s) for s in names) + "};",
         "",
+    ]
+    if cm.bound:
+        glue += [
+            "static const int bound[] = {" + ", ".join(map(str, cm.bound)) + "};",
+            "",
+            wrapper(funcs[-1], "bound_defaults(const double *p, double *values)", ["p"], "values")
+            .replace("int bound_defaults", "static int bound_defaults", 1),
+        ]
+    glue += [
         "const ModelInfo model_info = {",
         f"    {cstr(model_identifier)}, {cstr(guid)},",
         f"    {len(cm.state_names)}, {len(cm.input_names)}, {len(cm.output_names)}, {len(cm.parameter_names)},",
-        "    u_start, p_start, names",
+        "    u_start, p_start, names,",
+        f"    {len(cm.bound)}, bound, bound_defaults" if cm.bound else "    0, NULL, NULL",
         "};",
         "",
     ]
@@ -477,7 +559,8 @@ def to_spec(cm: CausalModel, model_identifier: str, description: str, sources: l
     for i, s in enumerate(cm.output_names):
         variables.append(FmuVariable(s, "output", i, cm.descriptions.get(s, ""), cm.units.get(s)))
     for i, s in enumerate(cm.parameter_names):
-        variables.append(FmuVariable(s, "parameter", i, cm.descriptions.get(s, ""), cm.units.get(s), cm.parameter_values[i]))
+        variables.append(FmuVariable(s, "parameter", i, cm.descriptions.get(s, ""), cm.units.get(s), cm.parameter_values[i],
+                                     computed_from=cm.computed_from.get(s, ())))
     out = ca.vertcat(cm.xdot, cm.y)
     jsp = np.array(ca.DM(ca.jacobian(out, ca.vertcat(cm.x, cm.u)).sparsity(), 1)) != 0
     psp = np.array(ca.DM(ca.jacobian(out, cm.p).sparsity(), 1)) != 0

@@ -14,7 +14,8 @@ static const double p_start[] = {4.0, 0.4, 1.0};
 static const char *const names[] = {"x",   "v",   "der(x)", "der(v)", "F",
                                      "pos", "acc", "k",      "d",      "x0"};
 
-const ModelInfo model_info = {"Oscillator", FMU_GUID, 2, 1, 2, 3, u_start, p_start, names};
+const ModelInfo model_info = {"Oscillator", FMU_GUID, 2, 1, 2, 3, u_start, p_start, names,
+                              0, NULL, NULL}; /* no bound parameters */
 
 int model_init(const double *p, double *x0)
 {

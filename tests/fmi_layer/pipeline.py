@@ -1,0 +1,21 @@
+"""Build a model of tests/fmi_layer/LayerTests into an FMU through the real pipeline."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from reacharm import fmu_package, modelica_compile
+
+MODELICA_DIR = Path(__file__).resolve().parent
+
+
+def build_test_fmu(model: str, out_dir: Path, description: str = "FMI layer test model") -> Path:
+    """``LayerTests.<model>`` -> ``out_dir/<model>.fmu`` (pymoca, causalise, casadi C, layer)."""
+    name = f"LayerTests.{model}"
+    flat, tree = modelica_compile.flatten(MODELICA_DIR, name)
+    causal = modelica_compile.causalise(flat, tree, name)
+    source = hashlib.sha256((MODELICA_DIR / "LayerTests" / f"{model}.mo").read_bytes()).hexdigest()
+    sources, guid = modelica_compile.generate_c(causal, model, out_dir / "generated", source)
+    spec = modelica_compile.to_spec(causal, model, description, sources, guid)
+    return fmu_package.build_fmu(spec, out_dir / f"{model}.fmu", build_dir=out_dir / "work")
