@@ -9,14 +9,13 @@ d = 2 sqrt(k m) and lengths = {l0, l0 + s} bound as well (a chain through l0).
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
-from fmi_layer.pipeline import build_test_fmu
+from fmi_layer.pipeline import build_test_fmu, unzip
 from reacharm.modelica_compile import ModelicaError, causalise, flatten
 from test_fmi_layer import Host, expect_error
 
@@ -33,10 +32,8 @@ def fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def unzipped(fmu: Path):
-    path = extract(str(fmu))
-    yield path
-    shutil.rmtree(path, ignore_errors=True)
+def unzipped(fmu: Path) -> str:
+    return unzip(fmu)
 
 
 class Instance:
@@ -72,68 +69,68 @@ def test_bound_parameters_in_the_model_description(fmu: Path) -> None:
 
 
 def test_bound_value_follows_its_dependencies_until_set(unzipped) -> None:
-    arm = Instance(unzipped)
-    arm.setup()
-    assert arm.get("l0") == [pytest.approx(rest_length(THETA0), rel=1e-15)]
-    arm.set(theta0=1.2)
+    spring = Instance(unzipped)
+    spring.setup()
+    assert spring.get("l0") == [pytest.approx(rest_length(THETA0), rel=1e-15)]
+    spring.set(theta0=1.2)
     l0 = rest_length(1.2)
-    assert arm.get("l0", "lengths[1]", "lengths[2]", "x") == pytest.approx([l0, l0, l0 + S, l0],
+    assert spring.get("l0", "lengths[1]", "lengths[2]", "x") == pytest.approx([l0, l0, l0 + S, l0],
                                                                            rel=1e-15)
-    arm.set(k=400.0, m=0.25)
-    assert arm.get("d") == [pytest.approx(2 * math.sqrt(400.0 * 0.25), rel=1e-15)]
+    spring.set(k=400.0, m=0.25)
+    assert spring.get("d") == [pytest.approx(2 * math.sqrt(400.0 * 0.25), rel=1e-15)]
     # setting the bound value wins, also against later changes of what it is computed from;
     # what is computed from it follows the host's value
-    arm.set(l0=0.3)
-    arm.set(theta0=0.1, r=0.06)
-    assert arm.get("l0", "lengths[1]", "lengths[2]", "x") == pytest.approx([0.3, 0.3, 0.3 + S, 0.3])
-    arm.set(**{"lengths[2]": 1.0})
-    assert arm.get("lengths[1]", "lengths[2]", "span") == pytest.approx([0.3, 1.0, 0.7])
-    arm.fmu.exitInitializationMode()
+    spring.set(l0=0.3)
+    spring.set(theta0=0.1, r=0.06)
+    assert spring.get("l0", "lengths[1]", "lengths[2]", "x") == pytest.approx([0.3, 0.3, 0.3 + S, 0.3])
+    spring.set(**{"lengths[2]": 1.0})
+    assert spring.get("lengths[1]", "lengths[2]", "span") == pytest.approx([0.3, 1.0, 0.7])
+    spring.fmu.exitInitializationMode()
     # the spring starts at its (set) rest length and stays there without a force
-    arm.set(f=0.0)
+    spring.set(f=0.0)
     for i in range(10):
-        arm.fmu.doStep(0.1 * i, 0.1)
-    assert arm.get("x", "stretch") == pytest.approx([0.3, 0.0], abs=1e-12)
-    arm.fmu.freeInstance()
+        spring.fmu.doStep(0.1 * i, 0.1)
+    assert spring.get("x", "stretch") == pytest.approx([0.3, 0.0], abs=1e-12)
+    spring.fmu.freeInstance()
 
 
 def test_dynamics_use_the_recomputed_value(unzipped) -> None:
     """With theta0 changed, the spring starts at the new l0, and a force stretches it by f/k."""
-    arm = Instance(unzipped)
-    arm.setup()
-    arm.set(theta0=2.0, f=5.0)
-    arm.fmu.exitInitializationMode()
-    assert arm.get("x") == [pytest.approx(rest_length(2.0), rel=1e-15)]
+    spring = Instance(unzipped)
+    spring.setup()
+    spring.set(theta0=2.0, f=5.0)
+    spring.fmu.exitInitializationMode()
+    assert spring.get("x") == [pytest.approx(rest_length(2.0), rel=1e-15)]
     for i in range(100):
-        arm.fmu.doStep(0.05 * i, 0.05)
-    assert arm.get("x", "stretch") == pytest.approx([rest_length(2.0) + 5.0 / K, 5.0 / K], abs=1e-7)
-    arm.fmu.freeInstance()
+        spring.fmu.doStep(0.05 * i, 0.05)
+    assert spring.get("x", "stretch") == pytest.approx([rest_length(2.0) + 5.0 / K, 5.0 / K], abs=1e-7)
+    spring.fmu.freeInstance()
 
 
 def test_reset_clears_what_the_host_set(unzipped) -> None:
-    arm = Instance(unzipped)
-    arm.setup()
-    arm.set(l0=0.3, theta0=1.0)
-    arm.fmu.exitInitializationMode()
-    arm.fmu.reset()
-    arm.setup()
-    assert arm.get("l0", "theta0") == [pytest.approx(rest_length(THETA0), rel=1e-15), THETA0]
-    arm.set(theta0=1.0)
-    assert arm.get("l0") == [pytest.approx(rest_length(1.0), rel=1e-15)]
-    arm.fmu.freeInstance()
+    spring = Instance(unzipped)
+    spring.setup()
+    spring.set(l0=0.3, theta0=1.0)
+    spring.fmu.exitInitializationMode()
+    spring.fmu.reset()
+    spring.setup()
+    assert spring.get("l0", "theta0") == [pytest.approx(rest_length(THETA0), rel=1e-15), THETA0]
+    spring.set(theta0=1.0)
+    assert spring.get("l0") == [pytest.approx(rest_length(1.0), rel=1e-15)]
+    spring.fmu.freeInstance()
 
 
 def test_fmu_state_keeps_what_the_host_set(unzipped) -> None:
-    arm = Instance(unzipped)
-    arm.setup()
-    arm.set(l0=0.3)
-    state = arm.fmu.getFMUstate()  # in initialization mode: l0 set, theta0 free to change
-    blob = arm.fmu.serializeFMUstate(state)
-    arm.fmu.reset()
-    arm.setup()
-    arm.fmu.setFMUstate(state)
-    arm.set(theta0=1.0)
-    assert arm.get("l0", "lengths[1]") == [0.3, 0.3]
+    spring = Instance(unzipped)
+    spring.setup()
+    spring.set(l0=0.3)
+    state = spring.fmu.getFMUstate()  # in initialization mode: l0 set, theta0 free to change
+    blob = spring.fmu.serializeFMUstate(state)
+    spring.fmu.reset()
+    spring.setup()
+    spring.fmu.setFMUstate(state)
+    spring.set(theta0=1.0)
+    assert spring.get("l0", "lengths[1]") == [0.3, 0.3]
     other = Instance(unzipped, name="other")
     other.setup()
     restored = other.fmu.deSerializeFMUstate(blob)
@@ -148,7 +145,7 @@ def test_fmu_state_keeps_what_the_host_set(unzipped) -> None:
     other.fmu.setFMUstate(fresh)
     other.set(theta0=1.5)
     assert other.get("l0") == [pytest.approx(rest_length(1.5), rel=1e-15)]
-    for inst, states in ((arm, [state]), (other, [restored, fresh])):
+    for inst, states in ((spring, [state]), (other, [restored, fresh])):
         for s in states:
             inst.fmu.freeFMUstate(s)
         inst.fmu.freeInstance()
@@ -166,15 +163,15 @@ def test_model_exchange_follows_as_well(unzipped) -> None:
 
 def test_a_binding_without_a_finite_value_is_an_error(unzipped) -> None:
     host = Host()
-    arm = Instance(unzipped, host=host)
-    arm.setup()
-    arm.set(k=-1.0)  # d = 2 sqrt(k m)
-    expect_error(arm.fmu.getReal, [arm.vr["d"]])
+    spring = Instance(unzipped, host=host)
+    spring.setup()
+    spring.set(k=-1.0)  # d = 2 sqrt(k m)
+    expect_error(spring.fmu.getReal, [spring.vr["d"]])
     assert "parameter 'd'" in host.last_error() and "nan" in host.last_error()
-    arm.fmu.reset()  # leaves the error state
-    arm.setup()
-    assert arm.get("d") == [20.0]
-    arm.fmu.freeInstance()
+    spring.fmu.reset()  # leaves the error state
+    spring.setup()
+    assert spring.get("d") == [20.0]
+    spring.fmu.freeInstance()
 
 
 def test_cyclic_bindings_are_refused(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model
 
+from fmi_layer.pipeline import unzip
 from reacharm.fmu_package import build_fmu
 from test_fmi_layer import D, F, FMI2_ERROR, K, VR, X0, Host, expect_error, initialize, instantiate, toy_spec
 
@@ -41,14 +42,8 @@ def ramp_response(t, k=K, d=D, x0=X0, f0=F, slope=SLOPE, v0=0.0):
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    import zipfile
-
     tmp = tmp_path_factory.mktemp("interp")
-    fmu = build_fmu(toy_spec(), tmp / "Oscillator.fmu", build_dir=tmp / "build")
-    target = tmp / "unzipped"
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(target)
-    return target
+    return Path(unzip(build_fmu(toy_spec(), tmp / "Oscillator.fmu", build_dir=tmp / "build")))
 
 
 def states(slave) -> np.ndarray:
@@ -220,7 +215,7 @@ def test_serialized_state_of_an_older_layer_is_refused(unzipped: Path) -> None:
     initialize(slave)
     state = slave.getFMUstate()
     blob = bytearray(slave.serializeFMUstate(state))
-    magic, version = struct.unpack_from("=II", blob)
+    _, version = struct.unpack_from("=II", blob)
     assert version == 2
     struct.pack_into("=I", blob, 4, 1)
     expect_error(slave.deSerializeFMUstate, bytes(blob))

@@ -9,18 +9,17 @@ ModelStructure and FMU state must work with nx = 0.
 from __future__ import annotations
 
 import ctypes
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.validation import validate_fmu
 
-from fmi_layer.pipeline import build_test_fmu
+from fmi_layer.pipeline import build_test_fmu, unzip
 
 K1, K2, KE = 40.0, 25.0, 5.0
 OUTPUTS = ["f[1]", "f[2]", "fpos", "total"]
@@ -38,10 +37,8 @@ def fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def unzipped(fmu: Path):
-    path = extract(str(fmu))
-    yield path
-    shutil.rmtree(path, ignore_errors=True)
+def unzipped(fmu: Path) -> str:
+    return unzip(fmu)
 
 
 @pytest.fixture(scope="module")

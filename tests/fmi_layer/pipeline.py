@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import zipfile
 from pathlib import Path
 
 from reacharm import fmu_package, modelica_compile
@@ -19,3 +20,11 @@ def build_test_fmu(model: str, out_dir: Path, description: str = "FMI layer test
     sources, guid = modelica_compile.generate_c(causal, model, out_dir / "generated", source)
     spec = modelica_compile.to_spec(causal, model, description, sources, guid)
     return fmu_package.build_fmu(spec, out_dir / f"{model}.fmu", build_dir=out_dir / "work")
+
+
+def unzip(fmu: Path) -> str:
+    """The FMU unzipped next to it, for fmpy's FMU2Slave / FMU2Model."""
+    target = fmu.with_suffix(".unzipped")
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(target)
+    return str(target)
