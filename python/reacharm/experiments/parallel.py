@@ -1,0 +1,222 @@
+"""Where the runs execute: in this process, in local worker processes, on Dask.
+
+Every strategy takes the same list of :class:`reacharm.experiments.runs.Task` and yields
+``(task, RunOutcome, seconds)`` as the runs finish:
+
+    Serial        --jobs 1       one after the other on the caller's engine, in this process
+    LocalPool     --jobs N       N worker processes, spawned (a fork would copy this process's FMU instance)
+    DaskCluster   --dask ADDR    the workers of a Dask cluster; ``--dask local`` starts a LocalCluster
+
+A worker opens its engine once (the FMU extracted and instantiated, and a Model Exchange
+instance for V and the ellipsoids) and resets it between runs; the engine sets every
+parameter on every run, so a run's result depends on its task only and
+:func:`reacharm.experiments.sweep.run_scenarios`, which collects the results in task order,
+gives the same results whatever the strategy and however many workers. A run that fails inside a worker,
+even by killing the worker process, comes back as a failed outcome naming the run and the
+reason; the others go on. On Ctrl-C (KeyboardInterrupt in the caller) the runs not started
+are cancelled, the ones running are let finish (a second Ctrl-C kills them) and the workers
+stop.
+
+The Dask strategy is in :mod:`.dask_cluster` (an optional dependency), what every worker
+does in :mod:`.workers`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import multiprocessing.util
+import os
+import signal
+import time
+from collections import deque
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from ..engines import EngineSpec
+from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
+from .runs import RunMonitors, RunOutcome, Task, run_task
+from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c
+
+__all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "open_worker", "default_jobs",
+           "require_dask", "DASK_MISSING"]
+
+
+# ---------------------------------------------------------------------- in this process
+class Serial:
+    """The runs one after the other on ``engine`` (and ``monitors``) in this process."""
+
+    shares_files = True  # the run CSVs are written where the results go, not sent back
+
+    def __init__(self, engine, monitors: RunMonitors | None = None, *, owns_monitors: bool = False,
+                 owns_engine: bool = False):
+        self.engine = engine
+        self.monitors = monitors
+        self._owns = owns_monitors
+        self._owns_engine = owns_engine
+
+    def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
+        for task in tasks:
+            if started is not None:
+                started(task)
+            t0 = time.perf_counter()
+            o = run_task(task, self.engine, self.monitors)
+            yield task, o, time.perf_counter() - t0
+
+    def close(self) -> None:
+        if self._owns and self.monitors is not None:
+            self.monitors.close()
+            self.monitors = None
+        if self._owns_engine and self.engine is not None:
+            self.engine.close()
+            self.engine = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+# ---------------------------------------------------------------------- local worker processes
+_WORKER = None  # in a pool worker: (engine, monitors), or why they could not be opened
+
+
+def _pool_init(engine: EngineSpec) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    global _WORKER
+    try:
+        _WORKER = open_worker(engine)
+    except Exception as e:
+        _WORKER = f"cannot open the engine in worker process {os.getpid()}: {e}"
+        return
+    # multiprocessing's own exit hook: runs when the pool shuts the worker down
+    multiprocessing.util.Finalize(None, close_worker, args=(_WORKER,), exitpriority=10)
+
+
+def _pool_task(task: Task) -> tuple[RunOutcome, float]:
+    t0 = time.perf_counter()
+    if isinstance(_WORKER, str):
+        return failed(task, _WORKER), 0.0
+    o = run_task(task, *_WORKER)
+    return o, time.perf_counter() - t0
+
+
+class LocalPool:
+    """``jobs`` worker processes on this machine, each holding one engine.
+
+    At most ``2 jobs`` runs are in flight. When a worker process dies, every run in flight
+    is suspect: those are run again one at a time, and the one that kills its worker alone
+    is reported failed; the others get their normal result.
+    """
+
+    shares_files = True
+
+    def __init__(self, engine: EngineSpec, jobs: int, *, start_method: str = "spawn"):
+        if jobs < 1:
+            raise ValueError(f"jobs must be >= 1, got {jobs}")
+        self.engine = engine
+        self.jobs = jobs
+        self.context = multiprocessing.get_context(start_method)
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(self.jobs, mp_context=self.context, initializer=_pool_init,
+                                             initargs=(self.engine,))
+        return self._pool
+
+    def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
+        queue = deque(tasks)
+        suspects: deque[Task] = deque()
+        running: dict[Future, tuple[Task, bool]] = {}  # future -> (task, runs alone)
+        try:
+            while queue or suspects or running:
+                alone = bool(suspects)
+                source, limit = (suspects, 1) if alone else (queue, 2 * self.jobs)
+                broken = False
+                while source and len(running) < limit:
+                    task = source.popleft()
+                    try:
+                        with workers_ignore_ctrl_c():  # submit starts the worker processes
+                            running[self._executor().submit(_pool_task, task)] = (task, alone)
+                    except BrokenProcessPool:
+                        source.appendleft(task)
+                        broken = True
+                        break
+                if running:
+                    done, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        task, solo = running.pop(fut)
+                        try:
+                            o, seconds = fut.result()
+                        except BrokenProcessPool:
+                            broken = True
+                            if solo:
+                                yield task, failed(task, "the worker process running it died (it died again "
+                                                          "when the run was run alone)"), None
+                            else:
+                                suspects.append(task)
+                            continue
+                        except Exception as e:  # e.g. a result that cannot be sent back
+                            o, seconds = failed(task, f"{type(e).__name__}: {e}"), None
+                        yield task, o, seconds
+                if broken:
+                    # every run still in flight failed with the pool; those that finished first keep their result
+                    wait(running)
+                    for fut, (task, _) in list(running.items()):
+                        del running[fut]
+                        if fut.exception() is None:
+                            yield task, *fut.result()
+                        else:
+                            suspects.append(task)
+                    suspects = deque(sorted(suspects, key=lambda t: t.index))
+                    self._pool.shutdown(wait=True)
+                    self._pool = None
+        except BaseException:  # Ctrl-C, or the caller stopped reading
+            for fut in running:
+                fut.cancel()
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """Stop the workers: the runs not started are cancelled, the running ones finish."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        try:
+            pool.shutdown(wait=True, cancel_futures=True)
+        except KeyboardInterrupt:  # a second Ctrl-C: do not wait for the running runs
+            _terminate(pool)
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    kill = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if kill is not None:
+        kill()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+# ---------------------------------------------------------------------- the choice
+def open_executor(spec: EngineSpec, engine=None, *, runs: int, jobs: int | None = None, dask: str | None = None):
+    """The strategy for ``runs`` runs: ``dask`` set: a Dask cluster; else up to ``jobs``
+    (default: all cores) local worker processes; one worker runs in this process, on
+    ``engine`` if given (else one is opened from ``spec`` and closed with the executor)."""
+    jobs = min(jobs or default_jobs(), max(runs, 1))
+    if dask is not None:
+        return DaskCluster(spec, dask, jobs if dask == "local" else None)
+    if jobs <= 1:
+        if engine is None:
+            return Serial(*open_worker(spec), owns_monitors=True, owns_engine=True)
+        return Serial(engine, RunMonitors(spec.plant_fmu), owns_monitors=True)
+    return LocalPool(spec, jobs)
