@@ -3,11 +3,13 @@
  *
  * The layer is split by job, as in the FMI project's Reference FMUs:
  *     fmi2_calls.c     logging, call-sequence and argument checks, the variable table
- *     fmi2_eval.c      model evaluation with checks (x0, f, g, Jacobian) and its caches
+ *     fmi2_eval.c      model evaluation with checks (x0, f, g, Jacobian) and its caches,
+ *                      bound parameters, inputs and their first-order interpolation
  *     fmi2_api.c       instantiation, logging control and the common modes
  *     fmi2_values.c    fmi2Get/Set of variables
  *     fmi2_me.c        Model Exchange
- *     fmi2_cs.c        Co-Simulation: fmi2DoStep with the integrator, status
+ *     fmi2_cs.c        Co-Simulation: fmi2DoStep with the integrator, input and output
+ *                      derivatives, status
  *     fmi2_state.c     FMU state snapshots and their serialisation
  *     fmi2_jacobian.c  directional derivatives
  * fmu_config.h is written by the packager (reacharm.fmu_package) next to modelDescription.xml
