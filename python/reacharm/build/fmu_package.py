@@ -48,9 +48,14 @@ log = logging.getLogger(__name__)
 
 
 CONFIG_HEADER = "fmu_config.h"
+# The generic layer, split by job (see fmu/src/fmi2_instance.h), and its integrator; every FMU
+# compiles and ships exactly these next to its model sources.
+LAYER_SOURCES = ("fmi2_instance.h", "fmi2_calls.c", "fmi2_eval.c", "fmi2_api.c", "fmi2_values.c",
+                 "fmi2_me.c", "fmi2_cs.c", "fmi2_state.c", "fmi2_jacobian.c", "dopri5.h",
+                 "dopri5.c", "model_interface.h")
 PLATFORM = "linux64"
 
-# Must match log_category_names in fmu/src/fmi2_layer.c.
+# Must match layer_log_category_names in fmu/src/fmi2_calls.c.
 LOG_CATEGORIES = (
     ("logStatusError", "Errors; always logged"),
     ("logStatusDiscard", "Calls answered with fmi2Discard"),
@@ -171,9 +176,12 @@ def _source_files(spec: FmuSpec) -> list[Path]:
         src, include = resources.fmi_src_dir(), resources.fmi_include_dir()
     except FileNotFoundError as exc:
         raise FmuBuildError(str(exc)) from None
-    if not (src / "fmi2_layer.c").is_file():
-        raise FmuBuildError(f"FMI layer sources not found in {src}; reinstall reacharm")
-    files = sorted(src.glob("*.[ch]")) + sorted(include.glob("*.h"))
+    layer = [src / name for name in LAYER_SOURCES]
+    missing = [p.name for p in layer if not p.is_file()]
+    if missing:
+        raise FmuBuildError(f"FMI layer sources {', '.join(missing)} not found in {src}; "
+                            f"reinstall reacharm")
+    files = layer + sorted(include.glob("*.h"))
     files = [p.resolve() for p in files]
     for src in spec.model_sources:
         src = Path(src).resolve()
@@ -211,9 +219,11 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
         f"#define FMU_NU {spec.nu}\n"
         f"#define FMU_NY {spec.ny}\n"
         f"#define FMU_NP {spec.np}\n"
-        "/* start values, each followed by a comma */\n"
+        "/* start values and bound parameters' indices into p, each followed by a comma */\n"
         f"#define FMU_U_START {_c_list(spec, 'input')}\n"
         f"#define FMU_P_START {_c_list(spec, 'parameter')}\n"
+        f"#define FMU_N_BOUND {len(spec.bound)}\n"
+        f"#define FMU_BOUND {''.join(f'{k}, ' for k in spec.bound)}\n"
         "#endif\n"
     )
 
@@ -249,8 +259,9 @@ def _model_description(spec: FmuSpec, guid: str, c_files: list[str]) -> bytes:
     cs = ET.SubElement(root, "CoSimulation", {
         **common,
         "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
+        # first-order hold of inputs and dy/dt from the Jacobian (fmi2_cs.c)
+        "canInterpolateInputs": "true",
+        "maxOutputDerivativeOrder": "1",
         "canRunAsynchronuously": "false",
     })
     for interface in (me, cs):
@@ -292,8 +303,12 @@ _ATTRIBUTES = {
 def _scalar_variable(parent: ET.Element, v: FmuVariable) -> None:
     vr = len(parent)  # value reference = position, see model_interface.h
     attributes = {"name": v.name, "valueReference": str(vr)}
-    if v.description:
-        attributes["description"] = v.description
+    description = v.description
+    if v.computed_from:
+        sentence = f"Computed from {', '.join(v.computed_from)} unless set."
+        description = f"{description.rstrip('. ')}. {sentence}" if description else sentence
+    if description:
+        attributes["description"] = description
     element = ET.SubElement(parent, "ScalarVariable", {**attributes, **_ATTRIBUTES[v.kind]})
     real: dict[str, str] = {}
     if v.unit:
@@ -431,7 +446,7 @@ def _compile(compiler: list[str], sources: Path, c_files: list[str], binary: Pat
 
 def _check_binary(stage: Path, model_identifier: str, guid: str) -> None:
     """Instantiate the fresh binary once, so that a model disagreeing with its FmuSpec (GUID,
-    sizes, start values; see fmi2Instantiate in fmi2_layer.c) fails the build, not a
+    sizes, start values; see fmi2Instantiate in fmi2_api.c) fails the build, not a
     simulation."""
     messages: list[str] = []
 
