@@ -68,15 +68,6 @@ targets:
 simulation: {t_end: 0.3}
 """
 
-# 10^12 steps: the run's sample arrays do not fit in memory (an error that is not a SimulationError)
-ENDLESS = """\
-name: endless
-description: a run far too long to log
-controller: {k: 10, ke: 20}
-targets:
-  points: {short: [-0.20, 0.40]}
-simulation: {t_end: 1.0e9}
-"""
 
 
 def write(tmp_path, text, name):
@@ -186,21 +177,17 @@ def test_workspace_heat_map_is_the_same_from_workers(tmp_path, plant_fmu):
 def test_runs_failing_in_workers_are_reported_and_the_rest_complete(tmp_path, plant_fmu, capsys, options, scheduler):
     if options == ["--dask"]:
         options = ["--dask", scheduler]
-    files = [write(tmp_path, OUTSTRETCHED, "outstretched"), write(tmp_path, ENDLESS, "endless"),
-             write(tmp_path, SWEEP, "sweep")]
+    files = [write(tmp_path, OUTSTRETCHED, "outstretched"), write(tmp_path, SWEEP, "sweep")]
     out = tmp_path / "res"
     assert run_cli(*files, "--out", out, "--fmu", plant_fmu, "--no-plots", *options) == 1
     captured = capsys.readouterr()
     lines = [line for line in captured.err.splitlines() if line.startswith("[")]
-    assert len(lines) == 8
+    assert len(lines) == 7
     assert any("outstretched/short_k10_ke20_zeta0: failed: run 'short_k10_ke20_zeta0' failed at t = 0.0000 s: "
                "singular Wbar Wbar^T in the controller" in line for line in lines)
-    assert any("endless/short_k10_ke20_zeta0: failed: run 'short_k10_ke20_zeta0' failed: "
-               "MemoryError: Unable to allocate" in line for line in lines)
-    assert "8 runs, 2 failed to finish" in captured.out
-    for name in ("outstretched", "endless"):
-        (entry,) = json.loads((out / name / "summary.json").read_text())["runs"]
-        assert entry["status"] == "failed" and entry["csv"] is None and entry["error"]
+    assert "7 runs, 1 failed to finish" in captured.out
+    (entry,) = json.loads((out / "outstretched" / "summary.json").read_text())["runs"]
+    assert entry["status"] == "failed" and entry["csv"] is None and entry["error"]
     sweep = json.loads((out / "sweep" / "summary.json").read_text())
     assert all(r["status"] == "ok" and r["passed"] for r in sweep["runs"])
 
@@ -211,6 +198,24 @@ class FatalCheck(Check):
 
     def evaluate(self, result, run_metrics):
         os._exit(3)
+
+
+@dataclass(frozen=True)
+class RaisingCheck(Check):
+    """A check that raises inside the worker: an error that is not a SimulationError."""
+
+    def evaluate(self, result, run_metrics):
+        raise MemoryError("Unable to allocate the moon")
+
+
+def test_an_exception_in_a_worker_fails_that_run_only(tmp_path, plant, plant_fmu):
+    tasks = _tasks(tmp_path, plant)
+    tasks[1] = replace(tasks[1], checks=(RaisingCheck("raising", {}, Selector({}), "test"),))
+    with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
+        got = _by_index(pool.run(tasks))
+    assert sorted(got) == list(range(6))
+    assert got[1].error == f"run {tasks[1].spec.run_id!r} failed: MemoryError: Unable to allocate the moon"
+    assert all(got[i].error is None for i in (0, 2, 3, 4, 5))
 
 
 def _tasks(tmp_path, plant):

@@ -125,7 +125,7 @@ def test_t_end_must_be_whole_steps(tmp_path):
 def test_target_out_of_reach(tmp_path):
     err = error_of(tmp_path, BASE.replace("[-0.2, 0.4]", "[0.6, 0.5]"))
     assert err.path == "targets.points.short"
-    assert "within reach (|x_d| < L1 + L2 + L3 = 0.730 m)" in str(err)
+    assert "within reach (|x_d| < L1 + L2 + L3 = 0.730 m, by at least 1e-06 m" in str(err)
     # the reach follows the model overrides
     err = error_of(tmp_path, BASE + "model:\n  L: [0.2, 0.1, 0.1]\n")
     assert "0.400 m" in str(err)

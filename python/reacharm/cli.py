@@ -2,13 +2,18 @@
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
 else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
-(scenario file, FMU, options), 130 interrupted.
+(scenario file, FMU, options, an output directory that cannot be written), 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import tempfile
+import threading
 from pathlib import Path
 
 from . import api
@@ -19,9 +24,42 @@ from .experiments.scenario import ScenarioError
 __all__ = ["main"]
 
 
-def _error(text: str) -> int:
+def _error(text) -> int:
     print(f"error: {text}", file=sys.stderr)
     return 2
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM: stop as on Ctrl-C (workers stopped, complete scenarios kept, staging removed)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _install_signal_handlers() -> dict:
+    """Ctrl-C and SIGTERM stop the command cleanly, even when SIGINT was ignored at start
+    (a background job of a non-interactive shell starts with SIGINT ignored); returns the
+    previous handlers."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():  # signals can only be set there
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
+    return previous
+
+
+def _writable_dir(path: Path) -> str | None:
+    """Why results cannot be written into ``path`` (None: they can); creates it if missing."""
+    if path.exists() and not path.is_dir():
+        return f"--out {path}: expected a directory, got a file"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".reacharm-write-test-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        return f"--out {path}: cannot write there: {e.strerror or e}"
+    return None
 
 
 # ---------------------------------------------------------------------- build-fmu
@@ -69,6 +107,9 @@ def _cmd_run(args) -> int:
             scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
     except (FmuError, ScenarioError) as e:
         return _error(e)
+    problem = _writable_dir(args.out)
+    if problem:
+        return _error(problem)
     progress = Progress()
     try:
         results = api.run(scenarios, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
@@ -76,19 +117,30 @@ def _cmd_run(args) -> int:
                           progress=progress)
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
+    except OSError as e:  # writing the results (disk full, permissions changed meanwhile)
+        return _error(f"cannot write the results into {args.out}: {e}")
     except Interrupted as e:
         kept = ", ".join(r.name for r in e.complete) or "none"
-        text = f"interrupted: results kept in {args.out} for {len(e.complete)} complete scenario(s): {kept}"
+        terminated = isinstance(e.__context__, Terminated)
+        text = (f"{'terminated' if terminated else 'interrupted'}: results kept in {args.out} for "
+                f"{len(e.complete)} complete scenario(s): {kept}")
         if e.dropped:
             text += f"; not written (incomplete): {', '.join(e.dropped)}"
         print(text, file=sys.stderr)
-        return 130
+        return 143 if terminated else 130
     rows = [(r.name, o) for r in results for o in r.runs]
     comparisons = [{"scenario": r.name, **c} for r in results for c in r.comparisons]
     print(run_table(rows))
     if comparisons:
         print()
         print(comparison_lines(comparisons))
+    notes = [f"note: {r.name}: {n}" for r in results for n in r.scenario.notes]
+    notes += [f"note: {r.name}: {len(r.failed_runs)} run(s) failed; the previous results in {r.kept_previous} "
+              f"are kept, this attempt and its failure report are in {r.written_to}"
+              for r in results if r.kept_previous]
+    if notes:
+        print()
+        print("\n".join(notes))
     failed_runs = sum(1 for _, o in rows if o.error)
     failed = sum(1 for _, o in rows if not o.passed) + sum(1 for c in comparisons if not c["passed"])
     ok = all(r.passed for r in results)
@@ -211,12 +263,20 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    top = parser()
+    args, extra = top.parse_known_args(argv)
+    if extra:  # the sub-command's own usage, not the top level's
+        sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    previous = _install_signal_handlers()
     try:
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("reacharm: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        print(f"reacharm: {'terminated' if isinstance(e, Terminated) else 'interrupted'}", file=sys.stderr)
+        return 143 if isinstance(e, Terminated) else 130
+    finally:  # a caller in the same process (tests, notebooks) gets its own handlers back
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

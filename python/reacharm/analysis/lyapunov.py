@@ -125,7 +125,7 @@ def energy_monotone(E, saturated, rtol=ENERGY_RTOL) -> dict:
 
     ``saturated[i]`` is True when some component of the unclamped abar was < 0 at sample i.
     An interval [t_i, t_i+1] is checked only when neither end is saturated. Increases up to
-    ``rtol * E(0)`` count as numerical noise.
+    ``rtol * E(0)`` count as numerical noise. ``value`` is None when no interval qualifies.
     """
     E = np.asarray(E)
     saturated = np.asarray(saturated, dtype=bool)
@@ -134,7 +134,8 @@ def energy_monotone(E, saturated, rtol=ENERGY_RTOL) -> dict:
     tol = float(rtol * abs(E[0]))
     max_increase = float(max(0.0, dE.max())) if dE.size else 0.0
     return {
-        "value": bool(max_increase <= tol),
+        # no interval without saturation: nothing to check, which is not a pass
+        "value": bool(max_increase <= tol) if dE.size else None,
         "max_increase_J": max_increase,
         "tolerance_J": tol,
         "tolerance_rule": f"increase <= {rtol:g} * E(0) per communication step",

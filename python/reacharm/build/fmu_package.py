@@ -143,6 +143,10 @@ def _check_spec(spec: FmuSpec) -> None:
             if v.start is None or not math.isfinite(v.start):
                 raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} needs a finite start "
                                     f"value, got {v.start!r}")
+            lo, hi = v.bounds
+            if (lo is not None and v.start < lo) or (hi is not None and v.start > hi):
+                raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} has start={v.start!r} outside "
+                                    f"its declared range [{lo}, {hi}]")
         elif v.start is not None:
             raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} has start={v.start!r}, but "
                                 f"only inputs and parameters have start values (states come "
@@ -315,6 +319,11 @@ def _scalar_variable(parent: ET.Element, v: FmuVariable) -> None:
         real["unit"] = v.unit
     if v.kind == "derivative":
         real["derivative"] = str(v.index + 1)  # states are ScalarVariables 1..nx
+    lo, hi = v.bounds
+    if lo is not None:
+        real["min"] = repr(float(lo))
+    if hi is not None:
+        real["max"] = repr(float(hi))
     if v.start is not None:
         real["start"] = repr(float(v.start))
     ET.SubElement(element, "Real", real)

@@ -28,6 +28,8 @@ class FmuVariable:
     start: float | None = None  # inputs and parameters; states start from model_init(p)
     # a bound parameter: the parameters its default is computed from (ModelInfo.bound_defaults)
     computed_from: tuple[str, ...] = ()
+    # declared (min, max) of an input or parameter, None where unbounded (modelDescription min/max)
+    bounds: tuple[float | None, float | None] = (None, None)
 
 
 @dataclass

@@ -67,6 +67,17 @@ class CausalModel:
     bound: list[int] = field(default_factory=list)
     bound_defaults: ca.SX = field(default_factory=ca.SX)
     computed_from: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    # declared min/max of inputs and parameters (Modelica attributes), None where unbounded
+    bounds: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+
+
+def _limits(value, n: int) -> list[float | None]:
+    """A min or max attribute as n numbers, None where it is infinite or not a constant."""
+    arr = _numeric(value) if value is not None else None
+    if arr is None:
+        return [None] * n
+    arr = np.broadcast_to(np.asarray(arr, dtype=float).ravel(), (n,)) if np.size(arr) in (1, n) else [np.inf] * n
+    return [float(a) if np.isfinite(a) else None for a in arr]
 
 
 # ---------------------------------------------------------------- pymoca front end
@@ -324,6 +335,12 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
         base = state_rename.get(v.symbol.name(), v.symbol.name())
         for s in _scalar_names(base, v.symbol.shape):
             units[s] = getattr(v, "unit", None) or None
+    bounds: dict[str, tuple[float | None, float | None]] = {}
+    for v in inputs + [fv for fv, _ in fmu_params]:
+        names = _scalar_names(v.symbol.name(), v.symbol.shape)
+        for s, lo, hi in zip(names, _limits(v.min, len(names)), _limits(v.max, len(names))):
+            if lo is not None or hi is not None:
+                bounds[s] = (lo, hi)
     descr: dict[str, str] = {}
     for v in states + algs + inputs + [fv for fv, _ in fmu_params]:
         base = state_rename.get(v.symbol.name(), v.symbol.name())
@@ -337,7 +354,7 @@ def causalise(model, tree, model_name: str, state_rename: dict[str, str] | None 
         parameter_names=parameter_names, parameter_values=parameter_values,
         input_start=input_start, units=units, descriptions=descr,
         n_blocks=n_blocks, largest_block=largest_block,
-        bound=bound, bound_defaults=bound_defaults, computed_from=computed_from,
+        bound=bound, bound_defaults=bound_defaults, computed_from=computed_from, bounds=bounds,
     )
 
 
@@ -555,12 +572,13 @@ def to_spec(cm: CausalModel, model_identifier: str, description: str, sources: l
         dunit = f"{unit}/s" if unit and unit != "1" else ("1/s" if unit else None)
         variables.append(FmuVariable(f"der({s})", "derivative", i, f"Time derivative of {s}", dunit))
     for i, s in enumerate(cm.input_names):
-        variables.append(FmuVariable(s, "input", i, cm.descriptions.get(s, ""), cm.units.get(s), cm.input_start[i]))
+        variables.append(FmuVariable(s, "input", i, cm.descriptions.get(s, ""), cm.units.get(s), cm.input_start[i],
+                                     bounds=cm.bounds.get(s, (None, None))))
     for i, s in enumerate(cm.output_names):
         variables.append(FmuVariable(s, "output", i, cm.descriptions.get(s, ""), cm.units.get(s)))
     for i, s in enumerate(cm.parameter_names):
         variables.append(FmuVariable(s, "parameter", i, cm.descriptions.get(s, ""), cm.units.get(s), cm.parameter_values[i],
-                                     computed_from=cm.computed_from.get(s, ())))
+                                     computed_from=cm.computed_from.get(s, ()), bounds=cm.bounds.get(s, (None, None))))
     out = ca.vertcat(cm.xdot, cm.y)
     jsp = np.array(ca.DM(ca.jacobian(out, ca.vertcat(cm.x, cm.u)).sparsity(), 1)) != 0
     psp = np.array(ca.DM(ca.jacobian(out, cm.p).sparsity(), 1)) != 0

@@ -1,10 +1,11 @@
 """What scenario validation needs to know of the arm, read from the plant FMU without running it.
 
-:class:`ArmModel` reads modelDescription.xml (parameter names, defaults, units) and answers
-the two questions a scenario file asks of the arm: how far it reaches, and where the end
-point starts for given overrides. Only the second needs the FMU evaluated: a Model Exchange
-instance is created on first use (a target ring centred on the start), never for the
-rest.
+:class:`ArmModel` reads modelDescription.xml (parameter names, defaults, units, the declared
+``min``/``max`` of each parameter) and answers the questions a scenario file asks of the
+arm: how far it reaches, whether the model can start from given parameter overrides, and
+where the end point starts. Only the last two evaluate the FMU: a Model Exchange instance
+is created on first use (overrides to check, a target ring centred on the start), never
+for a scenario without them.
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ import numpy as np
 from .session import read_description, real_parameters
 
 __all__ = ["ArmModel", "arm_reach"]
+
+
+def _float(text) -> float | None:
+    return None if text is None else float(text)
 
 
 def arm_reach(parameters: Mapping[str, float]) -> float:
@@ -36,6 +41,8 @@ class ArmModel:
         md = read_description(self.path)
         self.parameter_defaults = real_parameters(md)
         self.units = {v.name: v.unit or "" for v in md.modelVariables}
+        self.bounds = {v.name: (_float(v.min), _float(v.max)) for v in md.modelVariables
+                       if v.name in self.parameter_defaults and (v.min is not None or v.max is not None)}
         self._me = None
         self._starts: dict[tuple, np.ndarray] = {}
 
@@ -54,16 +61,44 @@ class ArmModel:
         """L1 + L2 + L3 with these overrides (m)."""
         return arm_reach({**self.parameter_defaults, **dict(overrides or {})})
 
+    def _instance(self):
+        if self._me is None:
+            from .modelexchange import ModelExchange
+
+            self._me = ModelExchange(self.path, instance_name="arm_model")
+        return self._me
+
+    def _nonfinite(self, overrides: Mapping[str, float]) -> list[str]:
+        """The FMU's outputs and derivatives that are not finite at t = 0 (at rest, zero input)."""
+        me = self._instance()
+        try:
+            me.reset(dict(overrides))
+            x0 = me.initial_state()
+            u = np.zeros(len(me.input_names))
+            values = {**me.outputs(x0, u), **dict(zip(me.derivative_names, me.derivatives(x0, u)))}
+        except Exception as e:  # the FMU refused to evaluate (fmi2Error): its message names what
+            return [me.messages[-1] if me.messages else str(e)]
+        bad = [f"{n} is not finite" for n, v in values.items() if not np.isfinite(v)]
+        bad += [f"{n} is not finite" for n, v in zip(me.state_names, x0) if not np.isfinite(v)]
+        return bad
+
+    def check_overrides(self, overrides: Mapping[str, float]) -> str | None:
+        """None if the model starts with finite values from these overrides, else what is wrong and
+        which overrides cause it (each tried alone)."""
+        bad = self._nonfinite(overrides)
+        if not bad:
+            return None
+        culprits = [n for n in overrides if self._nonfinite({n: overrides[n]})] or list(overrides)
+        shown = ", ".join(bad[:6]) + (f" and {len(bad) - 6} more" if len(bad) > 6 else "")
+        return f"with {', '.join(f'{n} = {overrides[n]:g}' for n in culprits)} the model cannot start: {shown}"
+
     def start_point(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
         """The end point ``x`` at t = 0 with these parameter overrides (m), from the FMU."""
         key = tuple(sorted((overrides or {}).items()))
         if key not in self._starts:
-            from .modelexchange import ModelExchange
-
-            if self._me is None:
-                self._me = ModelExchange(self.path, instance_name="start_point")
-            self._me.reset(dict(overrides or {}))
-            x = self._me.outputs(self._me.initial_state(), np.zeros(len(self._me.input_names)), ["x[1]", "x[2]"])
+            me = self._instance()
+            me.reset(dict(overrides or {}))
+            x = me.outputs(me.initial_state(), np.zeros(len(me.input_names)), ["x[1]", "x[2]"])
             self._starts[key] = np.array([x["x[1]"], x["x[2]"]])
         return self._starts[key].copy()
 

@@ -17,7 +17,7 @@ from fmpy import extract
 from fmpy.fmi2 import FMU2Model
 
 from .errors import FmuError
-from .session import read_description
+from .session import FMICallException, collecting_callbacks, read_description
 
 __all__ = ["ModelExchange"]
 
@@ -48,7 +48,9 @@ class ModelExchange:
             modelIdentifier=self.md.modelExchange.modelIdentifier,
             instanceName=instance_name,
         )
-        self._fmu.instantiate()
+        self.messages: list[str] = []  # the FMU's warnings and errors, newest last
+        self._callbacks = collecting_callbacks(self.messages)
+        self._fmu.instantiate(callbacks=self._callbacks)
         self._x = (ctypes.c_double * self.nx)()
         self._dx = (ctypes.c_double * self.nx)()
         self._initialise(parameters)
@@ -112,7 +114,10 @@ class ModelExchange:
 
     def close(self) -> None:
         if self._fmu is not None:
-            self._fmu.terminate()
+            try:
+                self._fmu.terminate()
+            except FMICallException:  # an instance in the error state can only be freed
+                pass
             self._fmu.freeInstance()
             self._fmu = None
             shutil.rmtree(self._unzip, ignore_errors=True)

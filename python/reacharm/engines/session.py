@@ -22,7 +22,7 @@ from .errors import FmuError
 from .result import RunResult, scalar_names
 
 __all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
-           "FMICallException"]
+           "FMICallException", "collecting_callbacks"]
 
 _INDEXED = re.compile(r"^(.*)\[(\d+)(?:,(\d+))?\]$")
 
@@ -82,6 +82,25 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
     return out
 
 
+def collecting_callbacks(messages: list[str]) -> fmi2CallbackFunctions:
+    """FMI callbacks whose logger appends the FMU's warnings and errors to ``messages``.
+
+    The FMU's own account of a failure belongs in the error reacharm raises, not on stdout
+    (the FMU passes its message pre-formatted with '%' escaped, as FMI's printf-style logger
+    expects; fmpy's native formatting proxy is one global, not per instance). Keep the
+    returned object alive as long as the instance: the FMU holds pointers into it.
+    """
+    def log(component, instance, status, category, message):
+        if status >= 1:  # fmi2Warning and worse
+            messages.append(message.decode("utf-8", "replace").replace("%%", "%"))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return callbacks
+
+
 class FmuSession:
     """One Co-Simulation instance of an FMU, extracted and instantiated once, reset between runs.
 
@@ -113,20 +132,10 @@ class FmuSession:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             raise FmuError(f"{self.path}: cannot load or instantiate the FMU: {e}") from None
 
-    def _log(self, component, instance, status, category, message):
-        # the FMU's own account of a failure goes into the SimulationError, not to stdout
-        # (the FMU passes its message pre-formatted with '%' escaped, as FMI's printf-style
-        # logger expects; fmpy's native formatting proxy is one global, not per instance)
-        if status >= 1:  # fmi2Warning and worse
-            self._messages.append(message.decode("utf-8", "replace").replace("%%", "%"))
-
     def _instantiate(self):
         md = self.model_description
         self._messages: list[str] = []
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = collecting_callbacks(self._messages)
         self._slave = FMU2Slave(
             guid=md.guid,
             unzipDirectory=str(self._unzipdir),

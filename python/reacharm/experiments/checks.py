@@ -86,7 +86,12 @@ class Check:
         return self.where.matches(spec)
 
     def evaluate(self, result, run_metrics: Mapping) -> dict:
-        """Result of this check for one run (``result``: a :class:`reacharm.cosim.RunResult`)."""
+        """Result of this check for one run (``result``: a :class:`reacharm.engines.RunResult`).
+
+        ``passed`` is True or False, or None when the check does not apply to what the run did
+        (``status`` says ``not applicable`` and why, e.g. energy monotonicity when every step
+        saturates); None does not fail the run.
+        """
         out = {"check": self.kind, "source": self.source}
         if self.kind == "convergence":
             tol, after = self.limit["tol"], self.limit["after"]
@@ -109,10 +114,15 @@ class Check:
         elif self.kind == "energy_monotone":
             e = run_metrics["energy_monotone"]
             out.update(limit={"tolerance_J": e["tolerance_J"]}, value=e["max_increase_J"],
-                       passed=bool(e["value"]), meaning=e["tolerance_rule"])
+                       passed=e["value"], meaning=e["tolerance_rule"])
+            if e["value"] is None:
+                out["status"] = "not applicable"
+                out["why"] = "every communication step has a saturated input: no interval to check"
         else:  # pragma: no cover - the loader only builds the kinds above
             raise ValueError(self.kind)
-        out["passed"] = bool(out["passed"])
+        if out["passed"] is not None:
+            out["passed"] = bool(out["passed"])
+            out.setdefault("status", "pass" if out["passed"] else "fail")
         return out
 
 
@@ -183,7 +193,8 @@ def read_selector(r: Reader, value, path, targets) -> Selector:
     return Selector(out, ranges)
 
 
-def read_checks(r: Reader, checks, targets) -> list[Check]:
+def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Check]:
+    """The checks of a ``checks`` field; each entry's ``where`` must match at least one of ``runs``."""
     entries = checks if isinstance(checks, list) else [checks]
     base = "checks" if not isinstance(checks, list) else None
     out = []
@@ -193,6 +204,9 @@ def read_checks(r: Reader, checks, targets) -> list[Check]:
         if not set(entry) - {"where"}:
             r.fail(cpath, f"at least one of the checks {', '.join(CHECK_KEYS[1:])}", entry)
         where = read_selector(r, entry.get("where", {}), f"{cpath}.where", targets)
+        if not any(where.matches(spec) for spec in runs):
+            r.fail(f"{cpath}.where", "", message="expected a selector matching at least one run, matched none "
+                                                 "(the check would check nothing)")
         for kind, value in entry.items():
             p = f"{cpath}.{kind}"
             if kind == "where":

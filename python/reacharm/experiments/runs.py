@@ -72,7 +72,7 @@ class RunOutcome:
 
     @property
     def passed(self) -> bool:
-        return self.error is None and all(c["passed"] for c in self.checks)
+        return self.error is None and all(c["passed"] is not False for c in self.checks)
 
     def without_samples(self, *, keep_files: bool = False) -> "RunOutcome":
         """A copy without the arrays along the run (the V summary stays); with ``keep_files``

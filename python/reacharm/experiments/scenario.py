@@ -48,15 +48,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from ..controllers import DEFAULT_KE, TaskSpaceController
+from ..controllers import DEFAULT_KE, N_MUSCLES, TaskSpaceController
 from .checks import Check, Comparison, read_checks, read_comparisons
-from .schema import NAME, Reader, ScenarioError, YamlLoader, read_ke, target_ref
+from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, target_ref
 
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
 
 _DEGREES = "theta0"  # given in degrees in scenario files, radians in the FMU
+_TOLERANCE = (1e-12, 1e-2)  # the FMU's relative integration tolerance: tighter is round-off, looser is noise
+REACH_MARGIN = 1e-6
+"""A target must lie at least this far (m) inside the arm's reach: at full stretch J loses rank."""
+FAILED_SUFFIX = ".failed"  # DIR/<name>.failed holds an attempt that failed (reacharm.outputs.results)
 
 
 # ---------------------------------------------------------------------- data classes
@@ -118,6 +121,7 @@ class Scenario:
     ellipsoids: bool = False  # outputs.ellipsoids: damping ellipsoid along every run (Eq. 41)
     lyapunov: bool = True  # outputs.lyapunov: V(t) of Eq. (29) along every run
     grid: TargetGrid | None = None  # targets.grid, if the scenario has one
+    notes: list[str] = field(default_factory=list)  # how ambiguous fields were read
 
     def checks_for(self, spec: RunSpec) -> list[Check]:
         return [c for c in self.checks if c.applies(spec)]
@@ -152,17 +156,14 @@ def load(path, model=None) -> Scenario:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        if not path.is_file():
+            raise ScenarioError(path, "(file)", "", message="expected a scenario file: no such file"
+                                if not path.exists() else "expected a scenario file, got a directory")
+        with path.open("rb") as f:
+            data = f.read(LIMITS["file_bytes"] + 1)
     except OSError as e:
         raise ScenarioError(path, "(file)", "a readable file", message=f"cannot read: {e.strerror}") from None
-    try:
-        doc = yaml.load(text, Loader=YamlLoader)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else "(yaml)"
-        raise ScenarioError(path, where, "valid YAML",
-                            message=f"invalid YAML: {getattr(e, 'problem', e)}") from None
-    return from_dict(doc, source=path, model=model)
+    return from_dict(parse_yaml(data, path), source=path, model=model)
 
 
 def from_dict(doc, *, source="<scenario>", model=None) -> Scenario:
@@ -185,17 +186,37 @@ def from_dict(doc, *, source="<scenario>", model=None) -> Scenario:
 
 def _expand(r: Reader, doc, path: Path, model) -> Scenario:
     parameters = model.parameter_defaults
+    if not isinstance(doc, dict):
+        r.fail("", "", message=f"expected a mapping of scenario fields ({', '.join(_TOP)}), got "
+                               f"{'nothing' if doc is None else 'a ' + type(doc).__name__}")
     doc = r.mapping(doc, "", _TOP, required=("name", "controller", "targets", "simulation"))
 
     name = r.string(doc["name"], "name", NAME)
+    if name.endswith(FAILED_SUFFIX):
+        r.fail("name", f"a name not ending in {FAILED_SUFFIX!r} (that suffix marks a failed attempt's results)", name)
     description = r.string(doc.get("description", ""), "description")
-    overrides = _model(r, doc.get("model", {}) or {}, parameters)
+    overrides = _model(r, doc.get("model", {}) or {}, parameters, getattr(model, "bounds", {}))
+    check = getattr(model, "check_overrides", None)
+    if overrides and check is not None:
+        bad = check(overrides)  # the FMU itself: finite at the start with these parameters?
+        if bad:
+            r.fail("model", "", message=f"expected parameters the model can start from: {bad}")
 
     sim = r.mapping(doc["simulation"], "simulation", ("t_end", "dt", "tolerance"), required=("t_end",))
     t_end = r.number(sim["t_end"], "simulation.t_end", positive=True)
     dt = r.number(sim.get("dt", 1e-3), "simulation.dt", positive=True)
     tolerance = r.number(sim.get("tolerance", 1e-6), "simulation.tolerance", positive=True)
-    steps = round(t_end / dt)
+    if not _TOLERANCE[0] <= tolerance <= _TOLERANCE[1]:
+        r.fail("simulation.tolerance", f"a relative tolerance between {_TOLERANCE[0]:g} and {_TOLERANCE[1]:g}",
+               tolerance)
+    if not dt <= t_end:
+        r.fail("simulation.dt", f"a step no longer than t_end = {t_end:g} s", dt)
+    steps = t_end / dt
+    if steps > LIMITS["samples"]:
+        r.fail("simulation.t_end", "", message=f"expected at most "
+               f"{LIMITS['samples']:,} steps of dt = {dt:g} s per run (the samples of one run are kept in "
+               f"memory), got t_end = {t_end:g} s: {steps:.3g} steps")
+    steps = round(steps)
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * t_end:
         r.fail("simulation.t_end", f"a whole number of steps dt = {dt:g} s", t_end)
 
@@ -209,7 +230,9 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
         r.fail("controller", "a mapping or a non-empty list of mappings", groups)
 
     runs: list[RunSpec] = []
+    notes: list[str] = []
     seen = set()
+    ids: dict[str, tuple] = {}
     for gi, group in enumerate(group_list):
         gpath = base or f"controller[{gi}]"
         group = r.mapping(group, gpath, _GROUP, required=("k",))
@@ -219,13 +242,24 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
         names = list(targets)
         if "targets" in group:
             names = r.values(group["targets"], f"{gpath}.targets", lambda v, p: target_ref(r, v, p, targets))
+        count = len(runs) + len(names) * len(ks) * len(kes) * len(zetas)
+        if count > LIMITS["runs"]:
+            r.fail(gpath, "", message=f"expected at most {LIMITS['runs']:,} runs in a scenario, got {count:,}")
+        raw_ke = group.get("ke")
+        if isinstance(raw_ke, list) and len(raw_ke) == N_MUSCLES and not any(isinstance(v, list) for v in raw_ke):
+            notes.append(f"{gpath}.ke: a list of {N_MUSCLES} numbers, read as a sweep of {N_MUSCLES} values "
+                         f"(one {N_MUSCLES}-vector is written [[ke1, ..., ke{N_MUSCLES}]])")
         for tname, k, ke, zeta in itertools.product(names, ks, kes, zetas):
             key = (tname, k, ke, zeta)
             if key in seen:
                 continue
             seen.add(key)
+            run_id = _run_id(tname, k, ke, zeta)
+            if run_id in ids:  # cannot happen with distinct floats; the files would overwrite each other
+                r.fail(gpath, "", message=f"expected runs with distinct ids, got {run_id!r} twice")
+            ids[run_id] = key
             runs.append(RunSpec(
-                scenario=name, run_id=_run_id(tname, k, ke, zeta), target_name=tname,
+                scenario=name, run_id=run_id, target_name=tname,
                 target=targets[tname], k=k, ke=ke, zeta=zeta, parameters=dict(overrides),
                 t_end=t_end, dt=dt, tolerance=tolerance,
             ))
@@ -237,20 +271,27 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
         if not isinstance(value, bool):
             r.fail(f"outputs.{key}", "true or false", value)
 
-    checks = read_checks(r, doc.get("checks", []), targets)
+    checks = read_checks(r, doc.get("checks", []), targets, runs)
     comparisons = read_comparisons(r, doc.get("compare", []), targets, runs)
     return Scenario(path=path, name=name, description=description, parameters=overrides,
                     targets=targets, runs=runs, checks=checks, comparisons=comparisons,
                     t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
-                    grid=grid)
+                    grid=grid, notes=notes)
+
+
+def _number_id(v: float) -> str:
+    """A number in a run id: integers without a point (``25``), others in the shortest form that
+    reads back to the same float (``20.000001``), so that different values never share an id."""
+    v = float(v)
+    return str(int(v)) if v.is_integer() and abs(v) < 1e15 else repr(v)
 
 
 def _run_id(target: str, k: float, ke, zeta: float) -> str:
-    ke_s = "-".join(f"{e:g}" for e in ke) if isinstance(ke, tuple) else f"{ke:g}"
-    return f"{target}_k{k:g}_ke{ke_s}_zeta{zeta:g}"
+    ke_s = "-".join(_number_id(e) for e in ke) if isinstance(ke, tuple) else _number_id(ke)
+    return f"{target}_k{_number_id(k)}_ke{ke_s}_zeta{_number_id(zeta)}"
 
 
-def _model(r: Reader, model, parameters: Mapping[str, float]) -> dict[str, float]:
+def _model(r: Reader, model, parameters: Mapping[str, float], bounds: Mapping[str, tuple] = {}) -> dict[str, float]:
     """FMU parameter overrides, by scalar name (``L[1]``) or array name (``L: [...]``)."""
     if not isinstance(model, dict):
         r.fail("model", "a mapping of FMU parameter names to values", model)
@@ -266,18 +307,30 @@ def _model(r: Reader, model, parameters: Mapping[str, float]) -> dict[str, float
         scale = math.pi / 180.0 if key.split("[")[0] == _DEGREES else 1.0
         unit = " (degrees)" if scale != 1.0 else ""
         if key in parameters:
-            out[key] = r.number(value, path) * scale
+            out[key] = _bounded(r, value, path, key, bounds, scale)
         elif key in arrays:
             n = arrays[key]
             if not isinstance(value, list) or len(value) != n:
                 r.fail(path, f"a list of {n} numbers{unit}", value)
             for i, v in enumerate(value):
-                out[f"{key}[{i + 1}]"] = r.number(v, f"{path}[{i}]") * scale
+                out[f"{key}[{i + 1}]"] = _bounded(r, v, f"{path}[{i}]", f"{key}[{i + 1}]", bounds, scale)
         else:
             known = sorted(set(arrays) | {p for p in parameters if "[" not in p})
             r.fail(path, f"an FMU parameter name (one of {', '.join(known)}, or NAME[i])",
                    f"unknown key {key!r}")
     return out
+
+
+def _bounded(r: Reader, value, path: str, name: str, bounds: Mapping[str, tuple], scale: float) -> float:
+    """An override within the FMU's declared range of the parameter (its min and max)."""
+    lo, hi = bounds.get(name, (None, None))
+    unit = " (degrees)" if scale != 1.0 else ""
+    v = r.number(value, path)
+    if (lo is not None and v * scale < lo) or (hi is not None and v * scale > hi):
+        rng = " and ".join(t for t in (f">= {lo / scale:g}" if lo is not None else "",
+                                       f"<= {hi / scale:g}" if hi is not None else "") if t)
+        r.fail(path, f"a number {rng}{unit} (the FMU's range of {name})", value)
+    return v * scale
 
 
 def _targets(r: Reader, spec, reach: float, overrides,
@@ -290,8 +343,11 @@ def _targets(r: Reader, spec, reach: float, overrides,
     def add(tname, point, path):
         if tname in out:
             r.fail(path, "a target name not used before", tname)
-        if not math.hypot(*point) < reach:
-            r.fail(path, f"a target within reach (|x_d| < L1 + L2 + L3 = {reach:.3f} m)", list(point))
+        if not math.hypot(*point) < reach - REACH_MARGIN:
+            r.fail(path, f"a target within reach (|x_d| < L1 + L2 + L3 = {reach:.3f} m, by at least "
+                         f"{REACH_MARGIN:g} m: at full stretch J loses rank)", list(point))
+        if len(out) >= LIMITS["targets"]:
+            r.fail(path, "", message=f"expected at most {LIMITS['targets']:,} targets")
         out[tname] = point
 
     if "points" in spec:
@@ -305,7 +361,7 @@ def _targets(r: Reader, spec, reach: float, overrides,
     if "ring" in spec:
         ring = r.mapping(spec["ring"], "targets.ring",
                          ("n", "radius", "center", "start_angle_deg", "labels"), required=("n", "radius"))
-        n = r.integer(ring["n"], "targets.ring.n")
+        n = r.integer(ring["n"], "targets.ring.n", maximum=LIMITS["targets"])
         radius = r.number(ring["radius"], "targets.ring.radius", positive=True)
         angle0 = r.number(ring.get("start_angle_deg", 0.0), "targets.ring.start_angle_deg")
         center = ring.get("center", "start")
@@ -335,12 +391,15 @@ def _grid(r: Reader, spec, add) -> TargetGrid:
         p = f"targets.grid.{axis}"
         line = r.mapping(spec[axis], p, ("min", "max", "n"), required=("min", "max", "n"))
         lo, hi = r.number(line["min"], f"{p}.min"), r.number(line["max"], f"{p}.max")
-        n = r.integer(line["n"], f"{p}.n")
+        n = r.integer(line["n"], f"{p}.n", maximum=LIMITS["grid_lines"])
         if n == 1 and hi != lo:
             r.fail(f"{p}.max", f"min = {lo:g} (a single grid line, n = 1)", hi)
         if n > 1 and not hi > lo:
             r.fail(f"{p}.max", f"a number > min = {lo:g}", hi)
         lines[axis] = tuple(round(float(v), 12) for v in np.linspace(lo, hi, n))
+    if len(lines["x"]) * len(lines["y"]) > LIMITS["targets"]:
+        r.fail("targets.grid", "", message=f"expected at most {LIMITS['targets']:,} grid points, got "
+                                           f"{len(lines['x'])} x {len(lines['y'])}")
     rmin, rmax = 0.0, math.inf
     if "radius" in spec:
         p = "targets.grid.radius"

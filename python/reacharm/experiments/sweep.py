@@ -32,6 +32,8 @@ class ScenarioResult:
     plant_fmu: str | None = None  # the plant FMU (monitors, defaults)
     parameter_defaults: dict[str, float] = field(default_factory=dict)  # the arm's, for figures
     start: list[float] | None = None  # the end point at t = 0 with the scenario's overrides (m)
+    written_to: object = None  # the directory the results were written to, if they were
+    kept_previous: object = None  # the earlier results kept because a run of this attempt failed
 
     @property
     def name(self) -> str:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import signal
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
@@ -28,19 +26,43 @@ def default_jobs() -> int:
 
 @contextmanager
 def workers_ignore_ctrl_c():
-    """Processes started inside start with SIGINT ignored, and Python keeps it so.
+    """Worker processes spawned inside start with SIGINT ignored, and Python keeps it so.
 
-    Ctrl-C at a terminal reaches every process of the group; a worker still starting up
-    would die of it with a traceback. A Ctrl-C in this short window is lost.
+    Ctrl-C at a terminal reaches every process of the group, and only the parent decides
+    what it means. A spawned Python would install its own SIGINT handler at start-up and die
+    of a Ctrl-C with a traceback before its pool initialiser ran; a process that starts with
+    SIGINT ignored keeps it ignored. The parent must not ignore SIGINT itself meanwhile (its
+    threads would then drop a Ctrl-C that arrives in that moment), so the children are
+    started through a two-line shell wrapper that ignores SIGINT and execs Python (the
+    spawn start method's executable, set while inside; it is the same for Dask's workers).
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import multiprocessing.spawn as spawn
+
+    previous = spawn.get_executable()
+    spawn.set_executable(_wrapper(previous))
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        spawn.set_executable(previous)
+
+
+_WRAPPERS: dict[str, str] = {}
+
+
+def _wrapper(python: str) -> str:
+    """A shell script that execs ``python`` with SIGINT ignored (made once per process)."""
+    if python not in _WRAPPERS:
+        import atexit
+        import shlex
+        import tempfile
+
+        fd, path = tempfile.mkstemp(prefix="reacharm-worker-", suffix=".sh")
+        with os.fdopen(fd, "w") as f:
+            f.write(f"#!/bin/sh\ntrap '' INT\nexec {shlex.quote(os.fsdecode(python))} \"$@\"\n")
+        os.chmod(path, 0o700)
+        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+        _WRAPPERS[python] = path
+    return _WRAPPERS[python]
 
 
 def failed(task: Task, reason: str) -> RunOutcome:

@@ -1,19 +1,29 @@
 """Atomic writes: a result directory or file is either the old one or the complete new one.
 
-:func:`write_atomically` and :class:`Staging` fill a fresh hidden directory next to the
-destination and swap it in when it is complete; :func:`replace_file` does the same for one
-file. An interrupted or failed write leaves the previous results as they were.
+:func:`write_atomically` (and :func:`staging_dir` + :func:`swap_in`) fill a fresh hidden
+directory next to the destination and swap it in when it is complete: on Linux in one
+step, ``renameat2(RENAME_EXCHANGE)``, so the destination never stops existing; elsewhere (or
+on a file system without it) by two renames. :func:`replace_file` does the same for one
+file. An interrupted or failed write leaves the previous results as they were. Staging
+directories carry the writer's process id; :func:`clean_stale` removes those whose writer
+is gone (killed with SIGKILL, say), never another live writer's.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask"]
+__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange"]
+
+_STAGING = re.compile(r"^\..+\.(?:tmp|old)-(\d+)-[^/]+$")
+_RENAME_EXCHANGE = 2  # linux/fs.h
 
 
 def umask() -> int:
@@ -27,7 +37,59 @@ def staging_dir(dest: Path) -> Path:
     """A fresh hidden directory next to ``dest`` (same file system: the swap is a rename)."""
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
+    return Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-{os.getpid()}-", dir=dest.parent))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+def clean_stale(directory: Path) -> list[Path]:
+    """Remove the staging directories in ``directory`` left by writers that no longer run."""
+    removed = []
+    try:
+        entries = list(Path(directory).iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        m = _STAGING.match(entry.name)
+        if m and entry.is_dir() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+            shutil.rmtree(entry, ignore_errors=True)
+            removed.append(entry)
+    return removed
+
+
+def _renameat2():
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+_EXCHANGE = _renameat2()
+_AT_FDCWD = -100
+
+
+def exchange(a: Path, b: Path) -> bool:
+    """Swap two existing paths in one atomic step; False where the system cannot (then nothing moved)."""
+    if _EXCHANGE is None:
+        return False
+    if _EXCHANGE(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False  # not supported by this kernel or file system
+    raise OSError(err, os.strerror(err), str(b))
 
 
 def swap_in(tmp: Path, dest: Path, owned: Sequence[str] | None = None) -> None:
@@ -44,8 +106,11 @@ def swap_in(tmp: Path, dest: Path, owned: Sequence[str] | None = None) -> None:
                 copy = shutil.copytree if entry.is_dir() else shutil.copy2
                 copy(entry, tmp / entry.name)
     os.chmod(tmp, 0o777 & ~umask())  # mkdtemp makes it private; results are not
+    if dest.exists() and exchange(tmp, dest):
+        shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the previous content
+        return
     if dest.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.old-", dir=dest.parent))
+        old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.old-{os.getpid()}-", dir=dest.parent))
         os.rename(dest, old / "previous")
         try:
             os.rename(tmp, dest)

@@ -9,9 +9,10 @@ from __future__ import annotations
 import base64
 import html
 import json
-import os
-import tempfile
 from pathlib import Path
+
+from ..experiments.scenario import FAILED_SUFFIX
+from .atomic import replace_file
 
 __all__ = ["write_report", "render"]
 
@@ -74,7 +75,7 @@ def _scenario_html(d: Path, s: dict) -> str:
                      f"<td>{_num(m['max_path_deviation_m'], 1e3, 1)}</td>",
                      f"<td>{_num(m['max_force_N'], 1, 1)}</td>",
                      f"<td>{_num(m['energy_monotone']['value'])}</td>"]
-        failed = [ch["source"] for ch in r.get("checks", []) if not ch["passed"]]
+        failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False]
         checks = (_verdict(r["passed"]) + (" " + html.escape(", ".join(failed)) if failed else "")
                   + f' <span class="note">({len(r.get("checks", []))})</span>')
         out.append(f'<tr><td class="l">{html.escape(r["id"])}</td><td class="l">{html.escape(r["target_name"])}</td>'
@@ -116,8 +117,8 @@ def render(results_dir: Path) -> str:
         raise FileNotFoundError(f"{results_dir}: no such results directory")
     found = []
     for summary in sorted(results_dir.glob("*/summary.json")):
-        if summary.parent.name.startswith("."):
-            continue  # a run being written (temp dir) or a replaced one
+        if summary.parent.name.startswith(".") or summary.parent.name.endswith(FAILED_SUFFIX):
+            continue  # a run being written (temp dir), a replaced one, or a failed attempt beside kept results
         try:
             found.append((summary.parent, json.loads(summary.read_text())))
         except json.JSONDecodeError as e:
@@ -138,16 +139,4 @@ def write_report(results_dir, output=None) -> Path:
     results_dir = Path(results_dir)
     text = render(results_dir)
     output = Path(output) if output else results_dir / "report.html"
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{output.name}.", dir=output.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; a report is not
-        os.replace(tmp, output)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return output
+    return replace_file(output, lambda p: p.write_text(text, encoding="utf-8"))

@@ -12,6 +12,11 @@ run is in (by the worker itself when it shares this file system), so a long swee
 holds every sample in memory. Each scenario's directory is filled in a hidden staging
 directory and swapped in when all its runs are in; files of other commands in it
 (``reacharm stability``) are kept.
+
+A run that fails never costs earlier results: when a scenario has a failed run and
+``DIR/<scenario>`` already holds results, those stay as they are and the new attempt, with
+its failure report, goes to ``DIR/<scenario>.failed`` instead (replaced by the next failed
+attempt, removed by the next complete one).
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ import numpy as np
 from .. import __version__
 from ..analysis import ellipsoid
 from . import jsonio
-from .atomic import staging_dir, swap_in
+from ..experiments.scenario import FAILED_SUFFIX
+from .atomic import clean_stale, staging_dir, swap_in
 
 __all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "render_csv",
            "write_ellipsoid_csv", "provenance", "run_entry", "summary", "ScenarioWriter", "WriteRunFiles",
@@ -182,6 +188,8 @@ class ScenarioWriter:
         self._staging: dict[int, Path] = {}
         self._entries: dict[int, dict[str, dict]] = {}  # scenario -> run id -> summary entry
         self.written: list[Path] = []
+        self.failed_attempts: dict[str, tuple[Path, Path]] = {}  # name -> (kept results, this attempt)
+        clean_stale(self.out_dir)  # staging directories of writers that were killed
 
     def _runs_dir(self, index: int) -> Path:
         if index not in self._staging:
@@ -220,12 +228,22 @@ class ScenarioWriter:
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
             (tmp / "summary.json").write_text(text)
-            dest = self.out_dir / result.scenario.name
-            swap_in(tmp, dest, RUN_OUTPUTS)
+            name = result.scenario.name
+            dest, attempt = self.out_dir / name, self.out_dir / (name + FAILED_SUFFIX)
+            if result.failed_runs and (dest / "summary.json").is_file():
+                swap_in(tmp, attempt)  # the previous results stay; this attempt goes beside them
+                self.failed_attempts[name] = (dest, attempt)
+                result.kept_previous = dest
+                dest = attempt
+            else:
+                swap_in(tmp, dest, RUN_OUTPUTS)
+                if not result.failed_runs and attempt.is_dir():
+                    shutil.rmtree(attempt, ignore_errors=True)  # superseded by a complete result
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        self.written.append(self.out_dir / result.scenario.name)
+        self.written.append(dest)
+        result.written_to = dest
         # what the caller keeps: no samples once written
         result.runs[:] = [o.without_samples() for o in result.runs]
 

@@ -35,15 +35,18 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
         if m is None:
             lines.append((scen, o.spec.run_id) + ("-",) * 8 + ("FAILED",))
             continue
-        failed = [c["source"] for c in o.checks if not c["passed"]]
+        failed = [c["source"] for c in o.checks if c["passed"] is False]
+        idle = [c["source"] for c in o.checks if c["passed"] is None]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
+        if idle:
+            verdict += " (not applicable: " + ",".join(idle) + ")"
         if not o.checks:
             verdict = "(no checks)"
         lines.append((
             scen, o.spec.run_id, number(m["final_error_m"], 1e3), number(m["settling_time_s"]["x"]),
             number(m["settling_time_s"]["y"]), number(m["overshoot_m"], 1e3, 1), number(m["peak_speed_mps"]),
             number(m["max_path_deviation_m"], 1e3, 1), number(m["max_force_N"], 1, 1),
-            number(m["energy_monotone"]["value"]), verdict,
+            "n/a" if m["energy_monotone"]["value"] is None else number(m["energy_monotone"]["value"]), verdict,
         ))
     return format_rows(head, lines)
 
