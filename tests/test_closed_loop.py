@@ -1,9 +1,10 @@
 """The closed-loop FMU (fmu engine) against the Python controller (python engine), and in other hosts.
 
 Two implementations of one closed loop: ``CosimEngine`` runs the arm FMU with the Python
-controller sampled every dt (zero-order hold), ``FmuLoopEngine`` runs ClosedLoopReach.fmu,
-whose Modelica controller is evaluated inside the integrator. They must agree up to the
-hold's O(dt) error.
+controller sampled every controller step and held in between (first-order hold by
+default, zero-order hold on request), ``FmuLoopEngine`` runs ClosedLoopReach.fmu, whose
+Modelica controller is evaluated inside the integrator. They must agree up to the hold's
+error: O(step^2) for the first-order hold, O(step) for the zero-order hold.
 """
 
 import csv
@@ -85,13 +86,13 @@ def test_shares_the_arm_fmu_defaults_and_start_point(closed_loop_fmu, fmu_engine
 
 # ------------------------------------------------------------------ the two engines agree
 
-# (target, ke, zeta, bound on the path difference at dt = 1 ms). Measured: 0.11 ... 0.67 mm,
-# except the middle range with ke = 5 and no damper, 3.6 mm: its long saturated phase at up
-# to 2.2 m/s amplifies the hold's error; test_difference_is_the_zero_order_hold shows that
-# it halves with dt like every other case.
+# (target, ke, zeta, bound on the path difference with the default first-order hold, a 5 ms
+# controller step and 1 ms samples). Measured: 0.07 ... 0.44 mm, the largest on the middle
+# range with ke = 5 and no damper (a long saturated phase at up to 2.2 m/s); the zero-order
+# hold at every 1 ms sample gave 0.1 ... 3.6 mm there.
 CASES = [
-    (MIDDLE, 5.0, 0.0, 4e-3), (MIDDLE, 5.0, 1.0, 1e-3), (MIDDLE, 25.0, 0.0, 1e-3), (MIDDLE, 25.0, 1.0, 1e-3),
-    (SHORT, 5.0, 0.0, 1e-3), (SHORT, 5.0, 1.0, 1e-3), (SHORT, 25.0, 0.0, 1e-3), (SHORT, 25.0, 1.0, 1e-3),
+    (MIDDLE, 5.0, 0.0, 1e-3), (MIDDLE, 5.0, 1.0, 5e-4), (MIDDLE, 25.0, 0.0, 5e-4), (MIDDLE, 25.0, 1.0, 5e-4),
+    (SHORT, 5.0, 0.0, 5e-4), (SHORT, 5.0, 1.0, 5e-4), (SHORT, 25.0, 0.0, 5e-4), (SHORT, 25.0, 1.0, 5e-4),
 ]
 
 
@@ -138,15 +139,29 @@ def test_modelica_controller_is_the_python_controller(fmu_engine, plant_fmu):
 
 @pytest.mark.parametrize("ke, zeta", [(5.0, 0.0), (25.0, 0.0)])
 def test_difference_is_the_zero_order_hold(fmu_engine, python_engine, ke, zeta):
-    """Halving the python engine's communication step halves the difference: it is the O(dt) hold."""
+    """Zero-order hold: halving the controller step halves the difference, an O(step) error."""
     c = Controller(k=10.0, ke=ke, zeta=zeta)
     steps = (4e-3, 2e-3, 1e-3, 5e-4)
-    diffs = [_path_difference(fmu_engine.run(MIDDLE, c, dt=dt), python_engine.run(MIDDLE, c, dt=dt))
-             for dt in steps]
+    diffs = [_path_difference(fmu_engine.run(MIDDLE, c, dt=dt),
+                              python_engine.run(MIDDLE, c, dt=dt, hold="constant", step=dt)) for dt in steps]
     print("middle ke=%g zeta=%g: " % (ke, zeta)
           + ", ".join(f"dt={dt * 1e3:g} ms: {d * 1e3:.3f} mm" for dt, d in zip(steps, diffs)))
     ratios = [d0 / d1 for d0, d1 in zip(diffs, diffs[1:])]
-    assert all(1.5 < r < 2.5 for r in ratios), ratios  # first order, as a hold is
+    assert all(1.5 < r < 2.5 for r in ratios), ratios  # first order
+
+
+@pytest.mark.parametrize("ke, zeta", [(5.0, 1.0), (25.0, 0.0)])
+def test_difference_is_second_order_with_the_first_order_hold(fmu_engine, python_engine, ke, zeta):
+    """First-order hold: halving the controller step quarters the difference, an O(step^2) error."""
+    c = Controller(k=10.0, ke=ke, zeta=zeta)
+    reference = fmu_engine.run(MIDDLE, c, tolerance=1e-9)
+    steps = (4e-3, 2e-3, 1e-3)
+    diffs = [_path_difference(reference, python_engine.run(MIDDLE, c, hold="linear", step=s, tolerance=1e-9))
+             for s in steps]
+    print("middle ke=%g zeta=%g: " % (ke, zeta)
+          + ", ".join(f"step={s * 1e3:g} ms: {d * 1e3:.4f} mm" for s, d in zip(steps, diffs)))
+    ratios = [d0 / d1 for d0, d1 in zip(diffs, diffs[1:])]
+    assert all(3.0 < r < 6.0 for r in ratios), ratios  # second order
 
 
 # (target, ke, zeta, settling-time tolerance): the paper's two Table 4 settings. With ke = 25
@@ -298,3 +313,23 @@ def test_fmu_engine_refuses_a_scenario_it_cannot_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "bad.yaml: model:" in err and "L[1]" in err and "use the python engine" in err
     assert not (tmp_path / "out" / "bad").exists()
+
+
+def test_python_engine_follows_the_continuous_loop_in_every_shipped_scenario(plant_fmu, closed_loop_fmu):
+    """With its default first-order hold the python engine's path is within 1 mm of the
+    continuous closed loop (the fmu engine) in every run of every shipped scenario (the
+    339-run workspace sweep on a few ke: tests/test_parallel.py runs the whole sweep)."""
+    import reacharm
+
+    files = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml")
+                   if p.name != "workspace_sweep.yaml")
+    python = reacharm.run(files, engine="python", fmu=plant_fmu, ellipsoids=False)
+    fmu = reacharm.run(files, engine="fmu", fmu=closed_loop_fmu, plant_fmu=plant_fmu, ellipsoids=False)
+    worst = {}
+    for a, b in zip(python, fmu):
+        for oa, ob in zip(a.runs, b.runs):
+            assert oa.spec.run_id == ob.spec.run_id and oa.error is None and ob.error is None
+            worst[f"{a.name}/{oa.spec.run_id}"] = _path_difference(oa.result, ob.result)
+    name = max(worst, key=worst.get)
+    print(f"{len(worst)} runs, largest path difference {worst[name] * 1e3:.3f} mm ({name})")
+    assert len(worst) == 42 and worst[name] < 1e-3

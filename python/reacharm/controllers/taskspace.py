@@ -79,6 +79,35 @@ class TaskSpaceController:
         y = np.linalg.solve(Wbar @ Wbar.T, J.T @ f + Wbar @ self._ke_vec)
         return self._ke_vec - Wbar.T @ y
 
+    def solve(self, x, v, J, W, p, target):
+        """abar of Eq. (14)/(43) before saturation, with what :meth:`rate` reuses.
+
+        Returns ``(abar, state)``; ``state`` holds Wbar, (Wbar Wbar')^-1, y and f.
+        """
+        Wbar = W * p
+        f = self.k * (x - target) + self._damping * v
+        Minv = np.linalg.inv(Wbar @ Wbar.T)
+        y = Minv @ (J.T @ f + Wbar @ self._ke_vec)
+        return self._ke_vec - Wbar.T @ y, (Wbar, Minv, y, f)
+
+    def rate(self, state, v, J, W, p, a, dJ, dW, dp) -> np.ndarray:
+        """Time derivative of the unsaturated abar (9,) at the point :meth:`solve` was called.
+
+        ``a`` is the end-point acceleration dv/dt, ``dJ``, ``dW``, ``dp`` the time derivatives
+        of J, W, p (the FMU's output derivatives); dx/dt is ``v``. Differentiating
+        ``abar = ke - Wbar' y``, ``(Wbar Wbar') y = J' f + Wbar ke`` gives
+        ``M dy = dJ' f + J' df + dWbar ke - dM y`` with ``M = Wbar Wbar'``,
+        ``dM = dWbar Wbar' + Wbar dWbar'``, ``dWbar = dW P + W dP``, ``df = k v + zeta sqrt(k) a``,
+        and ``dabar = -(dWbar' y + Wbar' dy)``. The python engine uses it to ramp the input
+        over a communication step (first-order hold).
+        """
+        Wbar, Minv, y, f = state
+        dWbar = dW * p + W * dp
+        df = self.k * v + self._damping * a
+        G = dWbar @ Wbar.T
+        dy = Minv @ (dJ.T @ f + J.T @ df + dWbar @ self._ke_vec - (G + G.T) @ y)
+        return -(dWbar.T @ y + Wbar.T @ dy)
+
     def __call__(self, x, v, J, W, p, target) -> np.ndarray:
         """Saturated muscle input ``abar = max(0, abar_Eq43)`` (9,) in newtons."""
         return np.maximum(self.unsaturated(x, v, J, W, p, target), 0.0)

@@ -45,8 +45,12 @@ class Engine(Protocol):
         """End point at t = 0 (m) for these overrides."""
 
     def run(self, target, controller, *, t_end: float = 5.0, dt: float = 1e-3, parameters=None,
-            tolerance: float = 1e-6, run_id: str = "run", outputs=()) -> RunResult:
-        """One reach from rest; :class:`SimulationError` when it diverges."""
+            tolerance: float = 1e-6, run_id: str = "run", outputs=(), hold: str = "linear",
+            step: float | None = None) -> RunResult:
+        """One reach from rest, logged every ``dt``; :class:`SimulationError` when it diverges.
+
+        ``hold``/``step``: how a sampled controller's output is held between its evaluations
+        (the python engine; the fmu engine's controller is continuous)."""
 
     def close(self) -> None:
         """Free the FMU instance and its extracted files."""

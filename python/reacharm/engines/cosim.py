@@ -20,10 +20,10 @@ from fmpy.fmi2 import fmi2True
 from ..controllers import N_MUSCLES, TaskSpaceController
 from .errors import SimulationError
 from .model import arm_reach
-from .result import RunResult, layout, step_count
+from .result import RunResult, layout, scalar_names, step_count
 from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
 
-__all__ = ["CosimEngine", "LOGGED", "INPUTS"]
+__all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "hold_samples"]
 
 # FMU outputs and states logged at every communication point, in this order. Matrices are
 # read row by row (J[1,1], J[1,2], ...), so a reshape gives the matrix. The muscle forces F
@@ -43,6 +43,19 @@ LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
 _PRE_INPUT = len(LOGGED) - 1  # everything before F
 INPUTS = tuple(f"abar[{i}]" for i in range(1, N_MUSCLES + 1))
 
+DEFAULT_STEP = {"linear": 0.005, "constant": 0.0}
+"""Default controller step (s) of each hold; 0: every sample (dt). With the first-order hold
+the path stays within 1 mm of the continuous loop in every shipped scenario at 5 ms
+(tests/test_closed_loop.py measures it)."""
+
+
+def hold_samples(step: float, dt: float, t_end: float) -> int:
+    """Samples per controller step; ValueError unless ``step`` is a whole number of ``dt`` within t_end."""
+    m = int(round(step / dt))
+    if m < 1 or abs(m * dt - step) > 1e-9 * step or step > t_end + 1e-12:
+        raise ValueError(f"the controller step {step!r} s must be a whole number of dt = {dt!r} s, at most t_end")
+    return m
+
 
 class CosimEngine(FmuSession):
     """The arm FMU under the Python controller block (``engine="python"``).
@@ -60,6 +73,14 @@ class CosimEngine(FmuSession):
         self._vr_in = (ctypes.c_uint * N_MUSCLES)(*[self.value_references[n] for n in INPUTS])
         self._in_buf = (ctypes.c_double * N_MUSCLES)()
         self._in = np.frombuffer(self._in_buf, dtype=np.float64)
+        # the first-order hold: d(v, J, W, p)/dt from the FMU, dabar/dt back to it
+        rate_names = [n for name in ("v", "J", "W", "p") for n in scalar_names(name, dict(LOGGED)[name])]
+        self._vr_rate = (ctypes.c_uint * len(rate_names))(*[self.value_references[n] for n in rate_names])
+        self._rate_buf = (ctypes.c_double * len(rate_names))()
+        self._rate = np.frombuffer(self._rate_buf, dtype=np.float64)
+        self._ones = (ctypes.c_int * len(rate_names))(*([1] * len(rate_names)))  # derivative order 1
+        self._du_buf = (ctypes.c_double * N_MUSCLES)()
+        self._du = np.frombuffer(self._du_buf, dtype=np.float64)
         self._configure(())
 
     def _configure(self, outputs) -> None:
@@ -76,6 +97,7 @@ class CosimEngine(FmuSession):
         # numpy views sharing memory with the ctypes buffers: no copies per step
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
         self._post_buf = (ctypes.c_double * (start - n_pre)).from_buffer(self._out_buf, n_pre * 8)
+        self._vr_all = (ctypes.c_uint * start)(*vrs)
 
     def check_parameters(self, parameters) -> None:
         """Raise KeyError naming every name that is not a Real parameter of the FMU."""
@@ -109,17 +131,26 @@ class CosimEngine(FmuSession):
 
     # ------------------------------------------------------------------ one run
     def run(self, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3, parameters=None,
-            tolerance=1e-6, run_id="run", outputs=()) -> RunResult:
-        """Simulate one reach from rest at ``theta0`` to ``target``.
+            tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear", step: float | None = None) -> RunResult:
+        """Simulate one reach from rest at ``theta0`` to ``target``, logged every ``dt``.
 
-        ``dt`` is the communication step (zero-order hold on abar), ``tolerance`` the FMU's
-        relative integration tolerance, ``parameters`` overrides of FMU parameters by FMI
-        name (SI units, radians), ``outputs`` further FMU outputs to log (array names such
+        The controller is evaluated every ``step`` (a whole number of ``dt``; default
+        :data:`DEFAULT_STEP` of the hold) and its output held until the next evaluation:
+        ``hold="linear"`` ramps the input with its exact time derivative (first-order hold:
+        the FMU's output derivatives give d(x, v, J, W, p)/dt, :meth:`TaskSpaceController.rate`
+        gives dabar/dt, fmi2SetRealInputDerivatives ramps it), an error O(step^2);
+        ``hold="constant"`` holds it (zero-order hold), an error O(step). ``tolerance`` is the
+        FMU's relative integration tolerance, ``parameters`` overrides of FMU parameters by
+        FMI name (SI units, radians), ``outputs`` further FMU outputs to log (array names such
         as ``"lm"`` or scalar names such as ``"lm[3]"``). Raises
         :class:`~reacharm.engines.errors.SimulationError` naming the run and the time if
         the run diverges, with the samples logged before.
         """
+        if hold not in DEFAULT_STEP:
+            raise ValueError(f"hold must be one of {', '.join(DEFAULT_STEP)}, got {hold!r}")
         n = step_count(t_end, dt)
+        m = hold_samples(step if step is not None else max(dt, DEFAULT_STEP[hold]), dt, t_end)
+        linear = hold == "linear"
         target = np.array(target, dtype=float).reshape(2)
         extra = resolve_outputs(self.path, self.model_description, outputs)
         if tuple(extra) != self._outputs:
@@ -133,48 +164,79 @@ class CosimEngine(FmuSession):
         reach = arm_reach(values)
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 
-        log = np.empty((n + 1, self._n_out))
-        abar_raw = np.empty((n + 1, N_MUSCLES))
+        # the FMU writes each sample straight into its row of the log (no copies per step)
+        row_bytes = self._n_out * 8
+        log_buf = (ctypes.c_double * ((n + 1) * self._n_out))()
+        log = np.frombuffer(log_buf, dtype=np.float64).reshape(n + 1, self._n_out)
+        byref, origin = ctypes.byref, ctypes.c_double.from_buffer(log_buf)  # byref(origin, offset): a double* into the log
+        n_hold = n // m + 1  # controller points
+        held = np.empty((n_hold, N_MUSCLES))  # abar at each controller point ...
+        slope = np.zeros((n_hold, N_MUSCLES))  # ... and its rate (first-order hold)
         lay = self._layout
         sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
-        slave = self._slave
-        comp = slave.component
-        get, put, step = slave.fmi2GetReal, slave.fmi2SetReal, slave.fmi2DoStep
-        vr_pre, vr_post, vr_in = self._vr_pre, self._vr_post, self._vr_in
-        n_pre, n_post = len(vr_pre), len(vr_post)
+        comp = self._slave.component
+        get, put, do_step = (self.raw(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
+        put_rate, get_rate = self.raw("fmi2SetRealInputDerivatives"), self.raw("fmi2GetRealOutputDerivatives")
+        vr_pre, vr_post, vr_all, vr_in = self._vr_pre, self._vr_post, self._vr_all, self._vr_in
+        n_pre, n_post, n_all = len(vr_pre), len(vr_post), len(vr_all)
         out_buf, post_buf, in_buf, out, u = self._out_buf, self._post_buf, self._in_buf, self._out, self._in
-        control = controller.unsaturated
+        rate_buf, rate, ones = self._rate_buf, self._rate, self._ones
+        vr_rate, n_rate = self._vr_rate, len(self._vr_rate)
+        du_buf, du = self._du_buf, self._du
+        solve, ramp = controller.solve, controller.rate
+        W_shape = (3, N_MUSCLES)
 
         self._messages.clear()
 
+        def raw_inputs(count):
+            """abar before saturation at the first ``count`` samples, from the holds."""
+            k = np.arange(count)
+            return held[k // m] + slope[k // m] * ((k % m) * dt)[:, None]
+
         def fail(i, reason):
             partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
-                                   log[:i], abar_raw[:i], wall0)
+                                   log[:i].copy(), raw_inputs(i), wall0)
             return self.failure(run_id, i * dt, reason, partial)
+
+        def check(status, name, i):
+            if status > 1:  # fmi2Error, fmi2Fatal: the FMU's logger has said why
+                raise fail(i, f"FMU error: {name} failed with status {status}")
 
         i = 0
         try:
             while True:
-                get(comp, vr_pre, n_pre, out_buf)
-                x = out[sx]
-                if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
+                if i % m == 0:  # the controller's turn
+                    check(get(comp, vr_pre, n_pre, out_buf), "fmi2GetReal", i)
+                    hi = i // m
+                    x = out[sx]
+                    if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
+                        log[i] = out
+                        raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
+                    v, J, W, pv = out[sv], out[sJ].reshape(2, 3), out[sW].reshape(W_shape), out[sp]
+                    a, state = solve(x, v, J, W, pv, target)
+                    held[hi] = a
+                    if linear:  # the FMU clamps each input at 0 itself, continuously along the ramp
+                        u[:] = a
+                        check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
+                        check(get_rate(comp, vr_rate, n_rate, ones, rate_buf), "fmi2GetRealOutputDerivatives", i)
+                        du[:] = slope[hi] = ramp(state, v, J, W, pv, rate[0:2], rate[2:8].reshape(2, 3),
+                                                 rate[8:35].reshape(W_shape), rate[35:44])
+                        check(put_rate(comp, vr_in, N_MUSCLES, ones, du_buf),
+                              "fmi2SetRealInputDerivatives", i)
+                    else:
+                        np.maximum(a, 0.0, out=u)
+                        check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
+                    check(get(comp, vr_post, n_post, post_buf), "fmi2GetReal", i)
                     log[i] = out
-                    raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
-                a = control(x, out[sv], out[sJ].reshape(2, 3), out[sW].reshape(3, N_MUSCLES),
-                            out[sp], target)
-                abar_raw[i] = a
-                np.maximum(a, 0.0, out=u)
-                put(comp, vr_in, N_MUSCLES, in_buf)
-                get(comp, vr_post, n_post, post_buf)
-                log[i] = out
+                else:
+                    check(get(comp, vr_all, n_all, byref(origin, i * row_bytes)), "fmi2GetReal", i)
                 if i == n:
                     break
-                step(comp, i * dt, dt, fmi2True)
+                check(do_step(comp, i * dt, dt, fmi2True), "fmi2DoStep", i)
                 i += 1
-        except FMICallException as e:
-            raise fail(i, f"FMU error: {e}") from None
         except np.linalg.LinAlgError as e:
             raise fail(i, f"singular Wbar Wbar^T in the controller ({e})") from None
+        abar_raw = raw_inputs(n + 1)
         if not np.isfinite(log).all() or not np.isfinite(abar_raw).all():
             first = int(np.flatnonzero(~(np.isfinite(log).all(1) & np.isfinite(abar_raw).all(1)))[0])
             raise fail(first, "non-finite values in the outputs or the controller input")

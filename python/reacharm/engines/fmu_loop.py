@@ -129,10 +129,11 @@ class FmuLoopEngine(FmuSession):
 
     # ------------------------------------------------------------------ one run
     def run(self, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3, parameters=None,
-            tolerance=1e-6, run_id="run", outputs=()) -> RunResult:
+            tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear", step: float | None = None) -> RunResult:
         """Simulate one reach from rest at ``theta0`` to ``target``, logged every ``dt``.
 
-        Same arguments and result as :meth:`reacharm.engines.cosim.CosimEngine.run`;
+        Same arguments and result as :meth:`reacharm.engines.cosim.CosimEngine.run`, except
+        ``hold`` and ``step``, which do not apply: the Modelica controller is part of the ODE;
         ``abar`` is the saturated controller output at each sample, ``abar_raw`` the FMU's
         ``abarRaw`` (negative: that input is saturated). Raises
         :class:`~reacharm.engines.errors.SimulationError` when the run fails (FMU error, NaN,

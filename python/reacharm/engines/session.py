@@ -187,6 +187,11 @@ class FmuSession:
     def __exit__(self, *exc):
         self.close()
 
+    def raw(self, name: str):
+        """The FMU's C function ``name`` itself (argument types set by fmpy), for hot loops:
+        it returns the fmi2Status instead of raising; > 1 (fmi2Error, fmi2Fatal) is a failure."""
+        return self._slave._functions[name]
+
     def failure(self, run_id: str, t: float, reason: str, partial: RunResult | None):
         """The :class:`SimulationError` of a run that stopped at ``t``, with the FMU's last messages."""
         from .errors import SimulationError

@@ -94,6 +94,7 @@ def execute(spec: RunSpec, checks: Sequence[Check], engine, monitors: RunMonitor
     try:
         result = engine.run(spec.target, spec.controller(), t_end=spec.t_end, dt=spec.dt,
                             parameters=spec.parameters, tolerance=spec.tolerance, run_id=spec.run_id,
+                            hold=spec.hold, step=spec.step,
                             outputs=tuple(outputs))
     except SimulationError as e:
         return RunOutcome(spec, None, str(e))

@@ -56,6 +56,7 @@ from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, ta
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
 
 _DEGREES = "theta0"  # given in degrees in scenario files, radians in the FMU
+HOLDS = ("linear", "constant")  # the python engine's holds (reacharm.engines.cosim)
 _TOLERANCE = (1e-12, 1e-2)  # the FMU's relative integration tolerance: tighter is round-off, looser is noise
 REACH_MARGIN = 1e-6
 """A target must lie at least this far (m) inside the arm's reach: at full stretch J loses rank."""
@@ -78,6 +79,8 @@ class RunSpec:
     t_end: float
     dt: float
     tolerance: float
+    hold: str = "linear"  # the python engine's hold of the controller output between evaluations
+    step: float | None = None  # the python engine's controller step (s); None: the hold's default
 
     def controller(self) -> TaskSpaceController:
         return TaskSpaceController(k=self.k, ke=self.ke, zeta=self.zeta)
@@ -90,7 +93,8 @@ class RunSpec:
             "controller": {"k": self.k, "ke": list(self.ke) if isinstance(self.ke, tuple) else self.ke,
                            "zeta": self.zeta},
             "parameters": dict(self.parameters),
-            "simulation": {"t_end": self.t_end, "dt": self.dt, "tolerance": self.tolerance},
+            "simulation": {"t_end": self.t_end, "dt": self.dt, "tolerance": self.tolerance,
+                           "hold": self.hold, "step": self.step},
         }
 
 
@@ -202,7 +206,8 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
         if bad:
             r.fail("model", "", message=f"expected parameters the model can start from: {bad}")
 
-    sim = r.mapping(doc["simulation"], "simulation", ("t_end", "dt", "tolerance"), required=("t_end",))
+    sim = r.mapping(doc["simulation"], "simulation", ("t_end", "dt", "tolerance", "hold", "step"),
+                    required=("t_end",))
     t_end = r.number(sim["t_end"], "simulation.t_end", positive=True)
     dt = r.number(sim.get("dt", 1e-3), "simulation.dt", positive=True)
     tolerance = r.number(sim.get("tolerance", 1e-6), "simulation.tolerance", positive=True)
@@ -219,6 +224,15 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
     steps = round(steps)
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * t_end:
         r.fail("simulation.t_end", f"a whole number of steps dt = {dt:g} s", t_end)
+    hold = sim.get("hold", "linear")
+    if hold not in HOLDS:
+        r.fail("simulation.hold", f"one of {', '.join(HOLDS)}", hold)
+    step = None
+    if "step" in sim:
+        step = r.number(sim["step"], "simulation.step", positive=True)
+        m = round(step / dt)
+        if m < 1 or abs(m * dt - step) > 1e-9 * step or step > t_end:
+            r.fail("simulation.step", f"a whole number of dt = {dt:g} s, at most t_end", step)
 
     reach = model.reach(overrides) if "L[1]" in parameters else math.inf
     targets, grid = _targets(r, doc["targets"], reach, overrides, model.start_point)
@@ -261,7 +275,7 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
             runs.append(RunSpec(
                 scenario=name, run_id=run_id, target_name=tname,
                 target=targets[tname], k=k, ke=ke, zeta=zeta, parameters=dict(overrides),
-                t_end=t_end, dt=dt, tolerance=tolerance,
+                t_end=t_end, dt=dt, tolerance=tolerance, hold=hold, step=step,
             ))
 
     outputs = r.mapping(doc.get("outputs", {}) or {}, "outputs", ("ellipsoids", "lyapunov"))
