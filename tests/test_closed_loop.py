@@ -86,13 +86,13 @@ def test_shares_the_arm_fmu_defaults_and_start_point(closed_loop_fmu, fmu_engine
 
 # ------------------------------------------------------------------ the two engines agree
 
-# (target, ke, zeta, bound on the path difference with the default first-order hold, a 5 ms
-# controller step and 1 ms samples). Measured: 0.07 ... 0.44 mm, the largest on the middle
-# range with ke = 5 and no damper (a long saturated phase at up to 2.2 m/s); the zero-order
-# hold at every 1 ms sample gave 0.1 ... 3.6 mm there.
+# (target, ke, zeta, bound on the path difference with the default first-order hold: steps
+# controlled to a 0.01 N input tolerance, at most 5 ms, 1 ms samples). Measured: 0.003 ...
+# 0.03 mm, the largest on the middle range with ke = 5 and no damper (a long saturated phase
+# at up to 2.2 m/s); the zero-order hold at every 1 ms sample gave 0.1 ... 3.6 mm.
 CASES = [
-    (MIDDLE, 5.0, 0.0, 1e-3), (MIDDLE, 5.0, 1.0, 5e-4), (MIDDLE, 25.0, 0.0, 5e-4), (MIDDLE, 25.0, 1.0, 5e-4),
-    (SHORT, 5.0, 0.0, 5e-4), (SHORT, 5.0, 1.0, 5e-4), (SHORT, 25.0, 0.0, 5e-4), (SHORT, 25.0, 1.0, 5e-4),
+    (MIDDLE, 5.0, 0.0, 1e-4), (MIDDLE, 5.0, 1.0, 1e-4), (MIDDLE, 25.0, 0.0, 1e-4), (MIDDLE, 25.0, 1.0, 1e-4),
+    (SHORT, 5.0, 0.0, 1e-4), (SHORT, 5.0, 1.0, 1e-4), (SHORT, 25.0, 0.0, 1e-4), (SHORT, 25.0, 1.0, 1e-4),
 ]
 
 
@@ -156,7 +156,8 @@ def test_difference_is_second_order_with_the_first_order_hold(fmu_engine, python
     c = Controller(k=10.0, ke=ke, zeta=zeta)
     reference = fmu_engine.run(MIDDLE, c, tolerance=1e-9)
     steps = (4e-3, 2e-3, 1e-3)
-    diffs = [_path_difference(reference, python_engine.run(MIDDLE, c, hold="linear", step=s, tolerance=1e-9))
+    diffs = [_path_difference(reference, python_engine.run(MIDDLE, c, hold="linear", step=s, tolerance=1e-9,
+                                                           input_tol=None))
              for s in steps]
     print("middle ke=%g zeta=%g: " % (ke, zeta)
           + ", ".join(f"step={s * 1e3:g} ms: {d * 1e3:.4f} mm" for s, d in zip(steps, diffs)))

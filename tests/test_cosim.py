@@ -66,10 +66,11 @@ def test_logged_force_is_that_of_the_held_input(plant):
 def test_agrees_with_the_scipy_closed_loop(plant):
     """Same closed loop, two implementations: FMU + controller vs numpy model + solve_ivp."""
     base = _baseline()
-    r = plant.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-9)
-    b = base.simulate(MIDDLE, k=10.0, ke=25.0, zeta=1.0, t_end=0.3, dt=1e-3)
-    assert np.abs(r.x - b["x"]).max() < 1e-6
-    assert np.abs(r.abar - b["abar"]).max() < 1e-4
+    r = plant.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-12, hold="constant")
+    b = base.simulate(MIDDLE, k=10.0, ke=25.0, zeta=1.0, t_end=0.3, dt=1e-3, rtol=1e-12, atol=1e-14)
+    # both hold the controller over each 1 ms step: the same discrete-time loop
+    assert np.abs(r.x - b["x"]).max() < 1e-10
+    assert np.abs(r.abar - b["abar"]).max() < 1e-7
 
 
 def test_plant_is_extracted_once_and_reset_between_runs(plant_fmu, monkeypatch):

@@ -44,9 +44,13 @@ _PRE_INPUT = len(LOGGED) - 1  # everything before F
 INPUTS = tuple(f"abar[{i}]" for i in range(1, N_MUSCLES + 1))
 
 DEFAULT_STEP = {"linear": 0.005, "constant": 0.0}
-"""Default controller step (s) of each hold; 0: every sample (dt). With the first-order hold
-the path stays within 1 mm of the continuous loop in every shipped scenario at 5 ms
-(tests/test_closed_loop.py measures it)."""
+"""Default (largest) controller step (s) of each hold; 0: every sample (dt)."""
+
+DEFAULT_INPUT_TOL = 0.01
+"""Input tolerance (N) of the first-order hold's step control: each controller step is
+chosen so that the ramp misses the controller's next output by about this much (the miss
+is O(step^2)). With it and a 5 ms largest step the path stays within 0.3 mm of the
+continuous loop in every converging run of the shipped scenarios (tests/test_closed_loop.py)."""
 
 
 def hold_samples(step: float, dt: float, t_end: float) -> int:
@@ -131,15 +135,20 @@ class CosimEngine(FmuSession):
 
     # ------------------------------------------------------------------ one run
     def run(self, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3, parameters=None,
-            tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear", step: float | None = None) -> RunResult:
+            tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear", step: float | None = None,
+            input_tol: float | None = DEFAULT_INPUT_TOL) -> RunResult:
         """Simulate one reach from rest at ``theta0`` to ``target``, logged every ``dt``.
 
-        The controller is evaluated every ``step`` (a whole number of ``dt``; default
-        :data:`DEFAULT_STEP` of the hold) and its output held until the next evaluation:
-        ``hold="linear"`` ramps the input with its exact time derivative (first-order hold:
-        the FMU's output derivatives give d(x, v, J, W, p)/dt, :meth:`TaskSpaceController.rate`
-        gives dabar/dt, fmi2SetRealInputDerivatives ramps it), an error O(step^2);
-        ``hold="constant"`` holds it (zero-order hold), an error O(step). ``tolerance`` is the
+        The controller is evaluated at samples and its output held until the next
+        evaluation: ``hold="linear"`` ramps the input with its exact time derivative
+        (first-order hold: the FMU's output derivatives give d(x, v, J, W, p)/dt,
+        :meth:`TaskSpaceController.rate` gives dabar/dt, fmi2SetRealInputDerivatives ramps
+        it), an error O(step^2); ``hold="constant"`` holds it (zero-order hold), an error
+        O(step), every ``step``. With the first-order hold and ``input_tol`` (N) the step is
+        controlled, from one sample up to ``step``: it grows where the ramp predicts the
+        next controller output well and shrinks where it does not; ``input_tol=None`` keeps
+        it fixed at ``step``. ``step`` is a whole number of ``dt`` (default
+        :data:`DEFAULT_STEP` of the hold). ``tolerance`` is the
         FMU's relative integration tolerance, ``parameters`` overrides of FMU parameters by
         FMI name (SI units, radians), ``outputs`` further FMU outputs to log (array names such
         as ``"lm"`` or scalar names such as ``"lm[3]"``). Raises
@@ -169,9 +178,15 @@ class CosimEngine(FmuSession):
         log_buf = (ctypes.c_double * ((n + 1) * self._n_out))()
         log = np.frombuffer(log_buf, dtype=np.float64).reshape(n + 1, self._n_out)
         byref, origin = ctypes.byref, ctypes.c_double.from_buffer(log_buf)  # byref(origin, offset): a double* into the log
-        n_hold = n // m + 1  # controller points
-        held = np.empty((n_hold, N_MUSCLES))  # abar at each controller point ...
-        slope = np.zeros((n_hold, N_MUSCLES))  # ... and its rate (first-order hold)
+        adaptive = linear and input_tol is not None
+        m_max = m
+        if adaptive:
+            m = 1  # start small: the first motion is the fastest
+        held = np.empty((n + 1, N_MUSCLES))  # abar at each controller point ...
+        slope = np.zeros((n + 1, N_MUSCLES))  # ... its rate (first-order hold) ...
+        starts = np.zeros(n + 1, dtype=np.int64)  # ... and the sample it starts at
+        next_c = 0
+        hi = -1
         lay = self._layout
         sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
         comp = self._slave.component
@@ -191,7 +206,8 @@ class CosimEngine(FmuSession):
         def raw_inputs(count):
             """abar before saturation at the first ``count`` samples, from the holds."""
             k = np.arange(count)
-            return held[k // m] + slope[k // m] * ((k % m) * dt)[:, None]
+            h = np.searchsorted(starts[:hi + 1], k, side="right") - 1
+            return held[h] + slope[h] * ((k - starts[h]) * dt)[:, None]
 
         def fail(i, reason):
             partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
@@ -205,9 +221,10 @@ class CosimEngine(FmuSession):
         i = 0
         try:
             while True:
-                if i % m == 0:  # the controller's turn
+                if i == next_c:  # the controller's turn
                     check(get(comp, vr_pre, n_pre, out_buf), "fmi2GetReal", i)
-                    hi = i // m
+                    hi += 1
+                    starts[hi] = i
                     x = out[sx]
                     if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
                         log[i] = out
@@ -215,6 +232,12 @@ class CosimEngine(FmuSession):
                     v, J, W, pv = out[sv], out[sJ].reshape(2, 3), out[sW].reshape(W_shape), out[sp]
                     a, state = solve(x, v, J, W, pv, target)
                     held[hi] = a
+                    if adaptive and hi > 0:  # how far the last ramp missed: O(step^2), so scale by sqrt
+                        miss = np.max(np.abs(np.maximum(a, 0.0) - np.maximum(
+                            held[hi - 1] + slope[hi - 1] * ((i - starts[hi - 1]) * dt), 0.0)))
+                        grow = 2.0 if miss == 0.0 else min(2.0, max(0.5, 0.9 * (input_tol / miss) ** 0.5))
+                        m = max(1, min(m_max, int(m * grow)))
+                    next_c = i + m
                     if linear:  # the FMU clamps each input at 0 itself, continuously along the ramp
                         u[:] = a
                         check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
