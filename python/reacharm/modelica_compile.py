@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import re
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,11 +68,13 @@ def _parse_tree(model_dir: Path):
     from pymoca import parser  # slow import (antlr), only when compiling
 
     tree = None
+    signals: dict[str, str] = {}
     files = sorted(model_dir.rglob("*.mo"))
     if not files:
         raise ModelicaError(f"{model_dir}: no Modelica (.mo) files found")
     for path in files:
         text = path.read_text(encoding="utf-8")
+        signals.update(_signal_connectors(text))
         try:
             parsed = _parse_quietly(parser, text)
         except ModelicaError as exc:
@@ -82,7 +85,43 @@ def _parse_tree(model_dir: Path):
             tree = parsed
         else:
             tree.extend(parsed)
+    _signals_as_reals(tree, signals)
     return tree
+
+
+# pymoca 0.12 drops the prefix of a short class definition (`connector RealInput = input
+# Real`) and loses every component of such a connector type when it flattens. Components
+# of these Modelica.Blocks-style signal connectors are therefore declared to pymoca as the
+# plain `input Real` / `output Real` they stand for; a connect() between them becomes the
+# equation it means.
+_SIGNAL_CONNECTOR = re.compile(r"\bconnector\s+(\w+)\s*=\s*(input|output)\s+Real\b")
+_WITHIN = re.compile(r"^\s*within\s+([\w.]*)\s*;", re.MULTILINE)
+
+
+def _signal_connectors(text: str) -> dict[str, str]:
+    """Qualified name -> 'input' or 'output' for each `connector X = input/output Real` in text."""
+    within = _WITHIN.search(text)
+    package = within.group(1) + "." if within and within.group(1) else ""
+    return {package + m.group(1): m.group(2) for m in _SIGNAL_CONNECTOR.finditer(text)}
+
+
+def _signals_as_reals(tree, signals: dict[str, str]) -> None:
+    from pymoca import ast
+
+    def classes(node):
+        for cls in node.classes.values():
+            yield cls
+            yield from classes(cls)
+
+    for cls in classes(tree):
+        for sym in cls.symbols.values():
+            name = ".".join(sym.type.to_tuple())
+            for qualified, causality in signals.items():
+                if qualified == name or qualified.endswith("." + name):
+                    sym.type = ast.ComponentRef(name="Real")
+                    if causality not in sym.prefixes:
+                        sym.prefixes = [*sym.prefixes, causality]
+                    break
 
 
 def _parse_quietly(parser, text: str):
@@ -114,15 +153,41 @@ def _parse_quietly(parser, text: str):
 
 def flatten(model_dir: Path, model_name: str):
     """Flatten ``model_name`` with pymoca; returns its CasADi model and the parsed tree."""
-    from pymoca.backends.casadi.api import generate_model
-
     tree = _parse_tree(model_dir)
     logging.getLogger("pymoca").setLevel(logging.WARNING)
     try:
-        model = generate_model(tree, model_name, {"library_folders": [], "check_balanced": True})
+        model = _generate_model(tree, model_name, {"library_folders": [], "check_balanced": True})
     except Exception as exc:
         raise ModelicaError(f"{model_dir}: pymoca cannot flatten {model_name}: {exc}") from None
     return model, tree
+
+
+def _generate_model(tree, model_name: str, options: dict):
+    """pymoca's ``generate_model``, except that flat functions get names casadi accepts.
+
+    pymoca 0.12 names the casadi Function of a Modelica function after its qualified name
+    (``ReachingArm.Muscles.Functions.f``), which casadi 3.7 refuses ("Function name is not
+    valid"): every function inside a package fails. The flat class keeps its key, by which
+    calls find it; only the name given to casadi changes.
+    """
+    from pymoca import ast
+    from pymoca.backends.casadi import generator
+    from pymoca.backends.casadi._options import _merge_default_options
+    from pymoca.tree import flatten as flatten_tree
+
+    options = _merge_default_options(options)
+    flat_tree = flatten_tree(tree, ast.ComponentRef.from_string(model_name))
+    for cls in flat_tree.classes.values():
+        if cls.type == "function":
+            cls.name = cls.name.replace(".", "_")
+    gen = generator.Generator(flat_tree, model_name, options)
+    generator.GeneratorWalker().walk(gen, flat_tree)
+    model = gen.model
+    if options["check_balanced"]:
+        model.check_balanced()
+    model.simplify(options)
+    model._post_checks()
+    return model
 
 
 def _find_class(tree, qualified: str):

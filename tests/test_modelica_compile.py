@@ -1,0 +1,66 @@
+"""What the Modelica front end accepts beyond plain pymoca 0.12: signal connectors, functions.
+
+pymoca 0.12 loses every component whose type is a short-class signal connector
+(``connector RealInput = input Real``) and names the casadi Function of a Modelica function
+after its dotted qualified name, which casadi 3.7 refuses. ``modelica_compile`` works around
+both; these small packages fail without the workarounds.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from reacharm import modelica_compile as mc
+
+PACKAGE = {
+    "package.mo": 'within;\npackage Sig "Signals"\nend Sig;\n',
+    "package.order": "RealInput\nRealOutput\nhalfSquare\nGain\nTop\n",
+    "RealInput.mo": 'within Sig;\nconnector RealInput = input Real "\'input Real\' as connector";\n',
+    "RealOutput.mo": 'within Sig;\nconnector RealOutput = output Real "\'output Real\' as connector";\n',
+    "halfSquare.mo": ('within Sig;\nfunction halfSquare "u^2/2"\n  input Real u "Argument";\n'
+                      '  output Real y "Value";\nalgorithm\n  y := 0.5*u^2;\nend halfSquare;\n'),
+    "Gain.mo": ('within Sig;\nblock Gain "y = k u"\n  parameter Real k(unit = "1") = 2 "Gain";\n'
+                '  Sig.RealInput u(unit = "m") "Input";\n  Sig.RealOutput y(unit = "m") "Output";\n'
+                'equation\n  y = k*u;\nend Gain;\n'),
+    "Top.mo": ('within Sig;\nmodel Top "Two gains in a row and a state"\n'
+               '  parameter Real k2(unit = "1") = 3 "Second gain";\n'
+               '  Sig.RealInput u[2](each unit = "m") "Inputs";\n  Sig.RealOutput y(unit = "m") "Output";\n'
+               '  Sig.RealOutput e(unit = "m2") "Energy-like output";\n'
+               '  Real s(start = 1, fixed = true, unit = "m") "State";\n'
+               '  Sig.Gain g1 "First gain";\n  Sig.Gain g2(k = k2) "Second gain";\n'
+               'equation\n  connect(u[2], g1.u);\n  connect(g1.y, g2.u);\n  connect(g2.y, y);\n'
+               '  der(s) = u[1] - s;\n  e = Sig.halfSquare(s);\nend Top;\n'),
+}
+
+
+@pytest.fixture
+def package(tmp_path) -> Path:
+    root = tmp_path / "Sig"
+    root.mkdir()
+    for name, text in PACKAGE.items():
+        (root / name).write_text(text)
+    return tmp_path
+
+
+def test_signal_connectors_and_a_packaged_function_compile(package):
+    flat, tree = mc.flatten(package, "Sig.Top")
+    cm = mc.causalise(flat, tree, "Sig.Top")
+    assert cm.input_names == ["u[1]", "u[2]"]
+    assert cm.output_names == ["y", "e"]
+    assert cm.state_names == ["s"]
+    assert cm.units["u[1]"] == "m" and cm.units["y"] == "m"
+    f = ca.Function("f", [cm.x, cm.u, cm.p], [cm.xdot, cm.y])
+    xdot, y = (np.array(v).ravel() for v in f([0.5], [2.0, 0.25], cm.parameter_values))
+    np.testing.assert_allclose(xdot, [1.5])
+    np.testing.assert_allclose(y, [2 * 3 * 0.25, 0.5 * 0.5**2])  # k2 = 3 reaches the second gain
+
+
+def test_signal_connector_qualified_names_come_from_the_within_clause():
+    text = 'within A.B;\nconnector RealInput = input Real "in";\n'
+    assert mc._signal_connectors(text) == {"A.B.RealInput": "input"}
+    assert mc._signal_connectors("connector RealOutput = output Real;\n") == {"RealOutput": "output"}
+    assert mc._signal_connectors("connector Pin\n  Real v;\n  flow Real i;\nend Pin;\n") == {}
