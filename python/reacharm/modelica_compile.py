@@ -410,9 +410,10 @@ def _solve_blocks(r: ca.SX, v: ca.SX, names: list[str], eq_text: list[str]) -> t
         for k in range(colind[c], colind[c + 1]):
             cols_of_row[row[k]].add(c)
     # order the blocks so that each depends only on blocks solved before it
-    needs = []
+    needs, uses = [], []
     for b, (rows, cols) in enumerate(blocks):
         used = set().union(*(cols_of_row[i] for i in rows)) - set(cols)
+        uses.append(sorted(used))
         needs.append({block_of_col[c] for c in used})
     order, done = [], set()
     while len(order) < nb:
@@ -424,16 +425,15 @@ def _solve_blocks(r: ca.SX, v: ca.SX, names: list[str], eq_text: list[str]) -> t
             done.add(b)
 
     solution: list[ca.SX | None] = [None] * n
-    known_syms: list[ca.SX] = []
-    known_vals: list[ca.SX] = []
     largest = 0
     for b in order:
         rows, cols = blocks[b]
         largest = max(largest, len(cols))
         rb = ca.vertcat(*[r[i] for i in rows])
         vb = ca.vertcat(*[v[c] for c in cols])
-        if known_syms:
-            rb = ca.substitute([rb], [ca.vertcat(*known_syms)], [ca.vertcat(*known_vals)])[0]
+        if uses[b]:  # only the unknowns the block contains: substituting all is quadratic
+            rb = ca.substitute([rb], [ca.vertcat(*[v[c] for c in uses[b]])],
+                               [ca.vertcat(*[solution[c] for c in uses[b]])])[0]
         a = ca.jacobian(rb, vb)
         if ca.depends_on(a, vb):
             eqs = "\n  ".join(eq_text[i] + " = 0" for i in rows)
@@ -445,8 +445,6 @@ def _solve_blocks(r: ca.SX, v: ca.SX, names: list[str], eq_text: list[str]) -> t
         sol = -r0 / a if len(cols) == 1 else ca.solve(a, -r0)
         for k, c in enumerate(cols):
             solution[c] = sol[k]
-            known_syms.append(v[c])
-            known_vals.append(sol[k])
     return ca.vertcat(*solution), nb, largest
 
 
