@@ -13,15 +13,19 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+import rumoca
 
 from reacharm import build
 from reacharm.modelexchange import ModelExchange
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "fmu_golden.json").read_text())
+MODELICA = Path(__file__).resolve().parents[1] / "modelica"
+PACKAGE_FILE = MODELICA / "ReachingArm" / "package.mo"
 RTOL = 1e-12
 ATOL = 1e-13  # floor for values that are 0 up to rounding (moment arms, forces at rest)
 
@@ -68,3 +72,120 @@ def test_derivatives_and_outputs_match_the_golden_fmus(fmus, model):
                 bad = ~np.isclose(got, want, rtol=RTOL, atol=ATOL)
                 assert not bad.any(), f"{where}: " + ", ".join(
                     f"{n} = {g!r} (golden {w!r})" for n, g, w in zip(np.array(names)[bad], got[bad], want[bad]))
+
+
+# ------------------------------------------------------------------ style of the source
+
+
+def _classes() -> list[tuple[Path, str, str]]:
+    """(file, kind, qualified name) of every class of the package, one per file."""
+    out = []
+    for path in sorted(MODELICA.rglob("*.mo")):
+        text = path.read_text(encoding="utf-8")
+        within = re.match(r"within\s*([\w.]*)\s*;", text)
+        assert within, f"{path}: no within clause"
+        kinds = re.findall(r"^(?:partial\s+)?(package|model|block|connector|record|function)\s+(\w+)", text, re.M)
+        assert len(kinds) == 1, f"{path}: {len(kinds)} classes, expected one"
+        kind, name = kinds[0]
+        out.append((path, kind, ".".join(filter(None, [within.group(1), name]))))
+    return out
+
+
+CLASSES = _classes()
+NON_PARTIAL_MODELS = [q for path, kind, q in CLASSES if kind in ("model", "block")
+                      and not re.search(r"^partial\s", path.read_text(encoding="utf-8"), re.M)]
+
+
+def test_one_class_per_file_listed_in_package_order():
+    for path, kind, qualified in CLASSES:
+        name = qualified.rsplit(".", 1)[-1]
+        expected = path.parent.name if path.name == "package.mo" else path.stem
+        assert name == expected, f"{path}: class {name}"
+        folder = path.parent if path.name == "package.mo" else None
+        if folder is not None:
+            members = sorted([p.stem for p in folder.glob("*.mo") if p.name != "package.mo"]
+                             + [d.name for d in folder.iterdir() if (d / "package.mo").is_file()])
+            order = (folder / "package.order").read_text().split()
+            assert sorted(order) == members, f"{folder}/package.order lists {order}, files {members}"
+        within = ".".join(path.relative_to(MODELICA).parts[:-1 if path.name != "package.mo" else -2])
+        assert qualified == ".".join(filter(None, [within, name])), f"{path}: within clause"
+
+
+def test_every_class_and_declaration_has_a_description_and_real_a_unit():
+    header = re.compile(r"^(?:partial\s+)?(?:package|model|block|connector|record|function)\s+\w+\s*(=[^\"]*)?\"[^\"]+\"", re.M)
+    declaration = re.compile(r"^\s+(?:final\s+)?(?:parameter\s+|input\s+|output\s+|flow\s+)*"
+                             r"(Real|Boolean|Integer|[\w.]+\.(?:RealInput|RealOutput|\w+))\s+(\w+)(.*);\s*$")
+    for path, kind, qualified in CLASSES:
+        text = path.read_text(encoding="utf-8")
+        assert header.search(text), f"{path}: {qualified} has no description string"
+        for line in text.splitlines():
+            m = declaration.match(line)
+            if not m or line.strip().startswith(("connect(", "//")):
+                continue
+            typ, name, rest = m.groups()
+            assert re.search(r'"[^"]+"\s*$', rest), f"{path}: {name} has no description"
+            if typ in ("Real", ) or typ.endswith(("RealInput", "RealOutput")):
+                assert "unit" in rest, f"{path}: {name} has no unit"
+
+
+# ------------------------------------------------------------------ a second compiler
+
+
+def rumoca_model(model: str, source: str | None = None):
+    """``model`` compiled by rumoca from the package (or from ``source`` that uses it).
+
+    One session per model: a rumoca 0.10.2 session that has loaded one model of the package
+    refuses a second one ("Duplicate class ... with non-identical definition").
+    """
+    session = rumoca.Session(roots=[str(MODELICA)])
+    if source is not None:
+        return session.loads(source, model=model, filename=f"{model}.mo")
+    return session.load(str(PACKAGE_FILE), model=model)
+
+
+def test_rumoca_finds_nothing_to_report_in_the_package():
+    problems = [f"{d.level}: {d.message} ({d.file}:{d.line})" for d in rumoca.validate(str(PACKAGE_FILE))]
+    assert not problems, problems
+
+
+def test_every_model_and_block_is_found():
+    assert {"ReachingArm.MusculoskeletalArm", "ReachingArm.Examples.ClosedLoopReach",
+            "ReachingArm.Mechanics.PlanarArm3Link", "ReachingArm.Muscles.HillMashimaMuscle",
+            "ReachingArm.Muscles.MonoArticularPath", "ReachingArm.Muscles.BiArticularPath",
+            "ReachingArm.Controllers.TaskSpaceController"} <= set(NON_PARTIAL_MODELS)
+
+
+@pytest.mark.parametrize("model", NON_PARTIAL_MODELS)
+def test_rumoca_balances_every_model_on_its_own(model):
+    """Locally balanced (MLS 4.7): each class, compiled as the top model, balances."""
+    structure = rumoca_model(model).structure()
+    assert structure.is_balanced and structure.n_equations == structure.n_unknowns, (
+        f"{model}: {structure.n_equations} equations, {structure.n_unknowns} unknowns")
+
+
+def test_rumoca_refuses_an_unbalanced_connector():
+    """The check above can fail: the package's old joint connector (two potentials, one flow)."""
+    source = """
+model OldFlange "A component with the connector the package had before issue 11"
+  connector JointFlange "phi and w potentials, tau flow"
+    Real phi(unit = "rad") "Angle";
+    Real w(unit = "rad/s") "Angular velocity";
+    flow Real tau(unit = "N.m") "Torque";
+  end JointFlange;
+  JointFlange flange "Flange";
+  Real phi(start = 0, fixed = true) "Angle";
+equation
+  der(phi) = 1;
+  flange.phi = phi;
+  flange.w = 1;
+end OldFlange;
+"""
+    with pytest.raises(rumoca.RumocaError, match=r"unbalanced.*MLS §9\.3\.1"):
+        rumoca_model("OldFlange", source).structure()
+
+
+@pytest.mark.parametrize("model", ["ReachingArm.MusculoskeletalArm", "ReachingArm.Examples.ClosedLoopReach"])
+def test_rumoca_sees_the_initial_conditions_as_fixed(model):
+    m = rumoca_model(model)
+    assert sorted(v.name.rsplit(".", 1)[-1] for v in m.states) == ["omega", "theta"]
+    assert all(v.fixed for v in m.states), [(v.name, v.fixed) for v in m.states]

@@ -4,37 +4,59 @@ model MusculoskeletalArm "Planar 3-link arm with 6 mono- and 3 bi-articular Hill
   parameter Real m[3](each unit = "kg") = {1.93, 1.32, 0.35} "Link masses (Table 1)";
   parameter Real Ic[3](each unit = "kg.m2") = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
   parameter Real lg[3](each unit = "m") = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
-  parameter Real r1(unit = "m") = 0.055 "Proximal insertion distance of mono-articular muscle l1 (Table 2)";
-  parameter Real s1(unit = "m") = 0.080 "Distal insertion distance of mono-articular muscle l1 (Table 2)";
-  parameter Real r2(unit = "m") = 0.055 "Proximal insertion distance of mono-articular muscle l2 (Table 2)";
-  parameter Real s2(unit = "m") = 0.080 "Distal insertion distance of mono-articular muscle l2 (Table 2)";
-  parameter Real r3(unit = "m") = 0.030 "Proximal insertion distance of mono-articular muscle l3 (Table 2)";
-  parameter Real s3(unit = "m") = 0.120 "Distal insertion distance of mono-articular muscle l3 (Table 2)";
-  parameter Real r4(unit = "m") = 0.030 "Proximal insertion distance of mono-articular muscle l4 (Table 2)";
-  parameter Real s4(unit = "m") = 0.120 "Distal insertion distance of mono-articular muscle l4 (Table 2)";
-  parameter Real w51(unit = "m") = 0.040 "Insertion distance of bi-articular muscle l5 from its proximal joint (Table 2)";
-  parameter Real w52(unit = "m") = 0.045 "Insertion distance of bi-articular muscle l5 from its distal joint (Table 2)";
-  parameter Real w61(unit = "m") = 0.040 "Insertion distance of bi-articular muscle l6 from its proximal joint (Table 2)";
-  parameter Real w62(unit = "m") = 0.045 "Insertion distance of bi-articular muscle l6 from its distal joint (Table 2)";
-  parameter Real r7(unit = "m") = 0.035 "Proximal insertion distance of mono-articular muscle l7 (Table 2)";
-  parameter Real s7(unit = "m") = 0.220 "Distal insertion distance of mono-articular muscle l7 (Table 2)";
-  parameter Real r8(unit = "m") = 0.050 "Proximal insertion distance of mono-articular muscle l8 (Table 2)";
-  parameter Real s8(unit = "m") = 0.250 "Distal insertion distance of mono-articular muscle l8 (Table 2)";
-  parameter Real w91(unit = "m") = 0.040 "Insertion distance of bi-articular muscle l9 from its proximal joint (Table 2)";
-  parameter Real w92(unit = "m") = 0.030 "Insertion distance of bi-articular muscle l9 from its distal joint (Table 2)";
+  parameter Real r1(unit = "m") = 0.055 "Mono-articular muscle l1 (shoulder): distance r1 on the trunk (Table 2)";
+  parameter Real s1(unit = "m") = 0.080 "Mono-articular muscle l1 (shoulder): distance s1 on the upper arm (Table 2)";
+  parameter Real r2(unit = "m") = 0.055 "Mono-articular muscle l2 (shoulder): distance r2 on the trunk (Table 2)";
+  parameter Real s2(unit = "m") = 0.080 "Mono-articular muscle l2 (shoulder): distance s2 on the upper arm (Table 2)";
+  parameter Real r3(unit = "m") = 0.030 "Mono-articular muscle l3 (elbow): distance r3 on the forearm (Table 2)";
+  parameter Real s3(unit = "m") = 0.120 "Mono-articular muscle l3 (elbow): distance s3 on the upper arm (Table 2)";
+  parameter Real r4(unit = "m") = 0.030 "Mono-articular muscle l4 (elbow): distance r4 behind the elbow, on the forearm line (Table 2)";
+  parameter Real s4(unit = "m") = 0.120 "Mono-articular muscle l4 (elbow): distance s4 on the upper arm (Table 2)";
+  parameter Real w51(unit = "m") = 0.040 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder on the trunk (Table 2)";
+  parameter Real w52(unit = "m") = 0.045 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow on the forearm (Table 2)";
+  parameter Real w61(unit = "m") = 0.040 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder on the trunk line (Table 2)";
+  parameter Real w62(unit = "m") = 0.045 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow behind it, on the forearm line (Table 2)";
+  parameter Real r7(unit = "m") = 0.035 "Mono-articular muscle l7 (wrist): distance r7 on the hand (Table 2)";
+  parameter Real s7(unit = "m") = 0.220 "Mono-articular muscle l7 (wrist): distance s7 on the forearm (Table 2)";
+  parameter Real r8(unit = "m") = 0.050 "Mono-articular muscle l8 (wrist): distance r8 behind the wrist, on the hand line (Table 2)";
+  parameter Real s8(unit = "m") = 0.250 "Mono-articular muscle l8 (wrist): distance s8 on the forearm (Table 2)";
+  parameter Real w91(unit = "m") = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
+  parameter Real w92(unit = "m") = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
   parameter Real l0[9](each unit = "m") = {0.12215, 0.06269, 0.13886, 0.10639, 0.35992, 0.26021, 0.25092, 0.20821, 0.31863} "Muscle rest lengths (default: lengths at theta0)";
   parameter Real c0(unit = "N.s/m") = 0.2 "Intrinsic muscle viscosity";
   parameter Real theta0[3](each unit = "rad") = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles (51.357, 56.431, 30 deg: end point (0, 0.60) m)";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
+  final parameter ReachingArm.Data.ArmData data(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, r1 = distanceR1, s1 = distanceS1, r2 = distanceR2, s2 = distanceS2, r3 = distanceR3, s3 = distanceS3, r4 = distanceR4, s4 = distanceS4, w51 = distanceW51, w52 = distanceW52, w61 = distanceW61, w62 = distanceW62, r7 = distanceR7, s7 = distanceS7, r8 = distanceR8, s8 = distanceS8, w91 = distanceW91, w92 = distanceW92) "Arm data (Tables 1 and 2) the components take their parameters from";
 protected
-  // Aliases for the component modifiers, because of two pymoca 0.12 flattening bugs: a
-  // modifier's right-hand side is looked up in the component's own scope when the names
-  // clash (muscle1(c0 = c0) binds c0 to itself), and a binding that is a bare array element
-  // (a = l0[1]) loses its index, hence the 1*l0[1].
+  // Aliases for the modifiers, because of two pymoca 0.12 flattening bugs: a modifier's
+  // right-hand side is looked up in the component's own scope when the names clash
+  // (data(L = L) binds data.L to itself), and a binding that is an array element loses
+  // its index (a = l0[1] becomes a = l0; 1*l0[1] keeps it, data.L[1] loses it anyway,
+  // hence the link lengths of the bi-articular paths are taken from L, not from data).
   parameter Real linkLength[3](each unit = "m") = L "Alias of L";
   parameter Real linkMass[3](each unit = "kg") = m "Alias of m";
   parameter Real linkInertia[3](each unit = "kg.m2") = Ic "Alias of Ic";
   parameter Real linkCentre[3](each unit = "m") = lg "Alias of lg";
+  parameter Real distanceR1(unit = "m") = r1 "Alias of r1";
+  parameter Real distanceS1(unit = "m") = s1 "Alias of s1";
+  parameter Real distanceR2(unit = "m") = r2 "Alias of r2";
+  parameter Real distanceS2(unit = "m") = s2 "Alias of s2";
+  parameter Real distanceR3(unit = "m") = r3 "Alias of r3";
+  parameter Real distanceS3(unit = "m") = s3 "Alias of s3";
+  parameter Real distanceR4(unit = "m") = r4 "Alias of r4";
+  parameter Real distanceS4(unit = "m") = s4 "Alias of s4";
+  parameter Real distanceW51(unit = "m") = w51 "Alias of w51";
+  parameter Real distanceW52(unit = "m") = w52 "Alias of w52";
+  parameter Real distanceW61(unit = "m") = w61 "Alias of w61";
+  parameter Real distanceW62(unit = "m") = w62 "Alias of w62";
+  parameter Real distanceR7(unit = "m") = r7 "Alias of r7";
+  parameter Real distanceS7(unit = "m") = s7 "Alias of s7";
+  parameter Real distanceR8(unit = "m") = r8 "Alias of r8";
+  parameter Real distanceS8(unit = "m") = s8 "Alias of s8";
+  parameter Real distanceW91(unit = "m") = w91 "Alias of w91";
+  parameter Real distanceW92(unit = "m") = w92 "Alias of w92";
+  parameter Real upperArmLength(unit = "m") = 1*L[1] "Alias of L[1]";
+  parameter Real forearmLength(unit = "m") = 1*L[2] "Alias of L[2]";
   parameter Real initialAngles[3](each unit = "rad") = theta0 "Alias of theta0";
   parameter Real initialVelocities[3](each unit = "rad/s") = omega0 "Alias of omega0";
   parameter Real restLength1(unit = "m") = 1*l0[1] "Alias of l0[1]";
@@ -46,31 +68,34 @@ protected
   parameter Real restLength7(unit = "m") = 1*l0[7] "Alias of l0[7]";
   parameter Real restLength8(unit = "m") = 1*l0[8] "Alias of l0[8]";
   parameter Real restLength9(unit = "m") = 1*l0[9] "Alias of l0[9]";
-  parameter Real upperArmLength(unit = "m") = 1*L[1] "Alias of L[1]";
-  parameter Real forearmLength(unit = "m") = 1*L[2] "Alias of L[2]";
   parameter Real viscosity(unit = "N.s/m") = c0 "Alias of c0";
 public
-  input Real abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle";
-  output Real x[2](each unit = "m") "End point, Eq. (5)";
-  output Real v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
-  output Real J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
-  output Real W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)";
-  output Real p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)";
-  output Real lm[9](each unit = "m") "Muscle lengths, Eq. (1)";
-  output Real vm[9](each unit = "m/s") "Muscle shortening velocities";
-  output Real F[9](each unit = "N") "Muscle forces, Eq. (12)";
-  output Real tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
-  output Real Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
-  ReachingArm.Mechanics.PlanarArm3Link arm(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, theta0 = initialAngles, omega0 = initialVelocities) "Skeleton: three links, joint states theta and omega";
-  ReachingArm.Muscles.MonoArticularPath path1(r = r1, s = s1, sigma = 1) "Path of mono-articular muscle l1 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path2(r = r2, s = s2, sigma = -1) "Path of mono-articular muscle l2 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path3(r = r3, s = s3, sigma = 1) "Path of mono-articular muscle l3 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path4(r = r4, s = s4, sigma = -1) "Path of mono-articular muscle l4 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path7(r = r7, s = s7, sigma = 1) "Path of mono-articular muscle l7 (wrist)";
-  ReachingArm.Muscles.MonoArticularPath path8(r = r8, s = s8, sigma = -1) "Path of mono-articular muscle l8 (wrist)";
-  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)";
+  ReachingArm.Interfaces.RealInput abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle";
+  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)";
+  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
+  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
+  ReachingArm.Interfaces.RealOutput W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)";
+  ReachingArm.Interfaces.RealOutput p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)";
+  ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)";
+  ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities";
+  ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces, Eq. (12)";
+  ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
+  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
+  ReachingArm.Mechanics.PlanarArm3Link arm(L = data.L, m = data.m, Ic = data.Ic, lg = data.lg, theta0 = initialAngles, omega0 = initialVelocities) "Skeleton: three links, joint states theta and omega";
+  // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
+  // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
+  // Side -1 (across the joint) puts l2 and l6 on the +x side of the shoulder, the trunk
+  // being the -x axis, and l4, l6, l8 behind the elbow or wrist. Only the drawing depends on
+  // these choices: lengths and moment arms depend on r, s and the sign sigma of Eq. (1).
+  ReachingArm.Muscles.MonoArticularPath path1(dProximal = data.r1, dDistal = data.s1) "Path of mono-articular muscle l1 (shoulder)";
+  ReachingArm.Muscles.MonoArticularPath path2(dProximal = data.r2, dDistal = data.s2, sideProximal = -1) "Path of mono-articular muscle l2 (shoulder)";
+  ReachingArm.Muscles.MonoArticularPath path3(dProximal = data.s3, dDistal = data.r3) "Path of mono-articular muscle l3 (elbow)";
+  ReachingArm.Muscles.MonoArticularPath path4(dProximal = data.s4, dDistal = data.r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)";
+  ReachingArm.Muscles.MonoArticularPath path7(dProximal = data.s7, dDistal = data.r7) "Path of mono-articular muscle l7 (wrist)";
+  ReachingArm.Muscles.MonoArticularPath path8(dProximal = data.s8, dDistal = data.r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)";
+  ReachingArm.Muscles.BiArticularPath path5(w1 = data.w51, w2 = data.w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)";
+  ReachingArm.Muscles.BiArticularPath path6(w1 = data.w61, w2 = data.w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)";
+  ReachingArm.Muscles.BiArticularPath path9(w1 = data.w91, w2 = data.w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)";
   ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = restLength1, c0 = viscosity) "Contractile element of muscle l1";
   ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = restLength2, c0 = viscosity) "Contractile element of muscle l2";
   ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = restLength3, c0 = viscosity) "Contractile element of muscle l3";
@@ -81,18 +106,33 @@ public
   ReachingArm.Muscles.HillMashimaMuscle muscle8(l0 = restLength8, c0 = viscosity) "Contractile element of muscle l8";
   ReachingArm.Muscles.HillMashimaMuscle muscle9(l0 = restLength9, c0 = viscosity) "Contractile element of muscle l9";
 equation
-  connect(path1.flange, arm.shoulder);
-  connect(path2.flange, arm.shoulder);
-  connect(path3.flange, arm.elbow);
-  connect(path4.flange, arm.elbow);
-  connect(path7.flange, arm.wrist);
-  connect(path8.flange, arm.wrist);
-  connect(path5.flange_a, arm.shoulder);
-  connect(path5.flange_b, arm.elbow);
-  connect(path6.flange_a, arm.shoulder);
-  connect(path6.flange_b, arm.elbow);
-  connect(path9.flange_a, arm.elbow);
-  connect(path9.flange_b, arm.wrist);
+  // joint angles and torques
+  connect(arm.shoulder, path1.flange);
+  connect(arm.shoulder, path2.flange);
+  connect(arm.elbow, path3.flange);
+  connect(arm.elbow, path4.flange);
+  connect(arm.wrist, path7.flange);
+  connect(arm.wrist, path8.flange);
+  connect(arm.shoulder, path5.flange_a);
+  connect(arm.elbow, path5.flange_b);
+  connect(arm.shoulder, path6.flange_a);
+  connect(arm.elbow, path6.flange_b);
+  connect(arm.elbow, path9.flange_a);
+  connect(arm.wrist, path9.flange_b);
+  // joint velocities
+  connect(arm.omega[1], path1.w);
+  connect(arm.omega[1], path2.w);
+  connect(arm.omega[2], path3.w);
+  connect(arm.omega[2], path4.w);
+  connect(arm.omega[3], path7.w);
+  connect(arm.omega[3], path8.w);
+  connect(arm.omega[1], path5.w_a);
+  connect(arm.omega[2], path5.w_b);
+  connect(arm.omega[1], path6.w_a);
+  connect(arm.omega[2], path6.w_b);
+  connect(arm.omega[2], path9.w_a);
+  connect(arm.omega[3], path9.w_b);
+  // muscle lengths and tensions, shortening velocities, inputs
   connect(path1.port, muscle1.port);
   connect(path2.port, muscle2.port);
   connect(path3.port, muscle3.port);
@@ -102,15 +142,31 @@ equation
   connect(path7.port, muscle7.port);
   connect(path8.port, muscle8.port);
   connect(path9.port, muscle9.port);
-  muscle1.abar = abar[1];
-  muscle2.abar = abar[2];
-  muscle3.abar = abar[3];
-  muscle4.abar = abar[4];
-  muscle5.abar = abar[5];
-  muscle6.abar = abar[6];
-  muscle7.abar = abar[7];
-  muscle8.abar = abar[8];
-  muscle9.abar = abar[9];
+  connect(path1.vm, muscle1.vm);
+  connect(path2.vm, muscle2.vm);
+  connect(path3.vm, muscle3.vm);
+  connect(path4.vm, muscle4.vm);
+  connect(path5.vm, muscle5.vm);
+  connect(path6.vm, muscle6.vm);
+  connect(path7.vm, muscle7.vm);
+  connect(path8.vm, muscle8.vm);
+  connect(path9.vm, muscle9.vm);
+  connect(abar[1], muscle1.abar);
+  connect(abar[2], muscle2.abar);
+  connect(abar[3], muscle3.abar);
+  connect(abar[4], muscle4.abar);
+  connect(abar[5], muscle5.abar);
+  connect(abar[6], muscle6.abar);
+  connect(abar[7], muscle7.abar);
+  connect(abar[8], muscle8.abar);
+  connect(abar[9], muscle9.abar);
+  // outputs of the arm
+  connect(arm.x, x);
+  connect(arm.v, v);
+  connect(arm.J, J);
+  connect(arm.Ekin, Ekin);
+  tau = arm.tau;
+  // outputs of the muscles, one per muscle
   p[1] = muscle1.p;
   p[2] = muscle2.p;
   p[3] = muscle3.p;
@@ -129,15 +185,15 @@ equation
   lm[7] = muscle7.l;
   lm[8] = muscle8.l;
   lm[9] = muscle9.l;
-  vm[1] = muscle1.vm;
-  vm[2] = muscle2.vm;
-  vm[3] = muscle3.vm;
-  vm[4] = muscle4.vm;
-  vm[5] = muscle5.vm;
-  vm[6] = muscle6.vm;
-  vm[7] = muscle7.vm;
-  vm[8] = muscle8.vm;
-  vm[9] = muscle9.vm;
+  vm[1] = path1.vm;
+  vm[2] = path2.vm;
+  vm[3] = path3.vm;
+  vm[4] = path4.vm;
+  vm[5] = path5.vm;
+  vm[6] = path6.vm;
+  vm[7] = path7.vm;
+  vm[8] = path8.vm;
+  vm[9] = path9.vm;
   F[1] = muscle1.F;
   F[2] = muscle2.F;
   F[3] = muscle3.F;
@@ -147,11 +203,6 @@ equation
   F[7] = muscle7.F;
   F[8] = muscle8.F;
   F[9] = muscle9.F;
-  x = arm.x;
-  v = arm.v;
-  J = arm.J;
-  tau = arm.tau;
-  Ekin = arm.Ekin;
   // Moment-arm matrix: column i holds muscle i's moment arms about the three joints.
   W[1, 1] = path1.W;
   W[2, 1] = 0.0;

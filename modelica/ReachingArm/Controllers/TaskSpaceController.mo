@@ -2,24 +2,25 @@ within ReachingArm.Controllers;
 block TaskSpaceController "Task-space feedback with internal forces, Eq. (14), and the virtual spring-damper, Eq. (43)"
   parameter Real k(unit = "N/m") = 10 "Virtual spring stiffness, K = k I2";
   parameter Real ke[9](each unit = "N") = {25, 25, 25, 25, 25, 25, 25, 25, 25} "Internal-force vector";
-  parameter Real zeta(unit = "1") = 0 "Virtual damper ratio: task-space damping zeta*sqrt(k) (Eq. 43)";
+  parameter Real zeta(unit = "1") = 0 "Virtual damper ratio: task-space damping zeta*sqrt(k*mRef) (Eq. 43)";
+  parameter Real mRef(unit = "kg") = 1 "Reference mass that makes Eq. (43)'s zeta sqrt(k) a damping coefficient";
   parameter Real xd[2](each unit = "m") = {-0.40, 0.20} "Desired end point";
-  input Real x[2](each unit = "m") "End point";
-  input Real v[2](each unit = "m/s") "End-point velocity";
-  input Real J[2, 3](each unit = "m") "Task Jacobian";
-  input Real W[3, 9](each unit = "m") "Moment-arm matrix";
-  input Real p[9](each unit = "1") "Diagonal of P";
-  output Real abar[9](each unit = "N") "Muscle inputs, saturated to abar >= 0";
-  Real abarRaw[9](each unit = "N") "Muscle inputs before saturation";
+  ReachingArm.Interfaces.RealInput x[2](each unit = "m") "End point";
+  ReachingArm.Interfaces.RealInput v[2](each unit = "m/s") "End-point velocity";
+  ReachingArm.Interfaces.RealInput J[2, 3](each unit = "m") "Task Jacobian";
+  ReachingArm.Interfaces.RealInput W[3, 9](each unit = "m") "Moment-arm matrix";
+  ReachingArm.Interfaces.RealInput p[9](each unit = "1") "Diagonal of P";
+  ReachingArm.Interfaces.RealOutput abar[9](each unit = "N") "Muscle inputs, saturated to abar >= 0";
+  ReachingArm.Interfaces.RealOutput abarRaw[9](each unit = "N") "Muscle inputs before saturation";
   Real Wbar[3, 9](each unit = "m") "Wbar = W P";
-  Real Fx[2](each unit = "N") "Virtual spring-damper force k dx + zeta sqrt(k) xdot (opposes the velocity)";
+  Real Fx[2](each unit = "N") "Virtual spring-damper force k dx + zeta sqrt(k mRef) xdot (opposes the velocity)";
   Real A[3, 3](each unit = "m2") "Wbar Wbar'";
   Real y[3](each unit = "N/m") "Solution of (Wbar Wbar') y = J' Fx + Wbar ke";
 equation
   for j in 1:9 loop
     Wbar[:, j] = W[:, j]*p[j];
   end for;
-  Fx = k*(x - xd) + zeta*sqrt(k)*v;
+  Fx = k*(x - xd) + zeta*sqrt(k*mRef)*v;
   A = Wbar*transpose(Wbar);
   // -Wbar+ J' Fx + (I - Wbar+ Wbar) ke = ke - Wbar' y, with Wbar+ = Wbar' (Wbar Wbar')^-1:
   // one linear solve instead of an explicit inverse.
@@ -28,4 +29,5 @@ equation
   for i in 1:9 loop
     abar[i] = if abarRaw[i] > 0 then abarRaw[i] else 0.0;
   end for;
+  annotation(Documentation(info = "<html><p>Units of Eq. (43): the paper writes the damper as zeta sqrt(k) xdot with k in N/m. A force needs a damping coefficient in N.s/m = kg/s, and sqrt(k) has the unit kg^(1/2)/s, so the term is read as zeta sqrt(k mRef) xdot with the reference mass mRef = 1 kg: zeta stays dimensionless and, for a point mass M on the spring k, zeta = 2 sqrt(M/mRef) times the damping ratio. Numerically this is the paper's zeta sqrt(k).</p></html>"));
 end TaskSpaceController;

@@ -9,16 +9,16 @@ model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equati
   ReachingArm.Interfaces.JointFlange shoulder "Shoulder joint (theta1)";
   ReachingArm.Interfaces.JointFlange elbow "Elbow joint (theta2)";
   ReachingArm.Interfaces.JointFlange wrist "Wrist joint (theta3)";
-  Real theta[3](each unit = "rad", start = theta0) "Joint angles: theta1 of the upper arm from +x, theta2 and theta3 relative";
-  Real omega[3](each unit = "rad/s", start = omega0) "Joint angular velocities";
-  Real tau[3](each unit = "N.m") "Joint torques applied by the muscles";
+  Real theta[3](each unit = "rad", start = theta0, each fixed = true) "Joint angles: theta1 of the upper arm from +x, theta2 and theta3 relative";
+  ReachingArm.Interfaces.RealOutput omega[3](each unit = "rad/s", start = omega0, each fixed = true) "Joint angular velocities (states; signals for the muscle paths)";
+  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)";
+  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
+  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
   Real H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta)";
+  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
+  Real tau[3](each unit = "N.m") "Joint torques applied by the muscles";
   Real dH2[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta2";
   Real dH3[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta3";
-  Real x[2](each unit = "m") "End point, Eq. (5)";
-  Real v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
-  Real J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
-  Real Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
   Real dT[3](each unit = "N.m") "Partial derivative of the kinetic energy with respect to theta";
 protected
   parameter Real a(unit = "kg.m2") = m[2]*L[1]*lg[2] + m[3]*L[1]*L[2] "Coupling coefficient of cos(theta2)";
@@ -31,9 +31,6 @@ equation
   shoulder.phi = theta[1];
   elbow.phi = theta[2];
   wrist.phi = theta[3];
-  shoulder.w = omega[1];
-  elbow.w = omega[2];
-  wrist.w = omega[3];
   tau[1] = shoulder.tau;
   tau[2] = elbow.tau;
   tau[3] = wrist.tau;

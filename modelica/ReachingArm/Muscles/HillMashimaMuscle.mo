@@ -2,21 +2,20 @@ within ReachingArm.Muscles;
 model HillMashimaMuscle "Contractile element with the Hill-Mashima force-velocity law (Eq. 12-13)"
   parameter Real l0(unit = "m") = 0.1 "Intrinsic rest length";
   parameter Real c0(unit = "N.s/m") = 0.2 "Intrinsic viscosity";
-  input Real abar(unit = "N") "Control input abar = f0*alpha; negative values are clamped to 0";
+  parameter Real bRate(unit = "1/s") = 0.9 "Rate constant b per unit rest length, b = bRate*l0 (Mashima et al. 1972: b = 0.9 l0, per second)";
+  ReachingArm.Interfaces.RealInput abar(unit = "N") "Control input abar = f0*alpha; negative values are clamped to 0";
+  ReachingArm.Interfaces.RealInput vm(unit = "m/s") "Shortening velocity of the path (positive when the muscle shortens)";
   ReachingArm.Interfaces.MusclePort port "Muscle path the element pulls on";
   Real a(unit = "N") "Input clamped to a >= 0: a muscle can only pull (Fig. 3)";
   Real l(unit = "m") "Muscle length";
-  Real vm(unit = "m/s") "Shortening velocity";
   Real p(unit = "1") "Velocity factor p = b/(b + |vm|), 0 < p <= 1";
   Real c(unit = "s/m") "Force-velocity coefficient: 0.25/b shortening, 2.25/b lengthening";
   Real F(unit = "N") "Contractile force";
 protected
-  // Mashima et al. (1972): b = 0.9 l0 per second (the paper leaves the time unit implicit).
-  parameter Real b(unit = "m/s") = 0.9*l0 "Rate constant of energy liberation";
+  parameter Real b(unit = "m/s") = bRate*l0 "Rate constant of energy liberation";
 equation
   a = if abar > 0 then abar else 0.0;
   l = port.l;
-  vm = port.vm;
   p = b/(b + abs(vm));
   c = if vm >= 0 then 0.25/b else 2.25/b;
   F = p*(a - (a*c + c0)*vm);

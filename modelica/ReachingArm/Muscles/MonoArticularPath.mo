@@ -1,16 +1,21 @@
 within ReachingArm.Muscles;
 model MonoArticularPath "Straight muscle path across one joint, Eq. (1): l = sqrt(r^2 + s^2 + 2 sigma r s cos(phi))"
-  parameter Real r(unit = "m") = 0.05 "Insertion distance from the joint on the proximal link";
-  parameter Real s(unit = "m") = 0.05 "Insertion distance from the joint on the distal link";
-  parameter Real sigma(unit = "1") = 1 "Side of the joint: +1 or -1 as in Eq. (1)";
+  parameter Real dProximal(unit = "m") = 0.05 "Distance of the origin from the joint, along the proximal link";
+  parameter Real dDistal(unit = "m") = 0.05 "Distance of the insertion from the joint, along the distal link";
+  parameter Real sideProximal(unit = "1") = 1 "+1: origin on the proximal link; -1: on its extension across the joint";
+  parameter Real sideDistal(unit = "1") = 1 "+1: insertion on the distal link; -1: on its extension behind the joint";
   ReachingArm.Interfaces.JointFlange flange "The joint the muscle spans";
   ReachingArm.Interfaces.MusclePort port "Connection to the contractile element";
-  Real l(unit = "m") "Path length";
-  Real W(unit = "m") "Moment arm -dl/dphi: joint torque W*F, shortening velocity W*w (Eq. 2-3)";
+  ReachingArm.Interfaces.RealInput w(unit = "rad/s") "Angular velocity of the joint";
+  ReachingArm.Interfaces.RealOutput vm(unit = "m/s") "Shortening velocity vm = W w (Eq. 2)";
+  Real l(unit = "m") "Path length, Eq. (1)";
+  Real W(unit = "m") "Moment arm -dl/dphi: joint torque W*F (Eq. 3)";
+protected
+  parameter Real sigma(unit = "1") = sideProximal*sideDistal "Side of the joint: the sign of Eq. (1)";
 equation
-  l = sqrt(r^2 + s^2 + 2*sigma*r*s*cos(flange.phi));
-  W = sigma*r*s*sin(flange.phi)/l;
+  l = ReachingArm.Muscles.Functions.monoArticularLength(dProximal, dDistal, sigma, flange.phi);
+  W = sigma*dProximal*dDistal*sin(flange.phi)/l;
   port.l = l;
-  port.vm = W*flange.w;
+  vm = W*w;
   flange.tau = -W*port.f;
 end MonoArticularPath;

@@ -1,0 +1,26 @@
+within ReachingArm.Data;
+record ArmData "Links (Table 1) and muscle attachment distances (Table 2) of the arm"
+  parameter Real L[3](each unit = "m") = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
+  parameter Real m[3](each unit = "kg") = {1.93, 1.32, 0.35} "Link masses (Table 1)";
+  parameter Real Ic[3](each unit = "kg.m2") = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
+  parameter Real lg[3](each unit = "m") = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
+  parameter Real r1(unit = "m") = 0.055 "Mono-articular muscle l1 (shoulder): distance r1 (Table 2)";
+  parameter Real s1(unit = "m") = 0.080 "Mono-articular muscle l1 (shoulder): distance s1 (Table 2)";
+  parameter Real r2(unit = "m") = 0.055 "Mono-articular muscle l2 (shoulder): distance r2 (Table 2)";
+  parameter Real s2(unit = "m") = 0.080 "Mono-articular muscle l2 (shoulder): distance s2 (Table 2)";
+  parameter Real r3(unit = "m") = 0.030 "Mono-articular muscle l3 (elbow): distance r3 (Table 2)";
+  parameter Real s3(unit = "m") = 0.120 "Mono-articular muscle l3 (elbow): distance s3 (Table 2)";
+  parameter Real r4(unit = "m") = 0.030 "Mono-articular muscle l4 (elbow): distance r4 (Table 2)";
+  parameter Real s4(unit = "m") = 0.120 "Mono-articular muscle l4 (elbow): distance s4 (Table 2)";
+  parameter Real w51(unit = "m") = 0.040 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder (Table 2)";
+  parameter Real w52(unit = "m") = 0.045 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow (Table 2)";
+  parameter Real w61(unit = "m") = 0.040 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder (Table 2)";
+  parameter Real w62(unit = "m") = 0.045 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow (Table 2)";
+  parameter Real r7(unit = "m") = 0.035 "Mono-articular muscle l7 (wrist): distance r7 (Table 2)";
+  parameter Real s7(unit = "m") = 0.220 "Mono-articular muscle l7 (wrist): distance s7 (Table 2)";
+  parameter Real r8(unit = "m") = 0.050 "Mono-articular muscle l8 (wrist): distance r8 (Table 2, printed as r9, s6)";
+  parameter Real s8(unit = "m") = 0.250 "Mono-articular muscle l8 (wrist): distance s8 (Table 2, printed as r9, s6)";
+  parameter Real w91(unit = "m") = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow (Table 2)";
+  parameter Real w92(unit = "m") = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist (Table 2)";
+  annotation(Documentation(info = "<html><p>Defaults: the paper's Tables 1 and 2. Where each distance is measured (which link, which side of the joint) is stated by the muscle paths that use it; see ReachingArm.MusculoskeletalArm.</p></html>"));
+end ArmData;

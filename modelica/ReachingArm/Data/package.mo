@@ -1,0 +1,3 @@
+within ReachingArm;
+package Data "Parameter records of the arm"
+end Data;
