@@ -33,6 +33,10 @@ __all__ = [
     "muscle_force",
     "rhs",
     "kinetic_energy",
+    "joint_positions",
+    "attachment_points",
+    "damping_coefficients",
+    "damping_matrix",
     "outputs",
 ]
 
@@ -271,11 +275,77 @@ def rhs(state, abar, prm=None) -> np.ndarray:
     return np.concatenate([omega, acc])
 
 
+def joint_positions(theta, prm=None) -> np.ndarray:
+    """Shoulder (the origin), elbow, wrist and end point (4, 2), by forward kinematics."""
+    prm = _prm(prm)
+    phi = _abs_angles(theta)
+    steps = np.asarray(prm["L"], dtype=float)[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def attachment_points(theta, prm=None) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and insertion (9, 2) each of the straight-line muscles.
+
+    Placed so that |insertion - origin| is the length of Eq. (1), with the drawing's
+    convention (MODEL_NOTES, python/reacharm/plots.py): the trunk is the -x axis through
+    the shoulder; a shoulder muscle has r on the trunk line (l1 at -x, l2 at +x) and s on the
+    upper arm; an elbow or wrist muscle has s on the proximal link and r on the distal one,
+    behind the joint (on the distal link's backward line) for l4 and l8; a bi-articular
+    muscle has w_i1 on the line of the link before its first joint and w_i2 on the link
+    after its second, both across the joints for l6.
+    """
+    p = _prm(prm)
+    S, E, Wr, _ = joint_positions(theta, p)
+    phi = _abs_angles(theta)
+    up, fore, hand = (np.array([np.cos(a), np.sin(a)]) for a in phi)
+    ex = np.array([1.0, 0.0])
+    pairs = [
+        (S - p["r1"] * ex, S + p["s1"] * up),
+        (S + p["r2"] * ex, S + p["s2"] * up),
+        (E - p["s3"] * up, E + p["r3"] * fore),
+        (E - p["s4"] * up, E - p["r4"] * fore),
+        (S - p["w51"] * ex, E + p["w52"] * fore),
+        (S + p["w61"] * ex, E - p["w62"] * fore),
+        (Wr - p["s7"] * fore, Wr + p["r7"] * hand),
+        (Wr - p["s8"] * fore, Wr - p["r8"] * hand),
+        (E - p["w91"] * up, Wr + p["w92"] * hand),
+    ]
+    return np.array([o for o, _ in pairs]), np.array([i for _, i in pairs])
+
+
+def damping_coefficients(abar, vm, prm=None) -> np.ndarray:
+    """p_i (a_i c_i + c0) (9,): the coefficient of vm in F = p a - p (a c + c0) vm, Eq. (12)-(13).
+
+    a = max(0, abar), c = 0.25/b when vm >= 0 (shortening) else 2.25/b, b = 0.9 l0.
+    """
+    prm = _prm(prm)
+    a = np.maximum(np.asarray(abar, dtype=float), 0.0)
+    vm = np.asarray(vm, dtype=float)
+    b = 0.9 * np.asarray(prm["l0"], dtype=float)
+    p = b / (b + np.abs(vm))
+    c = np.where(vm >= 0.0, 0.25 / b, 2.25 / b)
+    return p * (a * c + prm["c0"])
+
+
+def damping_matrix(theta, omega, abar, prm=None) -> np.ndarray:
+    """End-point damping matrix D (2x2) of Eq. (41), without its printed leading minus.
+
+    D = (J^T)^+ W P (A C + C0) W^T J^+, with numpy's pseudo-inverses (Moore-Penrose by SVD).
+    """
+    prm = _prm(prm)
+    J = jacobian(theta, prm)
+    W = moment_arms(theta, prm)
+    d = damping_coefficients(abar, W.T @ np.asarray(omega, dtype=float), prm)
+    return np.linalg.pinv(J.T) @ (W * d) @ W.T @ np.linalg.pinv(J)
+
+
 def outputs(theta, omega, abar, prm=None) -> dict:
     """All model outputs at one instant, named like the FMU outputs.
 
     x, v = J omega (Eq. 5-6), J, W, p, lm (Eq. 1), vm = W^T omega (shortening velocity),
-    F (Eq. 12-13), tau = W F (Eq. 3), Ekin = 1/2 omega^T H omega.
+    F (Eq. 12-13), tau = W F (Eq. 3), Ekin = 1/2 omega^T H omega, H (Eq. 15),
+    momentum = H omega, joints, origin and insertion of the muscles, damping
+    p (a c + c0) and the end-point damping matrix D of Eq. (41).
     """
     prm = _prm(prm)
     theta = np.asarray(theta, dtype=float)
@@ -284,6 +354,8 @@ def outputs(theta, omega, abar, prm=None) -> dict:
     W = moment_arms(theta, prm)
     vm = W.T @ omega
     F, p = muscle_force(abar, vm, prm)
+    H = inertia_matrix(theta, prm)
+    origin, insertion = attachment_points(theta, prm)
     return {
         "x": end_point(theta, prm),
         "v": J @ omega,
@@ -295,4 +367,11 @@ def outputs(theta, omega, abar, prm=None) -> dict:
         "F": F,
         "tau": W @ F,
         "Ekin": kinetic_energy(theta, omega, prm),
+        "H": H,
+        "momentum": H @ omega,
+        "joints": joint_positions(theta, prm),
+        "origin": origin,
+        "insertion": insertion,
+        "damping": damping_coefficients(abar, vm, prm),
+        "D": damping_matrix(theta, omega, abar, prm),
     }

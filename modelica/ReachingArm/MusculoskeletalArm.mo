@@ -69,6 +69,12 @@ protected
   parameter Real restLength8(unit = "m") = 1*l0[8] "Alias of l0[8]";
   parameter Real restLength9(unit = "m") = 1*l0[9] "Alias of l0[9]";
   parameter Real viscosity(unit = "N.s/m") = c0 "Alias of c0";
+  Real Wd[3, 9](each unit = "N.s") "W P (A C + C0): column i of W times damping[i]";
+  Real K[3, 3](each unit = "N.m.s") "Joint damping matrix W P (A C + C0) W' of Eq. (39)";
+  Real G[2, 2](each unit = "m2") "J J'";
+  Real detG(unit = "m4") "Determinant of J J' (0 at a singular posture)";
+  Real Z[2, 3](each unit = "1/m") "(J')+ = (J J')^-1 J, so that J+ = Z'";
+  Real ZK[2, 3](each unit = "N.s") "Z K";
 public
   ReachingArm.Interfaces.RealInput abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle";
   ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)";
@@ -81,6 +87,13 @@ public
   ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces, Eq. (12)";
   ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
   ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
+  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
+  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
+  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint";
+  ReachingArm.Interfaces.RealOutput origin[9, 2](each unit = "m") "Proximal attachment point of each muscle; |insertion - origin| = lm";
+  ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
+  ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
+  ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
   ReachingArm.Mechanics.PlanarArm3Link arm(L = data.L, m = data.m, Ic = data.Ic, lg = data.lg, theta0 = initialAngles, omega0 = initialVelocities) "Skeleton: three links, joint states theta and omega";
   // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
   // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
@@ -132,6 +145,37 @@ equation
   connect(arm.omega[2], path6.w_b);
   connect(arm.omega[2], path9.w_a);
   connect(arm.omega[3], path9.w_b);
+  // where the paths lie: the joints they span and the directions of the links they attach to
+  connect(arm.joints[1, :], path1.position);
+  connect(arm.e[1, :], path1.eProximal);
+  connect(arm.e[2, :], path1.eDistal);
+  connect(arm.joints[1, :], path2.position);
+  connect(arm.e[1, :], path2.eProximal);
+  connect(arm.e[2, :], path2.eDistal);
+  connect(arm.joints[2, :], path3.position);
+  connect(arm.e[2, :], path3.eProximal);
+  connect(arm.e[3, :], path3.eDistal);
+  connect(arm.joints[2, :], path4.position);
+  connect(arm.e[2, :], path4.eProximal);
+  connect(arm.e[3, :], path4.eDistal);
+  connect(arm.joints[3, :], path7.position);
+  connect(arm.e[3, :], path7.eProximal);
+  connect(arm.e[4, :], path7.eDistal);
+  connect(arm.joints[3, :], path8.position);
+  connect(arm.e[3, :], path8.eProximal);
+  connect(arm.e[4, :], path8.eDistal);
+  connect(arm.joints[1, :], path5.position_a);
+  connect(arm.joints[2, :], path5.position_b);
+  connect(arm.e[1, :], path5.eProximal);
+  connect(arm.e[3, :], path5.eDistal);
+  connect(arm.joints[1, :], path6.position_a);
+  connect(arm.joints[2, :], path6.position_b);
+  connect(arm.e[1, :], path6.eProximal);
+  connect(arm.e[3, :], path6.eDistal);
+  connect(arm.joints[2, :], path9.position_a);
+  connect(arm.joints[3, :], path9.position_b);
+  connect(arm.e[2, :], path9.eProximal);
+  connect(arm.e[4, :], path9.eDistal);
   // muscle lengths and tensions, shortening velocities, inputs
   connect(path1.port, muscle1.port);
   connect(path2.port, muscle2.port);
@@ -165,6 +209,9 @@ equation
   connect(arm.v, v);
   connect(arm.J, J);
   connect(arm.Ekin, Ekin);
+  connect(arm.H, H);
+  connect(arm.momentum, momentum);
+  connect(arm.joints, joints);
   tau = arm.tau;
   // outputs of the muscles, one per muscle
   p[1] = muscle1.p;
@@ -203,6 +250,33 @@ equation
   F[7] = muscle7.F;
   F[8] = muscle8.F;
   F[9] = muscle9.F;
+  damping[1] = muscle1.damping;
+  damping[2] = muscle2.damping;
+  damping[3] = muscle3.damping;
+  damping[4] = muscle4.damping;
+  damping[5] = muscle5.damping;
+  damping[6] = muscle6.damping;
+  damping[7] = muscle7.damping;
+  damping[8] = muscle8.damping;
+  damping[9] = muscle9.damping;
+  origin[1, :] = path1.origin;
+  origin[2, :] = path2.origin;
+  origin[3, :] = path3.origin;
+  origin[4, :] = path4.origin;
+  origin[5, :] = path5.origin;
+  origin[6, :] = path6.origin;
+  origin[7, :] = path7.origin;
+  origin[8, :] = path8.origin;
+  origin[9, :] = path9.origin;
+  insertion[1, :] = path1.insertion;
+  insertion[2, :] = path2.insertion;
+  insertion[3, :] = path3.insertion;
+  insertion[4, :] = path4.insertion;
+  insertion[5, :] = path5.insertion;
+  insertion[6, :] = path6.insertion;
+  insertion[7, :] = path7.insertion;
+  insertion[8, :] = path8.insertion;
+  insertion[9, :] = path9.insertion;
   // Moment-arm matrix: column i holds muscle i's moment arms about the three joints.
   W[1, 1] = path1.W;
   W[2, 1] = 0.0;
@@ -231,4 +305,24 @@ equation
   W[1, 9] = 0.0;
   W[2, 9] = path9.Wa;
   W[3, 9] = path9.Wb;
+  // Eq. (41): D = Z K Z' with K = W P (A C + C0) W' (joint damping, Eq. 39) and
+  // Z = (J')+ = (J J')^-1 J, J+ = Z'. Z is written with the adjugate of the 2x2 matrix
+  // J J', and K is formed before it is multiplied by Z: an implicit (J J') Z = J (one
+  // symbolic solve per column) or Z W P (A C + C0) W' Z' from the left make the FMU's
+  // Jacobian in C, and its build, markedly larger.
+  for i in 1:9 loop
+    Wd[:, i] = W[:, i]*damping[i];
+  end for;
+  K = Wd*transpose(W);
+  G = J*transpose(J);
+  detG = G[1, 1]*G[2, 2] - G[1, 2]*G[2, 1];
+  Z[1, :] = (G[2, 2]*J[1, :] - G[1, 2]*J[2, :])/detG;
+  Z[2, :] = (G[1, 1]*J[2, :] - G[2, 1]*J[1, :])/detG;
+  ZK = Z*K;
+  // D = ZK Z', symmetric: three entries, written out (pymoca 0.12 multiplies two vectors
+  // as matrices and fails)
+  D[1, 1] = ZK[1, 1]*Z[1, 1] + ZK[1, 2]*Z[1, 2] + ZK[1, 3]*Z[1, 3];
+  D[1, 2] = ZK[1, 1]*Z[2, 1] + ZK[1, 2]*Z[2, 2] + ZK[1, 3]*Z[2, 3];
+  D[2, 1] = D[1, 2];
+  D[2, 2] = ZK[2, 1]*Z[2, 1] + ZK[2, 2]*Z[2, 2] + ZK[2, 3]*Z[2, 3];
 end MusculoskeletalArm;

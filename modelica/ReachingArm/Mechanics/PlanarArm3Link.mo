@@ -11,15 +11,19 @@ model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equati
   ReachingArm.Interfaces.JointFlange wrist "Wrist joint (theta3)";
   Real theta[3](each unit = "rad", start = theta0, each fixed = true) "Joint angles: theta1 of the upper arm from +x, theta2 and theta3 relative";
   ReachingArm.Interfaces.RealOutput omega[3](each unit = "rad/s", start = omega0, each fixed = true) "Joint angular velocities (states; signals for the muscle paths)";
+  ReachingArm.Interfaces.RealOutput e[4, 2](each unit = "1") "Unit vectors along the trunk (+x, towards the shoulder), upper arm, forearm and hand";
+  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint";
   ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)";
   ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
   ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
-  Real H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta)";
+  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
+  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
   ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
   Real tau[3](each unit = "N.m") "Joint torques applied by the muscles";
   Real dH2[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta2";
   Real dH3[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta3";
   Real dT[3](each unit = "N.m") "Partial derivative of the kinetic energy with respect to theta";
+  Real linkAngle[3](each unit = "rad") "Absolute link angles from +x: upper arm, forearm, hand";
 protected
   parameter Real a(unit = "kg.m2") = m[2]*L[1]*lg[2] + m[3]*L[1]*L[2] "Coupling coefficient of cos(theta2)";
   parameter Real b(unit = "kg.m2") = m[3]*L[1]*lg[3] "Coupling coefficient of cos(theta2 + theta3)";
@@ -73,14 +77,28 @@ equation
   dH3[3, 1] = dH3[1, 3];
   dH3[3, 2] = dH3[2, 3];
 
-  x[1] = L[1]*cos(theta[1]) + L[2]*cos(theta[1] + theta[2]) + L[3]*cos(theta[1] + theta[2] + theta[3]);
-  x[2] = L[1]*sin(theta[1]) + L[2]*sin(theta[1] + theta[2]) + L[3]*sin(theta[1] + theta[2] + theta[3]);
-  J[1, 3] = -L[3]*sin(theta[1] + theta[2] + theta[3]);
-  J[1, 2] = J[1, 3] - L[2]*sin(theta[1] + theta[2]);
-  J[1, 1] = J[1, 2] - L[1]*sin(theta[1]);
-  J[2, 3] = L[3]*cos(theta[1] + theta[2] + theta[3]);
-  J[2, 2] = J[2, 3] + L[2]*cos(theta[1] + theta[2]);
-  J[2, 1] = J[2, 2] + L[1]*cos(theta[1]);
+  linkAngle[1] = theta[1];
+  linkAngle[2] = linkAngle[1] + theta[2];
+  linkAngle[3] = linkAngle[2] + theta[3];
+  e[1, 1] = 1;
+  e[1, 2] = 0;
+  for i in 1:3 loop
+    e[i + 1, 1] = cos(linkAngle[i]);
+    e[i + 1, 2] = sin(linkAngle[i]);
+  end for;
+  joints[1, 1] = 0;
+  joints[1, 2] = 0;
+  for i in 1:3 loop
+    joints[i + 1, :] = joints[i, :] + L[i]*e[i + 1, :];
+  end for;
+  x = joints[4, :];
+  J[1, 3] = -L[3]*e[4, 2];
+  J[1, 2] = J[1, 3] - L[2]*e[3, 2];
+  J[1, 1] = J[1, 2] - L[1]*e[2, 2];
+  J[2, 3] = L[3]*e[4, 1];
+  J[2, 2] = J[2, 3] + L[2]*e[3, 1];
+  J[2, 1] = J[2, 2] + L[1]*e[2, 1];
   v = J*omega;
+  momentum = H*omega;
   Ekin = 0.5*(H[1, 1]*omega[1]^2 + H[2, 2]*omega[2]^2 + H[3, 3]*omega[3]^2) + H[1, 2]*omega[1]*omega[2] + H[1, 3]*omega[1]*omega[3] + H[2, 3]*omega[2]*omega[3];
 end PlanarArm3Link;

@@ -9,10 +9,16 @@ model BiArticularPath "Straight muscle path across two adjacent joints a and b, 
   ReachingArm.Interfaces.MusclePort port "Connection to the contractile element";
   ReachingArm.Interfaces.RealInput w_a(unit = "rad/s") "Angular velocity of joint a";
   ReachingArm.Interfaces.RealInput w_b(unit = "rad/s") "Angular velocity of joint b";
+  ReachingArm.Interfaces.RealInput position_a[2](each unit = "m") "Position of joint a";
+  ReachingArm.Interfaces.RealInput position_b[2](each unit = "m") "Position of joint b";
+  ReachingArm.Interfaces.RealInput eProximal[2](each unit = "1") "Unit vector along the link before joint a, towards it";
+  ReachingArm.Interfaces.RealInput eDistal[2](each unit = "1") "Unit vector along the link after joint b, away from it";
   ReachingArm.Interfaces.RealOutput vm(unit = "m/s") "Shortening velocity vm = Wa w_a + Wb w_b (Eq. 2)";
   Real l(unit = "m") "Path length, Eq. (1)";
   Real Wa(unit = "m") "Moment arm about joint a, -dl/dphi_a";
   Real Wb(unit = "m") "Moment arm about joint b, -dl/dphi_b";
+  Real origin[2](each unit = "m") "Attachment point before joint a";
+  Real insertion[2](each unit = "m") "Attachment point after joint b";
 equation
   l = ReachingArm.Muscles.Functions.biArticularLength(w1, w2, Lb, sigma, flange_a.phi, flange_b.phi);
   Wa = (sigma*w1*Lb*sin(flange_a.phi) + w1*w2*sin(flange_a.phi + flange_b.phi))/l;
@@ -21,4 +27,7 @@ equation
   vm = Wa*w_a + Wb*w_b;
   flange_a.tau = -Wa*port.f;
   flange_b.tau = -Wb*port.f;
+  // insertion - origin = Lb*(middle link) + sigma*(w2*eDistal + w1*eProximal): its length is l
+  origin = position_a - sigma*w1*eProximal;
+  insertion = position_b + sigma*w2*eDistal;
 end BiArticularPath;

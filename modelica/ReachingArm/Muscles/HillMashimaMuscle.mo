@@ -11,6 +11,7 @@ model HillMashimaMuscle "Contractile element with the Hill-Mashima force-velocit
   Real p(unit = "1") "Velocity factor p = b/(b + |vm|), 0 < p <= 1";
   Real c(unit = "s/m") "Force-velocity coefficient: 0.25/b shortening, 2.25/b lengthening";
   Real F(unit = "N") "Contractile force";
+  Real damping(unit = "N.s/m") "Damping coefficient p (a c + c0): F = p a - damping*vm, one diagonal entry of P (A C + C0) in Eq. (39)";
 protected
   parameter Real b(unit = "m/s") = bRate*l0 "Rate constant of energy liberation";
 equation
@@ -19,5 +20,6 @@ equation
   p = b/(b + abs(vm));
   c = if vm >= 0 then 0.25/b else 2.25/b;
   F = p*(a - (a*c + c0)*vm);
+  damping = p*(a*c + c0);
   port.f = -F;
 end HillMashimaMuscle;
