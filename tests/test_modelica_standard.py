@@ -8,6 +8,15 @@
    value references may shift, because new outputs are added and outputs come before the
    parameters in the value-reference layout, and the closed-loop FMU gains the plant's
    parameters.
+2. Style of the source, as the Modelica Standard Library has it: one class per file, named as
+   the file, listed in its package.order, with a description string; every Real declaration
+   with a unit and a description.
+3. A second, independent compiler: rumoca 0.10.2 (a Rust Modelica compiler, pinned in the
+   test extra) loads both top models and every non-partial model and block as a top model
+   and finds each balanced (MLS 4.7; MLS 9.3.1 for the connectors, which it refuses when
+   unbalanced), with fixed start values on every state. Its own simulations of the plant
+   under a fixed input and of the closed loop agree with the FMUs to the integrators'
+   tolerance (its wheel has no FMI export, so its solver is compared, not an FMU).
 """
 
 from __future__ import annotations
@@ -19,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rumoca
+from scipy.integrate import solve_ivp
 
 from reacharm import build
 from reacharm.modelexchange import ModelExchange
@@ -189,3 +199,75 @@ def test_rumoca_sees_the_initial_conditions_as_fixed(model):
     m = rumoca_model(model)
     assert sorted(v.name.rsplit(".", 1)[-1] for v in m.states) == ["omega", "theta"]
     assert all(v.fixed for v in m.states), [(v.name, v.fixed) for v in m.states]
+
+
+INPUT = [30.0, 10.0, 25.0, 5.0, 40.0, 15.0, 20.0, 12.0, -5.0]
+PLANT_UNDER_FIXED_INPUT = f"""
+model PlantUnderFixedInput "The plant under a fixed input, moving at the start"
+  ReachingArm.MusculoskeletalArm plant(abar = {{{", ".join(map(str, INPUT))}}}, omega0 = {{0.5, -1.0, 2.0}}) "Plant";
+end PlantUnderFixedInput;
+"""
+OTHER_ARM_DAMPED_REACH = """
+model OtherArmDampedReach "Table 4's virtual damper, short range, on an arm with other link data"
+  extends ReachingArm.Examples.ClosedLoopReach(zeta = 1.0, ke = fill(5.0, 9), xd = {-0.2, 0.4},
+    L = {0.32, 0.26, 0.15}, m = {2.0, 1.3, 0.35}, w52 = 0.05, r8 = 0.045);
+end OtherArmDampedReach;
+"""
+RUMOCA_TOLERANCE = rumoca.SimConfig(solver="bdf", rtol=1e-10, atol=1e-12)
+
+
+def _fmu_path(me: ModelExchange, u, times) -> np.ndarray:
+    """States of the FMU integrated from its initial state (DOP853, 1e-12), at ``times``."""
+    sol = solve_ivp(lambda t, x: me.derivatives(x, u), (0.0, times[-1]), me.initial_state(), method="DOP853",
+                    rtol=1e-12, atol=1e-12, t_eval=times)
+    assert sol.success, sol.message
+    return sol.y.T
+
+
+def _compare(result, me: ModelExchange, u, outputs: list[str], prefix: str) -> dict[str, float]:
+    """Largest differences, rumoca against the FMU, along rumoca's time points.
+
+    ``prefix`` is where rumoca's result holds the FMU's outputs ("plant." in a harness);
+    its states are those of ``plant.arm`` in both models. Outputs are compared where no
+    muscle velocity is within 1e-6 m/s of 0: rumoca puts its points on the events, where c,
+    hence damping and D, jumps and either side is right. Returns the largest state
+    difference and, per output, the largest difference relative to the output's size.
+    """
+    times = np.asarray(result.time)
+    ours = _fmu_path(me, u, times)
+    theirs = np.column_stack([np.asarray(result[f"plant.arm.{s}[{i}]"]) for s in ("theta", "omega") for i in (1, 2, 3)])
+    vm = np.column_stack([np.asarray(result[f"{prefix}vm[{i}]"]) for i in range(1, 10)])
+    away = np.flatnonzero(np.abs(vm).min(axis=1) > 1e-6)
+    assert len(away) > 0.7 * len(times)  # the events are few
+    diff = {"states": float(np.abs(ours - theirs).max())}
+    for name in outputs:
+        mine = np.array([me.outputs(ours[i], u, [name])[name] for i in away])
+        other = np.asarray(result[prefix + name])[away]
+        diff[name] = float(np.abs(mine - other).max() / max(np.abs(other).max(), 1e-3))
+    return diff
+
+
+def test_rumoca_simulates_the_plant_as_the_fmu_does(plant_fmu):
+    result = rumoca_model("PlantUnderFixedInput", PLANT_UNDER_FIXED_INPUT).simulate(
+        t=(0.0, 0.5), dt=0.01, config=RUMOCA_TOLERANCE)
+    with ModelExchange(plant_fmu, parameters={"omega0[1]": 0.5, "omega0[2]": -1.0, "omega0[3]": 2.0}) as me:
+        diff = _compare(result, me, INPUT, ["x[1]", "x[2]", "F[5]", "F[9]", "lm[8]", "Ekin", "H[1,2]", "momentum[3]",
+                                            "joints[3,1]", "origin[3,1]", "insertion[8,2]", "damping[4]",
+                                            "D[1,1]", "D[1,2]", "D[2,2]"], "plant.")
+    assert diff.pop("states") < 1e-7
+    assert max(diff.values()) < 1e-6, diff
+
+
+@pytest.mark.parametrize("model, source, parameters, t_end", [
+    ("ReachingArm.Examples.ClosedLoopReach", None, {}, 1.0),
+    ("OtherArmDampedReach", OTHER_ARM_DAMPED_REACH,
+     {"zeta": 1.0, **{f"ke[{i}]": 5.0 for i in range(1, 10)}, "xd[1]": -0.2, "xd[2]": 0.4, "L[1]": 0.32,
+      "L[2]": 0.26, "m[1]": 2.0, "m[2]": 1.3, "w52": 0.05, "r8": 0.045}, 2.0),
+], ids=["middle range, ke = 25", "short range, damper, other arm"])
+def test_rumoca_simulates_the_closed_loop_as_the_fmu_does(closed_loop_fmu, model, source, parameters, t_end):
+    result = rumoca_model(model, source).simulate(t=(0.0, t_end), dt=0.01, config=RUMOCA_TOLERANCE)
+    with ModelExchange(closed_loop_fmu, parameters=parameters) as me:
+        diff = _compare(result, me, [], ["x[1]", "x[2]", "E", "abar[5]", "abarRaw[2]", "F[7]", "D[1,1]", "D[2,2]",
+                                         "damping[2]", "origin[9,2]"], "")
+    assert diff.pop("states") < 1e-7
+    assert max(diff.values()) < 1e-6, diff
