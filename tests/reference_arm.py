@@ -173,13 +173,19 @@ def muscle_force(abar, vm, prm=None):
     F = p (abar - (abar c + c0) vm).  Returns ``(F, p)``.
     """
     prm = _prm(prm)
+    a, vm, p, c = _force_velocity(abar, vm, prm)
+    F = p * (a - (a * c + prm["c0"]) * vm)
+    return F, p
+
+
+def _force_velocity(abar, vm, prm):
+    """(a, vm, p, c) of Eq. (12)-(13): the clamped input, p = b/(b + |vm|) and the branch of c."""
     a = np.maximum(np.asarray(abar, dtype=float), 0.0)
     vm = np.asarray(vm, dtype=float)
     b = 0.9 * np.asarray(prm["l0"], dtype=float)
     p = b / (b + np.abs(vm))
     c = np.where(vm >= 0.0, 0.25 / b, 2.25 / b)
-    F = p * (a - (a * c + prm["c0"]) * vm)
-    return F, p
+    return a, vm, p, c
 
 
 # --------------------------------------------------------------------------- dynamics
@@ -319,11 +325,7 @@ def damping_coefficients(abar, vm, prm=None) -> np.ndarray:
     a = max(0, abar), c = 0.25/b when vm >= 0 (shortening) else 2.25/b, b = 0.9 l0.
     """
     prm = _prm(prm)
-    a = np.maximum(np.asarray(abar, dtype=float), 0.0)
-    vm = np.asarray(vm, dtype=float)
-    b = 0.9 * np.asarray(prm["l0"], dtype=float)
-    p = b / (b + np.abs(vm))
-    c = np.where(vm >= 0.0, 0.25 / b, 2.25 / b)
+    a, _, p, c = _force_velocity(abar, vm, prm)
     return p * (a * c + prm["c0"])
 
 
@@ -343,9 +345,7 @@ def outputs(theta, omega, abar, prm=None) -> dict:
     """All model outputs at one instant, named like the FMU outputs.
 
     x, v = J omega (Eq. 5-6), J, W, p, lm (Eq. 1), vm = W^T omega (shortening velocity),
-    F (Eq. 12-13), tau = W F (Eq. 3), Ekin = 1/2 omega^T H omega, H (Eq. 15),
-    momentum = H omega, joints, origin and insertion of the muscles, damping
-    p (a c + c0) and the end-point damping matrix D of Eq. (41).
+    F (Eq. 12-13), tau = W F (Eq. 3), Ekin = 1/2 omega^T H omega.
     """
     prm = _prm(prm)
     theta = np.asarray(theta, dtype=float)
@@ -354,8 +354,6 @@ def outputs(theta, omega, abar, prm=None) -> dict:
     W = moment_arms(theta, prm)
     vm = W.T @ omega
     F, p = muscle_force(abar, vm, prm)
-    H = inertia_matrix(theta, prm)
-    origin, insertion = attachment_points(theta, prm)
     return {
         "x": end_point(theta, prm),
         "v": J @ omega,
@@ -367,11 +365,4 @@ def outputs(theta, omega, abar, prm=None) -> dict:
         "F": F,
         "tau": W @ F,
         "Ekin": kinetic_energy(theta, omega, prm),
-        "H": H,
-        "momentum": H @ omega,
-        "joints": joint_positions(theta, prm),
-        "origin": origin,
-        "insertion": insertion,
-        "damping": damping_coefficients(abar, vm, prm),
-        "D": damping_matrix(theta, omega, abar, prm),
     }

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ref
+from test_fmu_model import fmu_parameters, random_points
 from reacharm import build
 from reacharm.modelexchange import ModelExchange, read_description
 
@@ -36,29 +37,11 @@ MOVED_ARM = ref.params(**{k: np.asarray(ref.DEFAULTS[k]) * _RNG.uniform(0.85, 1.
                           for k in _TABLES}, c0=0.35, l0=1.1 * ref.DEFAULTS["l0"])
 
 
-def fmu_parameters(prm: dict) -> dict[str, float]:
-    out = {}
-    for key, value in prm.items():
-        if np.ndim(value):
-            out.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(value)})
-        else:
-            out[key] = float(value)
-    return out
-
-
 def array(y: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
     """An FMU output as an array, from its scalars NAME[i] / NAME[i,j]."""
     if len(shape) == 1:
         return np.array([y[f"{name}[{i + 1}]"] for i in range(shape[0])])
     return np.array([[y[f"{name}[{i + 1},{j + 1}]"] for j in range(shape[1])] for i in range(shape[0])])
-
-
-def random_points(n: int, seed: int):
-    """States around the default posture, mixed-sign velocities, inputs including negative ones."""
-    rng = np.random.default_rng(seed)
-    for _ in range(n):
-        yield (ref.DEFAULTS["theta0"] + rng.uniform(-0.6, 0.6, 3), rng.uniform(-3.0, 3.0, 3),
-               rng.uniform(-10.0, 60.0, 9))
 
 
 @pytest.fixture(scope="module")
