@@ -194,3 +194,15 @@ def test_closed_loop_outputs_are_the_plant_outputs(plant_fmu, closed_loop_fmu, a
             np.testing.assert_allclose(loop.derivatives(x, []), plant.derivatives(x, abar), rtol=1e-13, atol=1e-13)
             assert y_loop["E"] == pytest.approx(
                 y_plant["Ekin"] + 0.5 * 12.0 * ((y_plant["x[1]"] + 0.2) ** 2 + (y_plant["x[2]"] - 0.4) ** 2), rel=1e-13)
+
+
+@pytest.mark.parametrize("theta", [[0.0, 0.0, 0.0], [0.7, 0.0, 0.0], [-0.4, 0.0, 0.0]])
+def test_damping_matrix_stays_finite_where_the_links_are_aligned(plant_fmu, theta):
+    """J has rank 1 there: D is the Moore-Penrose one, as numpy's pinv gives, and no output is NaN
+    (the FMU refuses to return a NaN, so a NaN D would stop every simulation of a stretched arm)."""
+    theta, omega, abar = np.array(theta), np.array([0.1, -0.2, 0.3]), np.full(9, 10.0)
+    with ModelExchange(plant_fmu) as me:
+        y = me.outputs(np.r_[theta, omega], abar)
+        assert all(np.isfinite(v) for v in y.values())
+        D = array(y, "D", (2, 2))
+    np.testing.assert_allclose(D, ref.damping_matrix(theta, omega, abar), rtol=1e-12, atol=1e-14)

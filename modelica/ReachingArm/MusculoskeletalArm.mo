@@ -72,8 +72,11 @@ protected
   Real Wd[3, 9](each unit = "N.s") "W P (A C + C0): column i of W times damping[i]";
   Real K[3, 3](each unit = "N.m.s") "Joint damping matrix W P (A C + C0) W' of Eq. (39)";
   Real G[2, 2](each unit = "m2") "J J'";
-  Real detG(unit = "m4") "Determinant of J J' (0 at a singular posture)";
-  Real Z[2, 3](each unit = "1/m") "(J')+ = (J J')^-1 J, so that J+ = Z'";
+  Real detG(unit = "m4") "Determinant of J J' (0 where the links are aligned)";
+  Real trG(unit = "m2") "Trace of J J'";
+  Boolean fullRank "J has full rank: (J J')+ = (J J')^-1";
+  Real Gp[2, 2](each unit = "1/m2") "Pseudo-inverse (J J')+";
+  Real Z[2, 3](each unit = "1/m") "(J')+ = (J J')+ J, so that J+ = Z'";
   Real ZK[2, 3](each unit = "N.s") "Z K";
 public
   ReachingArm.Interfaces.RealInput abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle";
@@ -306,18 +309,25 @@ equation
   W[2, 9] = path9.Wa;
   W[3, 9] = path9.Wb;
   // Eq. (41): D = Z K Z' with K = W P (A C + C0) W' (joint damping, Eq. 39) and
-  // Z = (J')+ = (J J')^-1 J, J+ = Z'. Z is written with the adjugate of the 2x2 matrix
-  // J J', and K is formed before it is multiplied by Z: an implicit (J J') Z = J (one
-  // symbolic solve per column) or Z W P (A C + C0) W' Z' from the left make the FMU's
-  // Jacobian in C, and its build, markedly larger.
+  // Z = (J')+ = (J J')+ J, J+ = Z'. The pseudo-inverse of the 2x2 matrix G = J J' is
+  // adj(G)/det(G) where J has full rank; where the links are aligned (J of rank 1) it is
+  // G/trace(G)^2, so that D stays finite, as numpy's pinv gives it, instead of making the
+  // FMU fail on a NaN output at the stretched-out arm. K is formed before it is multiplied
+  // by Z: an implicit (J J') Z = J (a symbolic solve per column) or Z W P (A C + C0) W' Z'
+  // from the left make the FMU's Jacobian in C, and its build, markedly larger.
   for i in 1:9 loop
     Wd[:, i] = W[:, i]*damping[i];
   end for;
   K = Wd*transpose(W);
   G = J*transpose(J);
   detG = G[1, 1]*G[2, 2] - G[1, 2]*G[2, 1];
-  Z[1, :] = (G[2, 2]*J[1, :] - G[1, 2]*J[2, :])/detG;
-  Z[2, :] = (G[1, 1]*J[2, :] - G[2, 1]*J[1, :])/detG;
+  trG = G[1, 1] + G[2, 2];
+  fullRank = detG > 1e-12*trG^2;
+  Gp[1, 1] = if fullRank then G[2, 2]/detG else G[1, 1]/trG^2;
+  Gp[1, 2] = if fullRank then -G[1, 2]/detG else G[1, 2]/trG^2;
+  Gp[2, 1] = if fullRank then -G[2, 1]/detG else G[2, 1]/trG^2;
+  Gp[2, 2] = if fullRank then G[1, 1]/detG else G[2, 2]/trG^2;
+  Z = Gp*J;
   ZK = Z*K;
   // D = ZK Z', symmetric: three entries, written out (pymoca 0.12 multiplies two vectors
   // as matrices and fails)
