@@ -56,7 +56,7 @@ DEFAULTS: dict = {
     "r7": 0.035, "s7": 0.220,
     "r8": 0.050, "s8": 0.250,
     "w91": 0.040, "w92": 0.030,
-    # rest lengths = muscle lengths at the default initial posture
+    # rest lengths = muscle lengths at the default initial posture (set below, from Eq. 1)
     "l0": np.array([0.12215, 0.06269, 0.13886, 0.10639, 0.35992,
                     0.26021, 0.25092, 0.20821, 0.31863]),
     # intrinsic muscle viscosity (Section 2.3)
@@ -134,6 +134,9 @@ def muscle_lengths(theta, prm=None) -> np.ndarray:
          + 2 * p["w92"] * L2 * c3 + 2 * p["w91"] * p["w92"] * c23),
     ]
     return np.sqrt(np.array(sq))
+
+
+DEFAULTS["l0"] = muscle_lengths(DEFAULTS["theta0"], DEFAULTS)  # exact, as the model computes it
 
 
 def moment_arms(theta, prm=None) -> np.ndarray:

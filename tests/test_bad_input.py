@@ -228,6 +228,9 @@ def test_duplicate_keys_are_refused_with_their_line(tmp_path, plant_fmu, results
     (("[-0.20, 0.40]", "[0, 0.73]"), "targets.points.short", "within reach"),
     (("name: tiny", "name: tiny\nmodel: {'l0[1]': 0}"), "model", "with l0[1] = 0 the model cannot start: "
                                                                "model_outputs returned -nan for 'p[1]'"),
+    (("name: tiny", "name: tiny\nmodel: {'l0[1]': -0.1}"), "model.l0[1]", ">= 0 (the FMU's range of l0[1])"),
+    (("name: tiny", "name: tiny\nmodel: {'m[1]': -1}"), "model.m[1]", ">= 0 (the FMU's range of m[1])"),
+    (("name: tiny", "name: tiny\nmodel: {Ic: [0.01, -1, 0.001]}"), "model.Ic[1]", ">= 0 (the FMU's range of Ic[2])"),
 ])
 def test_values_that_cannot_run_are_refused_before_any_run(tmp_path, plant_fmu, results, change, field, text):
     assert text in refused(tmp_path, plant_fmu, results, GOOD.replace(*change), field)

@@ -71,14 +71,10 @@ def test_fmutool_reports_compliance(closed_loop_fmu):
 
 
 def test_shares_the_arm_fmu_defaults_and_start_point(closed_loop_fmu, fmu_engine, python_engine):
-    """The plant inside ClosedLoopReach is the arm FMU's: same defaults, same start."""
-    own = {v.name: float(v.start) for v in read_description(closed_loop_fmu).modelVariables
-           if v.causality == "parameter"}
+    """The plant inside ClosedLoopReach is the arm FMU's: every parameter under the same name
+    and default, the same start."""
     assert fmu_engine.parameter_defaults == python_engine.parameter_defaults
-    assert set(fmu_engine.supported_parameters) == {f"theta0[{i}]" for i in (1, 2, 3)} | {
-        f"l0[{i}]" for i in range(1, 10)} | {"c0"}
-    for name in fmu_engine.supported_parameters:
-        assert own[name] == python_engine.parameter_defaults[name], name
+    assert len(fmu_engine.parameter_defaults) == 46  # Tables 1, 2 (30), l0, c0, theta0, omega0
     tilted = {"theta0[3]": 0.7}
     np.testing.assert_allclose(fmu_engine.start_point(tilted), python_engine.start_point(tilted), atol=1e-12)
     np.testing.assert_allclose(fmu_engine.start_point(), [0.0, 0.60], atol=1e-4)
@@ -262,17 +258,17 @@ def test_fmpy_command_line_runs_a_reach_from_parameters_only(closed_loop_fmu, fm
 # ------------------------------------------------------------------ errors and life cycle
 
 
-def test_unsupported_override_is_a_clear_error(fmu_engine):
-    c = Controller(k=10.0, ke=25.0)
-    with pytest.raises(ValueError, match=r"L\[1\].*supports only theta0, l0, c0 and the controller gains"
-                                         r".*use the python engine"):
-        fmu_engine.run(MIDDLE, c, parameters={"L[1]": 0.3})
-    with pytest.raises(ValueError, match=r"m\[3\]"):
-        fmu_engine.start_point({"m[3]": 0.5})
+def test_unknown_override_is_a_clear_error_and_l0_follows_theta0(fmu_engine, python_engine):
     with pytest.raises(KeyError, match="unknown FMU parameter.*foo"):
         fmu_engine.check_parameters({"foo": 1.0})
-    # an override equal to the arm's default changes nothing and is accepted
-    fmu_engine.check_parameters({"L[1]": fmu_engine.parameter_defaults["L[1]"]})
+    # l0 is computed from theta0 unless set: a tilted wrist moves the wrist muscles' rest lengths
+    c = Controller(k=10.0, ke=20.0)
+    tilted = fmu_engine.run(MIDDLE, c, t_end=0.5, parameters={"theta0[3]": 0.7}, outputs=["lm"])
+    kept = fmu_engine.run(MIDDLE, c, t_end=0.5, parameters={"theta0[3]": 0.7, "l0[7]": 0.2509},
+                          outputs=["lm"])
+    assert not np.allclose(tilted.F[:50], kept.F[:50])
+    np.testing.assert_allclose(tilted.F[0], python_engine.run(MIDDLE, c, t_end=0.5,
+                                                              parameters={"theta0[3]": 0.7}).F[0], rtol=1e-12)
 
 
 def test_failed_run_names_run_and_reason_and_the_engine_recovers(fmu_engine):
@@ -303,16 +299,16 @@ def test_extracted_once_and_reset_between_runs(closed_loop_fmu, plant_fmu, monke
     np.testing.assert_array_equal(first.F, again.F)
 
 
-def test_fmu_engine_refuses_a_scenario_it_cannot_run(tmp_path, capsys):
-    """An arm parameter the closed-loop FMU does not expose is a scenario error (exit 2), before any run."""
+def test_fmu_engine_refuses_a_scenario_with_an_unknown_parameter(tmp_path, capsys):
+    """An override the arm does not have is a scenario error (exit 2), before any run."""
     from reacharm import cli
 
     scen = tmp_path / "bad.yaml"
-    scen.write_text('name: bad\ncontroller: {k: 10, ke: 20}\nmodel: {"L[1]": 0.32}\n'
+    scen.write_text('name: bad\ncontroller: {k: 10, ke: 20}\nmodel: {"Lx[1]": 0.32}\n'
                     "targets:\n  points: {short: [-0.20, 0.40]}\nsimulation: {t_end: 0.2}\n")
     assert cli.main(["run", str(scen), "--engine", "fmu", "--out", str(tmp_path / "out"), "--no-plots"]) == 2
     err = capsys.readouterr().err
-    assert "bad.yaml: model:" in err and "L[1]" in err and "use the python engine" in err
+    assert "bad.yaml: model.Lx[1]: expected an FMU parameter name" in err
     assert not (tmp_path / "out" / "bad").exists()
 
 

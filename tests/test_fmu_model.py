@@ -117,12 +117,19 @@ def test_interface_is_the_contract(plant_fmu):
     outputs = {v.name for v in md.modelVariables if v.causality == "output"}
     expected = {"x[1]", "x[2]", "v[1]", "v[2]", "Ekin"} | {f"J[{i},{j}]" for i in (1, 2) for j in (1, 2, 3)}
     expected |= {f"W[{i},{j}]" for i in (1, 2, 3) for j in range(1, 10)} | {f"tau[{i}]" for i in (1, 2, 3)}
-    expected |= {f"{k}[{i}]" for k in ("p", "lm", "vm", "F") for i in range(1, 10)}
+    expected |= {f"{k}[{i}]" for k in ("p", "lm", "vm", "F", "damping") for i in range(1, 10)}
+    # what the monitors and the drawings read instead of re-deriving it in Python
+    expected |= {f"H[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)} | {f"momentum[{i}]" for i in (1, 2, 3)}
+    expected |= {f"joints[{i},{j}]" for i in (1, 2, 3, 4) for j in (1, 2)}
+    expected |= {f"{k}[{i},{j}]" for k in ("origin", "insertion") for i in range(1, 10) for j in (1, 2)}
+    expected |= {f"D[{i},{j}]" for i in (1, 2) for j in (1, 2)}
     assert outputs == expected
     params = {v.name for v in md.modelVariables if v.causality == "parameter"}
     assert set(fmu_parameters(ref.DEFAULTS)) <= params
     for name, value in fmu_parameters(ref.DEFAULTS).items():
-        assert float(by[name].start) == pytest.approx(value, rel=1e-12), name
+        # l0 defaults to the muscle lengths at theta0, which the reference rounds to 10 um
+        assert float(by[name].start) == pytest.approx(value, rel=1e-12, abs=5e-6 if name.startswith("l0") else 0), name
+    assert "Computed from" in by["l0[1]"].description and float(by["m[1]"].min) == 0.0
     assert by["abar[1]"].unit == "N" and by["theta[1]"].unit == "rad" and by["W[1,1]"].unit == "m"
 
 

@@ -16,7 +16,8 @@ import pytest
 import reference_arm as ref
 from test_fmu_model import fmu_parameters, random_points
 from reacharm import build
-from reacharm.modelexchange import ModelExchange, read_description
+from reacharm.engines.modelexchange import ModelExchange
+from reacharm.engines.session import read_description
 
 NEW_OUTPUTS = {  # name: (shape, unit)
     "H": ((3, 3), "kg.m2"),
@@ -211,9 +212,9 @@ def test_damping_matrix_stays_finite_where_the_links_are_aligned(plant_fmu, thet
 def test_fmu_engine_runs_an_arm_with_other_link_data(plant_fmu, closed_loop_fmu):
     """Link and attachment overrides, which the closed-loop FMU could not take before, act in
     the fmu engine as in the python engine (up to the python engine's zero-order hold)."""
-    from reacharm.closed_loop import ClosedLoopPlant
-    from reacharm.controller import Controller
-    from reacharm.cosim import Plant
+    from reacharm.controllers import Controller
+    from reacharm.engines.cosim import CosimEngine as Plant
+    from reacharm.engines.fmu_loop import FmuLoopEngine as ClosedLoopPlant
 
     parameters = {"L[1]": 0.32, "m[2]": 1.4, "w52": 0.05, "s7": 0.2}
     c = Controller(k=10.0, ke=20.0, zeta=0.0)

@@ -31,7 +31,7 @@ import rumoca
 from scipy.integrate import solve_ivp
 
 from reacharm import build
-from reacharm.modelexchange import ModelExchange
+from reacharm.engines.modelexchange import ModelExchange
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "fmu_golden.json").read_text())
 MODELICA = Path(__file__).resolve().parents[1] / "modelica"
@@ -60,6 +60,9 @@ def test_names_and_defaults_are_kept(fmus, model):
         assert not missing, f"outputs lost: {missing}"
         for name, value in golden["parameter_defaults"].items():
             assert name in me.parameter_names, f"parameter lost: {name}"
+            if name.startswith("l0["):  # now computed from theta0: the exact length, the literal's 10 um rounding
+                assert abs(float(me.variables[name].start) - value) < 5e-6, name
+                continue
             assert float(me.variables[name].start) == value, name
 
 
@@ -68,8 +71,10 @@ def test_derivatives_and_outputs_match_the_golden_fmus(fmus, model):
     golden = GOLDEN[model]
     names = golden["outputs"]
     with ModelExchange(fmus[model]) as me:
+        # the golden FMUs had the rounded literal l0; l0 is now computed from theta0 unless set
+        literal = {n: v for n, v in golden["parameter_defaults"].items() if n.startswith("l0[")}
         for case in golden["cases"]:
-            me.reset(case["parameters"])
+            me.reset({**literal, **case["parameters"]})
             np.testing.assert_allclose(me.initial_state(), case["initial_state"], rtol=RTOL, atol=ATOL,
                                        err_msg=f"{case['name']}: initial state")
             for k, (x, u) in enumerate(zip(case["x"], case["u"])):

@@ -42,7 +42,7 @@ def test_rest_lengths_are_initial_lengths():
 def test_params_copy_and_override():
     p = ra.params(c0=0.0, l0=np.ones(9))
     assert p["c0"] == 0.0 and np.all(p["l0"] == 1.0)
-    assert PRM["c0"] == 0.2 and PRM["l0"][0] == pytest.approx(0.12215)
+    assert PRM["c0"] == 0.2 and PRM["l0"][0] == pytest.approx(0.12215, abs=5e-6)
     p["L"][0] = 99.0
     assert PRM["L"][0] == pytest.approx(0.31)
     with pytest.raises(KeyError):

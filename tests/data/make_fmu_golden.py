@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "python"))
 
-from reacharm.modelexchange import ModelExchange  # noqa: E402
+from reacharm.engines.modelexchange import ModelExchange  # noqa: E402
 
 THETA0 = np.array([0.8963487439467278, 0.9849067501929201, 0.5235987755982988])
 L0 = np.array([0.12215, 0.06269, 0.13886, 0.10639, 0.35992, 0.26021, 0.25092, 0.20821, 0.31863])

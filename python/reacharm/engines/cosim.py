@@ -110,12 +110,15 @@ class CosimEngine(FmuSession):
             raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
 
     def _start(self, parameters, tolerance):
-        """Bring the FMU to the start of a run: reset, parameters, initialisation."""
-        parameters = dict(parameters or {})
+        """Bring the FMU to the start of a run: reset, the overrides, initialisation.
+
+        Only the overrides are set: fmi2Reset restores every default, and a parameter the FMU
+        computes from others (l0 from theta0) then follows them. Returns all the values.
+        """
+        parameters = {n: float(v) for n, v in dict(parameters or {}).items()}
         self.check_parameters(parameters)
-        values = {**self.parameter_defaults, **parameters}
-        self.restart(values, tolerance)
-        return values
+        self.restart(parameters, tolerance)
+        return {**self.parameter_defaults, **parameters}
 
     def initial_outputs(self, parameters=None) -> dict[str, np.ndarray]:
         """The logged outputs at t = 0 (arm at rest at ``theta0``, zero input)."""

@@ -12,14 +12,13 @@ metrics take either engine:
 ``dt`` is therefore only the logging interval here; the python engine's zero-order hold
 makes the two paths differ by O(dt) (tests/test_closed_loop.py measures it).
 
-An override of a plant parameter that the closed-loop FMU does not expose is refused with
-a pointer to the python engine.
+The closed-loop FMU takes every parameter of the arm FMU under the same name, so both
+engines accept the same scenario overrides.
 """
 
 from __future__ import annotations
 
 import ctypes
-import re
 import time as _time
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from ..controllers import N_MUSCLES, TaskSpaceController
 from .errors import SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count
-from .session import FMICallException, FmuSession, read_description, real_parameters, resolve_outputs
+from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
 
 __all__ = ["FmuLoopEngine", "CONTROLLER_PARAMETERS", "LOGGED"]
 
@@ -52,16 +51,12 @@ LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
 )
 
 
-def _array_names(names) -> str:
-    """'theta0, l0, c0' for theta0[1], theta0[2], ..., l0[1], ..., c0 (order kept)."""
-    return ", ".join(dict.fromkeys(re.sub(r"\[\d+\]$", "", n) for n in names))
-
-
 class FmuLoopEngine(FmuSession):
     """ClosedLoopReach.fmu, extracted and instantiated once, reset between runs (``engine="fmu"``).
 
-    :attr:`parameter_defaults` are the arm's parameters, read from ``plant_fmu``, so that
-    scenario files validate the same on both engines; :attr:`path` is the closed-loop FMU.
+    :attr:`parameter_defaults` are the arm's parameters (the closed-loop FMU's parameters
+    other than the controller's), the same names as the arm FMU's; :attr:`path` is the
+    closed-loop FMU, ``plant_fmu`` the arm FMU the monitors evaluate.
     """
 
     kind = "fmu"
@@ -71,12 +66,9 @@ class FmuLoopEngine(FmuSession):
         needed = names + [n for name, shape in CONTROLLER_PARAMETERS for n in scalar_names(name, shape)]
         super().__init__(closed_loop_fmu, instance_name, needed=needed)
         self.plant_path = Path(plant_fmu)
-        self.parameter_defaults = real_parameters(read_description(self.plant_path))
-        own = real_parameters(self.model_description)
-        self.supported_parameters = tuple(n for n in own if n in self.parameter_defaults)
-        # every parameter of the FMU is set on every run: the FMU's own defaults for the
-        # controller, the arm FMU's defaults for the shared plant parameters
-        self._fmu_defaults = {**own, **{n: self.parameter_defaults[n] for n in self.supported_parameters}}
+        controller = {n for name, shape in CONTROLLER_PARAMETERS for n in scalar_names(name, shape)}
+        self.parameter_defaults = {n: v for n, v in real_parameters(self.model_description).items()
+                                   if n not in controller}
         self._configure(())
 
     def _configure(self, outputs) -> None:
@@ -90,25 +82,18 @@ class FmuLoopEngine(FmuSession):
 
     # ------------------------------------------------------------------ parameters
     def check_parameters(self, parameters) -> None:
-        """Raise KeyError for names that are not parameters of the arm, ValueError for arm
-        parameters this engine cannot set (an override equal to the default is accepted)."""
+        """Raise KeyError naming every name that is not a parameter of the arm."""
         unknown = [n for n in parameters if n not in self.parameter_defaults]
         if unknown:
-            raise KeyError(f"{self.plant_path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
-        refused = [n for n, value in parameters.items()
-                   if n not in self.supported_parameters and float(value) != self.parameter_defaults[n]]
-        if refused:
-            raise ValueError(
-                f"{self.path.name}: cannot override the arm parameter(s) {', '.join(refused)}: "
-                f"the fmu engine supports only {_array_names(self.supported_parameters)} and the "
-                f"controller gains; use the python engine for other arm parameters")
+            raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
 
     def _values(self, parameters, target=None, controller: TaskSpaceController | None = None) -> dict[str, float]:
-        """Every FMU parameter for one run (KeyError/ValueError for a bad override)."""
+        """The FMU parameters one run sets: the overrides, the target and the gains (KeyError for a
+        bad override); everything else keeps the default fmi2Reset restores, so that parameters
+        computed from others (l0 from theta0) follow their inputs."""
         parameters = dict(parameters or {})
         self.check_parameters(parameters)
-        values = dict(self._fmu_defaults)
-        values.update((n, float(v)) for n, v in parameters.items() if n in self.supported_parameters)
+        values = {n: float(v) for n, v in parameters.items()}
         if target is not None:
             values["xd[1]"], values["xd[2]"] = (float(c) for c in target)
         if controller is not None:
