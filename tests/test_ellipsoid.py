@@ -8,6 +8,7 @@ positive definiteness, and against the paper's description of Figs. 17-18.
 from __future__ import annotations
 
 import csv
+import gzip
 
 import numpy as np
 import pytest
@@ -99,12 +100,12 @@ def test_figs_17_18_shape_over_the_reach(runs):
 
 def test_csv_and_demo_plot(runs, tmp_path):
     _, ell = runs[25.0]
-    path = results.write_ellipsoid_csv(tmp_path / "ke25.csv", ell)
-    with path.open() as f:
+    path = results.write_ellipsoid_csv(tmp_path / "ke25.csv.gz", ell)
+    with gzip.open(path, "rt") as f:
         rows = list(csv.reader(f))
     assert tuple(rows[0]) == results.ELLIPSOID_COLUMNS
     assert len(rows) == len(ell["time"]) + 1
-    assert float(rows[-1][6]) == pytest.approx(ell["major"][-1], rel=1e-9)
+    assert float(rows[-1][6]) == pytest.approx(ell["major"][-1], rel=1e-5)  # 6 significant digits
     png = figures.plot_ellipsoids({f"ke={ke:g}": e for ke, (_, e) in runs.items()}, tmp_path / "demo.png",
                                     targets={f"ke={ke:g}": MIDDLE for ke in runs}, title="middle range")
     assert png.stat().st_size > 10_000

@@ -136,8 +136,8 @@ def test_serial_local_pool_and_dask_give_identical_results(tmp_path, plant_fmu, 
         table = capsys.readouterr().out
         snaps[name]["table"] = table[:table.rindex("results in")]
     serial = snaps["serial"]
-    assert len([f for f in serial if f.endswith(".csv") and "ellipsoid" not in f]) == 10
-    assert len([f for f in serial if f.endswith(".ellipsoid.csv")]) == 6
+    assert len([f for f in serial if f.endswith(".csv.gz") and "ellipsoid" not in f]) == 10
+    assert len([f for f in serial if f.endswith(".ellipsoid.csv.gz")]) == 6
     run = serial["sweep/summary.json"]["runs"][0]
     assert run["lyapunov"]["V_positive"] and run["ellipsoid"]["csv"]  # V and ellipsoids came back
     assert serial["grid/summary.json"]["runs"][0]["lyapunov"] is None  # outputs.lyapunov: false

@@ -1,6 +1,7 @@
 """``reacharm run`` / ``reacharm report``: outputs, exit codes, atomic writes, failures."""
 
 import csv
+import gzip
 import io
 import json
 import textwrap
@@ -81,13 +82,16 @@ def test_run_writes_summary_csv_and_plots(tmp_path, plant_fmu, capsys):
     assert m["energy_monotone"]["tolerance_rule"]
     assert {c["check"] for c in run["checks"]} == {"energy_monotone", "max_force"}
 
-    with open(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv") as f:
+    with gzip.open(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz", "rt") as f:
         rows = list(csv.reader(f))
     assert rows[0] == results.CSV_COLUMNS
     assert len(rows) == 1 + 301
     data = np.array(rows[1:], dtype=float)
     np.testing.assert_allclose(data[:, 0], np.arange(301) * 1e-3, atol=1e-12)
     np.testing.assert_allclose(data[0, 1:3], [0.0, 0.6], atol=1e-4)
+    loaded = results.load_run(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz")
+    assert loaded["x"].shape == (301, 2) and loaded["F"].shape == (301, 9)
+    np.testing.assert_allclose(loaded["x[2]"], data[:, 2])
 
     pngs = {p.name for p in (out / "tiny" / "plots").glob("*.png")}
     assert {"paths.png", "speed.png", "transients.png", "stick_short_k10_ke20_zeta0.png",
@@ -138,7 +142,7 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, plant, monkeypatch):
     failed, good = summary["runs"]
     assert failed["status"] == "failed" and "failed at t = 0.1230 s: synthetic divergence" in failed["error"]
     assert good["status"] == "ok" and good["passed"]
-    assert not (tmp_path / "res" / "tiny" / "runs" / "short_k10_ke20_zeta0.csv").exists()
+    assert not (tmp_path / "res" / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz").exists()
 
 
 @pytest.mark.parametrize("where", ["run", "plots"])
@@ -259,19 +263,19 @@ def test_run_logs_energy_lyapunov_and_ellipsoids(tmp_path, plant_fmu):
     out = tmp_path / "res"
     assert run_cli(scen, "--out", out, "--fmu", plant_fmu) == 0
     d = out / "tiny"
-    with open(d / "runs" / "short_k10_ke25_zeta0.csv") as f:
+    with gzip.open(d / "runs" / "short_k10_ke25_zeta0.csv.gz", "rt") as f:
         rows = list(csv.reader(f))
     data = np.array(rows[1:], dtype=float)
     E, V = data[:, rows[0].index("E")], data[:, rows[0].index("V")]
     x = data[:, 1:3]
-    # E(0) is the spring energy alone (the arm starts at rest): k/2 |x(0) - xd|^2
-    assert E[0] == pytest.approx(0.5 * 10 * np.sum((x[0] - [-0.2, 0.4]) ** 2), rel=1e-9)
+    # E(0) is the spring energy alone (the arm starts at rest): k/2 |x(0) - xd|^2 (6 digits in the file)
+    assert E[0] == pytest.approx(0.5 * 10 * np.sum((x[0] - [-0.2, 0.4]) ** 2), rel=1e-5)
     assert V[0] == pytest.approx(E[0], rel=1e-9)  # the cross term vanishes at rest
     assert np.all(V > 0) and not np.allclose(V, E)
     run = json.loads((d / "summary.json").read_text())["runs"][1]
     assert run["lyapunov"]["V_positive"] and run["lyapunov"]["beta"] > 0
-    assert run["ellipsoid"]["csv"] == "runs/short_k10_ke25_zeta0.ellipsoid.csv"
-    with open(d / run["ellipsoid"]["csv"]) as f:
+    assert run["ellipsoid"]["csv"] == "runs/short_k10_ke25_zeta0.ellipsoid.csv.gz"
+    with gzip.open(d / run["ellipsoid"]["csv"], "rt") as f:
         rows = list(csv.reader(f))
     ell = np.array(rows[1:], dtype=float)
     major, minor = ell[:, rows[0].index("major_Ns_per_m")], ell[:, rows[0].index("minor_Ns_per_m")]
@@ -279,7 +283,7 @@ def test_run_logs_energy_lyapunov_and_ellipsoids(tmp_path, plant_fmu):
     assert (d / "plots" / "ellipsoids.png").stat().st_size > 10_000
     # --no-ellipsoids overrides the scenario
     assert run_cli(scen, "--out", out, "--fmu", plant_fmu, "--no-ellipsoids", "--no-plots") == 0
-    assert not (d / "runs" / "short_k10_ke25_zeta0.ellipsoid.csv").exists()
+    assert not (d / "runs" / "short_k10_ke25_zeta0.ellipsoid.csv.gz").exists()
     assert not (d / "plots").exists()
 
 

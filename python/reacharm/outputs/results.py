@@ -1,9 +1,14 @@
 """The result files of a scenario, written atomically:
 
     DIR/<scenario name>/summary.json
-    DIR/<scenario name>/runs/<run id>.csv             (with E(t), Eq. 19, and V(t), Eq. 29)
-    DIR/<scenario name>/runs/<run id>.ellipsoid.csv   (damping ellipsoid, Eq. 41, if computed)
-    DIR/<scenario name>/plots/*.png                   (workspace.png for grid targets)
+    DIR/<scenario name>/runs/<run id>.csv.gz            (with E(t), Eq. 19, and V(t), Eq. 29)
+    DIR/<scenario name>/runs/<run id>.ellipsoid.csv.gz  (damping ellipsoid, Eq. 41, if computed)
+    DIR/<scenario name>/plots/*.png                     (workspace.png for grid targets)
+
+The run files are gzip-compressed CSV (``pandas.read_csv`` and ``numpy.loadtxt`` read them
+as they are; :func:`load_run` returns named arrays): time to the microsecond, every other
+value to 6 significant digits, the precision the FMU's integration tolerance (1e-6
+relative) gives. Every FMU output a run logged beyond the standard columns is a column too.
 
 :func:`save` writes in-memory :class:`~reacharm.experiments.sweep.ScenarioResult` objects;
 :class:`ScenarioWriter` is the same as a sink of
@@ -22,6 +27,7 @@ attempt, removed by the next complete one).
 from __future__ import annotations
 
 import csv
+import gzip
 import io
 import shutil
 from collections.abc import Sequence
@@ -33,13 +39,14 @@ import numpy as np
 
 from .. import __version__
 from ..analysis import ellipsoid
+from ..engines.result import scalar_names
 from . import jsonio
 from ..experiments.scenario import FAILED_SUFFIX
 from .atomic import clean_stale, staging_dir, swap_in
 
-__all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "render_csv",
-           "write_ellipsoid_csv", "provenance", "run_entry", "summary", "ScenarioWriter", "WriteRunFiles",
-           "save"]
+__all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",
+           "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance",
+           "run_entry", "summary", "ScenarioWriter", "WriteRunFiles", "save"]
 
 CSV_COLUMNS = (
     ["time", "x[1]", "x[2]", "v[1]", "v[2]"]
@@ -60,9 +67,12 @@ NOTES = {
     "energy_monotone": "E = Ekin + k/2 |x - x_d|^2 (Eq. 19) does not increase over any communication "
                        "step where no unclamped abar component is negative at either end; increases "
                        "up to 1e-6 E(0) are tolerated as numerical noise",
-    "abar": "saturated input max(0, abar) held over [t, t + dt] (zero-order hold)",
-    "E": "Eq. (19), in the run CSV",
-    "V": "Eq. (29), V = E + beta k dx' J H theta_dot, in the run CSV; beta in each run's lyapunov entry",
+    "abar": "saturated input max(0, abar) at the sample; the python engine ramps it to the next controller "
+            "output (first-order hold, simulation.hold), the fmu engine's controller is continuous",
+    "E": "Eq. (19), in the run file",
+    "V": "Eq. (29), V = E + beta k dx' J H theta_dot, in the run file; beta in each run's lyapunov entry",
+    "run_files": "runs/<id>.csv.gz: gzip-compressed CSV, time to 1e-9 s, other values to 6 significant "
+                 "digits (the integration tolerance is 1e-6 relative)",
     "ellipsoid": "dynamic damping ellipsoid D = (J')^+ W P (A C + C0) W' J^+ (Eq. 41 without its "
                  "leading minus); axes in N s/m, angle of the major axis from +x",
     "timing_fields": "fields that record when or how fast the runs went, not what they gave; every other "
@@ -76,28 +86,72 @@ RUN_OUTPUTS = ("summary.json", "runs", "plots")
 
 
 # ---------------------------------------------------------------------- file contents
+_STANDARD = ("x", "v", "theta", "omega", "abar", "F")
+RUN_SUFFIX = ".csv.gz"
+ELLIPSOID_SUFFIX = ".ellipsoid.csv.gz"
+
+
+def _gzip_csv(columns: Sequence[str], data: np.ndarray) -> bytes:
+    """CSV of ``data`` under ``columns``, gzip-compressed with a fixed header (the same bytes
+    for the same data, whichever worker wrote it): the first column to 1e-9, the rest to 6
+    significant digits."""
+    buf = io.BytesIO()
+    fmt = ["%.9g"] + ["%.6g"] * (data.shape[1] - 1)
+    header = ",".join(f'"{c}"' if "," in c else c for c in columns)  # D[1,2]: quoted, as CSV wants
+    np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt=fmt)
+    return gzip.compress(buf.getvalue(), compresslevel=6, mtime=0)
+
+
+def run_columns(result) -> list[str]:
+    """The columns of a run file: :data:`CSV_COLUMNS`, then every other logged FMU output."""
+    extra = [name for name in result.signals if name not in _STANDARD + ("abar_raw", "Ekin", "E")
+             and name not in ("J", "W", "p")]  # the controller's inputs are logged, not kept
+    return list(CSV_COLUMNS) + [c for name in extra for c in scalar_names(name, result.signals[name].shape[1:])]
+
+
 def render_csv(result, mon: dict | None) -> bytes:
-    """The run CSV (:data:`CSV_COLUMNS`); V is NaN without the Lyapunov monitor."""
+    """The run file (:func:`run_columns`): gzip-compressed CSV; V is NaN without the Lyapunov monitor."""
     nan = np.full(len(result.time), np.nan)
     V = mon["V"] if mon is not None else nan
+    columns = run_columns(result)
+    extra = [result.signals[name].reshape(len(result.time), -1) for name in result.signals
+             if name not in _STANDARD + ("abar_raw", "Ekin", "E", "J", "W", "p")]
     data = np.column_stack([result.time, result.x, result.v, result.theta, result.omega,
-                            result.abar, result.F, result.E, V])
-    buf = io.BytesIO()
-    np.savetxt(buf, data, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g")
-    return buf.getvalue()
+                            result.abar, result.F, result.E, V, *extra])
+    return _gzip_csv(columns, data)
 
 
 def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
-    """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path``."""
+    """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path`` (gzip CSV)."""
     path = Path(path)
     D = ell["D"]
     rows = np.column_stack([ell["time"], ell["x"], D[:, 0, 0], D[:, 0, 1], D[:, 1, 1], ell["major"],
                             ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(ELLIPSOID_COLUMNS)
-        w.writerows([[f"{v:.10g}" for v in row] for row in rows])
+    path.write_bytes(_gzip_csv(ELLIPSOID_COLUMNS, rows))
     return path
+
+
+def load_run(path) -> dict[str, np.ndarray]:
+    """A run file (or an ellipsoid file) as ``{column: array}``; arrays named like the FMU's
+    scalars (``x[1]``), plus whole arrays under the base name (``x``: samples x 2)."""
+    path = Path(path)
+    with gzip.open(path, "rt") if path.suffix == ".gz" else path.open() as f:
+        columns = next(csv.reader([f.readline()]))
+        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    out = {c: data[:, i] for i, c in enumerate(columns)}
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(columns):
+        if "[" in c:
+            groups.setdefault(c.split("[")[0], []).append(i)
+    for name, idx in groups.items():
+        shape = _shape_of([columns[i] for i in idx])
+        out.setdefault(name, data[:, idx].reshape((len(data),) + shape))
+    return out
+
+
+def _shape_of(names: Sequence[str]) -> tuple[int, ...]:
+    dims = [tuple(int(k) for k in n[n.index("[") + 1:-1].split(",")) for n in names]
+    return tuple(max(d[j] for d in dims) for j in range(len(dims[0])))
 
 
 def provenance(scenario, fmu) -> dict:
@@ -121,9 +175,9 @@ def run_entry(o) -> dict:
     entry["metrics"] = o.metrics
     entry["checks"] = o.checks
     entry["passed"] = o.passed
-    entry["csv"] = f"runs/{o.spec.run_id}.csv" if o.error is None else None
+    entry["csv"] = f"runs/{o.spec.run_id}{RUN_SUFFIX}" if o.error is None else None
     entry["lyapunov"] = o.monitors["summary"] if o.monitors else None
-    entry["ellipsoid"] = ({"csv": f"runs/{o.spec.run_id}.ellipsoid.csv", **ellipsoid.summary(o.ellipsoid)}
+    entry["ellipsoid"] = ({"csv": f"runs/{o.spec.run_id}{ELLIPSOID_SUFFIX}", **ellipsoid.summary(o.ellipsoid)}
                           if o.ellipsoid else None)
     return jsonio.jsonable(entry)
 
@@ -163,7 +217,7 @@ class WriteRunFiles:
         if o.result is not None:
             data = render_csv(o.result, o.monitors)
             if self.directory is not None:
-                (Path(self.directory) / f"{o.spec.run_id}.csv").write_bytes(data)
+                (Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data)
                 o = replace(o, files={"csv_written": True})
             else:
                 o = replace(o, files={"csv": data})
@@ -207,9 +261,9 @@ class ScenarioWriter:
         runs = self._runs_dir(index)
         if o.error is None and not (o.files or {}).get("csv_written"):
             data = (o.files or {}).get("csv")
-            (runs / f"{o.spec.run_id}.csv").write_bytes(data if data is not None else render_csv(o.result, o.monitors))
+            (runs / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data if data is not None else render_csv(o.result, o.monitors))
         if o.ellipsoid is not None:
-            write_ellipsoid_csv(runs / f"{o.spec.run_id}.ellipsoid.csv", o.ellipsoid)
+            write_ellipsoid_csv(runs / f"{o.spec.run_id}{ELLIPSOID_SUFFIX}", o.ellipsoid)
         # the entry now: it summarises arrays (the ellipsoid) that are dropped below
         self._entries.setdefault(index, {})[o.spec.run_id] = run_entry(o)
         return replace(o, files=None) if _draws_runs(self.scenarios[index], self.plots) else o.without_samples()
