@@ -18,7 +18,6 @@ from reacharm.analysis import ellipsoid
 from reacharm.outputs import figures, results
 from reacharm.controllers import Controller
 from reacharm.engines.cosim import CosimEngine
-from reacharm.engines.modelexchange import ModelExchange
 
 MIDDLE = np.array([-0.40, 0.20])
 
@@ -27,10 +26,11 @@ MIDDLE = np.array([-0.40, 0.20])
 def runs(plant_fmu):
     """Middle-range reaches with ke = 25 (Fig. 17) and ke = 5 (Fig. 18), and their ellipsoids."""
     out = {}
-    with CosimEngine(plant_fmu) as plant, ModelExchange(plant_fmu) as me:
+    with CosimEngine(plant_fmu) as plant:
         for ke in (25.0, 5.0):
-            r = plant.run(MIDDLE, Controller(k=10.0, ke=ke), t_end=3.0, dt=1e-3, run_id=f"ke{ke:g}")
-            out[ke] = (r, ellipsoid.along_run(r, me, stride=5))
+            r = plant.run(MIDDLE, Controller(k=10.0, ke=ke), t_end=3.0, dt=1e-3, run_id=f"ke{ke:g}",
+                          outputs=ellipsoid.OUTPUTS)
+            out[ke] = (r, ellipsoid.along_run(r, stride=5))
     return out
 
 
@@ -60,17 +60,19 @@ def test_damping_matrix_is_symmetric_positive_definite(runs):
         assert np.allclose(D, np.transpose(D, (0, 2, 1)), rtol=0, atol=1e-12)
         assert np.all(np.linalg.eigvalsh(D)[:, 0] > 0), f"ke = {ke}: D not positive definite"
         assert np.all(ell["minor"] > 0) and np.all(ell["major"] >= ell["minor"])
-    # and at random postures, velocities and non-negative inputs (some clamped at 0)
+    # and at random postures, velocities and inputs (some clamped at 0), from the FMU's D
+    from reacharm.engines.modelexchange import ModelExchange
+
     rng = np.random.default_rng(4)
-    for _ in range(20):
-        theta = np.asarray(ref.DEFAULTS["theta0"]) + rng.uniform(-0.5, 0.5, 3)
-        omega = rng.uniform(-2, 2, 3)
-        abar = np.maximum(rng.uniform(-10, 40, 9), 0)
-        J, W = ref.jacobian(theta), ref.moment_arms(theta)
-        vm = W.T @ omega
-        b = 0.9 * np.asarray(ref.DEFAULTS["l0"])
-        D = ellipsoid.damping_matrix(J, W, b / (b + abs(vm)), abar, vm, ref.DEFAULTS["l0"], ref.DEFAULTS["c0"])
-        assert np.allclose(D, D.T) and np.linalg.eigvalsh(D)[0] > 0
+    with ModelExchange(runs[25.0][0].fmu) as me:
+        names = ["D[1,1]", "D[1,2]", "D[2,1]", "D[2,2]"]
+        for _ in range(20):
+            theta = np.asarray(ref.DEFAULTS["theta0"]) + rng.uniform(-0.5, 0.5, 3)
+            omega = rng.uniform(-2, 2, 3)
+            abar = rng.uniform(-10, 40, 9)
+            D = np.array(list(me.outputs(np.r_[theta, omega], abar, names).values())).reshape(2, 2)
+            assert np.allclose(D, D.T) and np.linalg.eigvalsh(D)[0] > 0
+            assert np.allclose(D, reference_D(theta, omega, abar), rtol=1e-9, atol=1e-12)
 
 
 def test_ellipse_axes_of_a_known_matrix():

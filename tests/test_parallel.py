@@ -233,11 +233,7 @@ def test_a_run_that_kills_its_worker_fails_alone(tmp_path, plant, plant_fmu):
     tasks = _tasks(tmp_path, plant)
     fatal = FatalCheck("fatal", {}, Selector({}), "test")
     tasks[2] = replace(tasks[2], checks=(fatal,))
-    monitors = runs.RunMonitors(plant_fmu)
-    try:
-        expected = _by_index(parallel.Serial(plant, monitors).run([t for t in tasks if t.index != 2]))
-    finally:
-        monitors.close()
+    expected = _by_index(parallel.Serial(plant).run([t for t in tasks if t.index != 2]))
     with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
         got = _by_index(pool.run(tasks))
     assert sorted(got) == list(range(6))
@@ -252,11 +248,7 @@ def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu):
     import multiprocessing
 
     tasks = _tasks(tmp_path, plant)
-    monitors = runs.RunMonitors(plant_fmu)
-    try:
-        expected = _by_index(parallel.Serial(plant, monitors).run(tasks))
-    finally:
-        monitors.close()
+    expected = _by_index(parallel.Serial(plant).run(tasks))
     got = {}
     with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
         for task, o, _ in pool.run(tasks):

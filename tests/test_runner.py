@@ -194,17 +194,20 @@ def test_progress_without_tty_prints_one_line_per_run(tmp_path, plant, capsys):
     assert len(lines) == 2 and lines[0].startswith("[1/2] tiny/short_k10_ke20_zeta0: ok")
 
 
-def test_stick_figure_geometry_is_the_model_geometry(plant):
-    """The drawing's end point is the FMU's x, its muscle segments have the lengths of Eq. (1)."""
+def test_stick_figure_geometry_is_the_model_geometry(plant, tmp_path):
+    """The drawing takes the FMU's joints and attachment points: the last joint is x, each
+    muscle segment has the length of Eq. (1) in the independent reference model."""
     import reference_arm as ra
     from reacharm.controllers import Controller
+    from reacharm.experiments.runs import GEOMETRY_OUTPUTS
 
-    r = plant.run([-0.4, 0.2], Controller(k=10.0, ke=10.0), t_end=0.5)
+    r = plant.run([-0.4, 0.2], Controller(k=10.0, ke=10.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
     for i in (0, 250, 500):
-        joints, muscles = figures_run.arm_geometry(r.theta[i], plant.parameter_defaults)
-        np.testing.assert_allclose(joints[-1], r.x[i], atol=1e-9)
-        np.testing.assert_allclose(np.linalg.norm(muscles[:, 1] - muscles[:, 0], axis=1),
+        np.testing.assert_allclose(r["joints"][i, -1], r.x[i], atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(r["insertion"][i] - r["origin"][i], axis=1),
                                    ra.muscle_lengths(r.theta[i]), rtol=1e-9)
+    png = figures_run.plot_stick_figure(r, tmp_path / "stick.png")
+    assert png.stat().st_size > 20_000
 
 
 def test_shipped_scenarios_pass_their_checks(tmp_path, plant):

@@ -13,7 +13,6 @@ from reacharm import api, cli, simulate
 from reacharm.analysis import lyapunov
 from reacharm.controllers import Controller
 from reacharm.engines import ArmModel
-from reacharm.engines.modelexchange import ModelExchange
 from reacharm.experiments.scenario import load
 from reacharm.outputs import stability
 
@@ -122,26 +121,10 @@ def test_cli_bad_scenario_file(plant_fmu, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- monitors
-@pytest.fixture(scope="module")
-def me(plant_fmu):
-    with ModelExchange(plant_fmu) as model:
-        yield model
-
-
-def test_inertia_and_momentum_from_directional_derivatives(me):
-    rng = np.random.default_rng(7)
-    for _ in range(5):
-        theta = np.asarray(ref.DEFAULTS["theta0"]) + rng.uniform(-0.6, 0.6, 3)
-        omega = rng.uniform(-2, 2, 3)
-        H = ref.inertia_matrix(theta)
-        assert np.allclose(lyapunov.inertia_matrix(me, theta), H, rtol=1e-10, atol=1e-14)
-        assert np.allclose(lyapunov.momentum(me, theta, omega), H @ omega, rtol=1e-10, atol=1e-14)
-
-
 @pytest.mark.parametrize("ke, zeta", [(25.0, 0.0), (5.0, 1.0)])
-def test_energy_and_lyapunov_function_decrease(plant_fmu, me, ke, zeta):
-    r = simulate(MIDDLE, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=3.0)
-    mon = lyapunov.along_run(r, me)
+def test_energy_and_lyapunov_function_decrease(plant_fmu, ke, zeta):
+    r = simulate(MIDDLE, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=3.0, outputs=lyapunov.OUTPUTS)
+    mon = lyapunov.along_run(r)
     s = mon["summary"]
     # Eq. (18)-(20): E never increases while no input saturates
     assert s["energy_monotone"]["value"] is True

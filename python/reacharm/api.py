@@ -205,7 +205,9 @@ def stability_entries(scenario: Scenario, *, fmu: Path | None = None, t_end: flo
     stream = stream or sys.stderr
     horizon = scenario if t_end is None else scenario.with_simulation(t_end=t_end)
     horizon = dataclasses.replace(horizon, lyapunov=False, ellipsoids=False, checks=[], comparisons=[])
-    (result,) = run(horizon, engine="python", jobs=1, fmu=fmu)
+    from .analysis import lyapunov
+
+    (result,) = run(horizon, engine="python", jobs=1, fmu=fmu, outputs=lyapunov.OUTPUTS)
     instances: dict[tuple, ModelExchange] = {}  # one Model Exchange instance per parameter set
     entries = []
     try:

@@ -3,12 +3,9 @@
     E(t) = 1/2 theta_dot^T H theta_dot + k/2 |dx|^2                        (Eq. 19)
     V(t) = E(t) + beta k dx^T J H theta_dot                                (Eq. 29)
 
-The FMU outputs the kinetic energy Ekin = 1/2 theta_dot^T H theta_dot, not H. Because Ekin
-is quadratic in omega, its gradient with respect to the omega states is exactly the
-generalised momentum H theta_dot, and the FMU gives that gradient through
-fmi2GetDirectionalDerivative (Model Exchange) at every logged sample: no finite
-differences and no second model of the arm. H itself (for choosing beta) is the same
-gradient taken at omega = e_j, column by column.
+Everything comes from the FMU's outputs logged along the run (:data:`OUTPUTS`): the task
+Jacobian ``J``, the generalised momentum ``momentum`` = H theta_dot and the inertia matrix
+``H``; nothing of the arm is re-derived here, and no FMU is called afterwards.
 
 beta: Eq. (33), I2 - beta^2 k J H J^T > 0, makes V positive definite in (theta_dot, dx),
 and Eq. (34) needs beta k / 4 < 1. We take half of the largest beta allowed by both over the
@@ -22,29 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..controllers import N_MUSCLES
-from ..engines.modelexchange import ModelExchange
-
-__all__ = ["inertia_matrix", "momentum", "choose_beta", "lyapunov_V", "along_run", "energy_monotone",
-           "ENERGY_RTOL"]
+__all__ = ["OUTPUTS", "choose_beta", "lyapunov_V", "along_run", "energy_monotone", "ENERGY_RTOL"]
 
 ENERGY_RTOL = 1e-6
 """Tolerated increase of E between two samples, relative to E(0) (numerical noise)."""
 
-_OMEGA = tuple(f"omega[{i}]" for i in (1, 2, 3))
-_J = tuple(f"J[{i},{j}]" for i in (1, 2) for j in (1, 2, 3))
-_X = ("x[1]", "x[2]")
-
-
-def momentum(me: ModelExchange, theta, omega) -> np.ndarray:
-    """Generalised momentum H(theta) omega = d Ekin / d omega, exact from the FMU (3,)."""
-    state = np.concatenate([theta, omega])
-    return me.jacobian(state, np.zeros(N_MUSCLES), ["Ekin"], list(_OMEGA))[0]
-
-
-def inertia_matrix(me: ModelExchange, theta) -> np.ndarray:
-    """Inertia matrix H(theta) of Eq. (15), column j = d Ekin / d omega at omega = e_j (3x3)."""
-    return np.column_stack([momentum(me, theta, e) for e in np.eye(3)])
+OUTPUTS = ("J", "momentum", "H")
+"""The FMU outputs a run must log for :func:`along_run`."""
 
 
 def choose_beta(k: float, jhj_max: float) -> float:
@@ -52,72 +33,51 @@ def choose_beta(k: float, jhj_max: float) -> float:
     return 0.5 * min(1.0 / np.sqrt(k * jhj_max), 4.0 / k)
 
 
-def lyapunov_V(result, me: ModelExchange, beta: float) -> np.ndarray:
-    """V(t) of Eq. (29) along a run, with H theta_dot and J from the FMU (J)."""
-    k = result.controller.k
-    V = np.array(result.E, dtype=float)  # Eq. (19)
-    for i in range(len(result.time)):
-        state = np.concatenate([result.theta[i], result.omega[i]])
-        J = np.array(list(me.outputs(state, result.abar[i], _J).values())).reshape(2, 3)
-        Hw = momentum(me, result.theta[i], result.omega[i])
-        V[i] += beta * k * (result.x[i] - result.target) @ (J @ Hw)
-    return V
+def lyapunov_V(result, beta: float) -> np.ndarray:
+    """V(t) of Eq. (29) along a run, from its logged J and momentum H theta_dot."""
+    dx = result.x - result.target
+    return result.E + beta * result.controller.k * np.einsum("ti,tij,tj->t", dx, result["J"], result["momentum"])
 
 
-def along_run(result, fmu, *, beta: float | None = None, beta_stride: int = 50) -> dict:
-    """E(t), V(t) and their checks for one run.
+def along_run(result, *, beta: float | None = None) -> dict:
+    """E(t), V(t) and their checks for one run (which logged :data:`OUTPUTS`).
 
-    ``fmu`` is the FMU path or a :class:`ModelExchange` with the run's parameters. ``beta``
-    defaults to :func:`choose_beta` from the largest lambda_max(J H J^T) over every
-    ``beta_stride``-th sample. Returns arrays ``time``, ``E``, ``V`` and a ``summary`` dict:
-    beta and its rule, the smallest eigenvalue of I2 - beta^2 k J H J^T met (Eq. 33),
-    ``energy_monotone`` (:func:`energy_monotone`: E never increases over
-    steps where no input saturates), the largest increase of V and the Eq. (38) rate gamma.
+    ``beta`` defaults to :func:`choose_beta` from the largest lambda_max(J H J^T) over the
+    run. Returns arrays ``time``, ``E``, ``V`` and a ``summary`` dict: beta and its rule, the
+    smallest eigenvalue of I2 - beta^2 k J H J^T met (Eq. 33), ``energy_monotone``
+    (:func:`energy_monotone`: E never increases over steps where no input saturates), the
+    largest increase of V and the Eq. (38) rate gamma.
     """
-    own = not isinstance(fmu, ModelExchange)
-    me = ModelExchange(fmu, parameters=result.parameters) if own else fmu
-    try:
-        k = result.controller.k
-        idx = np.arange(0, len(result.time), beta_stride)
-        jhj, Js, Hs = [], [], []
-        for i in idx:
-            state = np.concatenate([result.theta[i], result.omega[i]])
-            J = np.array(list(me.outputs(state, result.abar[i], _J).values())).reshape(2, 3)
-            H = inertia_matrix(me, result.theta[i])
-            Js.append(J)
-            Hs.append(H)
-            jhj.append(float(np.linalg.eigvalsh(J @ H @ J.T)[-1]))
-        jhj_max = max(jhj)
-        rule = "given"
-        if beta is None:
-            beta = choose_beta(k, jhj_max)
-            rule = "1/2 min(1/sqrt(k max lambda_max(J H J^T)), 4/k) (Eq. 33, 34)"
-        cond33 = min(float(np.linalg.eigvalsh(np.eye(2) - beta ** 2 * k * J @ H @ J.T)[0])
-                     for J, H in zip(Js, Hs))
-        E = result.E
-        V = lyapunov_V(result, me, beta)
-        t = result.time
-        later = t > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rates = -np.log(V[later] / V[0]) / t[later]
-        gamma = float(np.min(rates)) if V[0] > 0 and np.all(V[later] > 0) else None
-        summary = {
-            "beta": float(beta),
-            "beta_rule": rule,
-            "max_lambda_JHJt_kg_m2": jhj_max,
-            "min_eig_I_minus_beta2_k_JHJt": cond33,
-            "energy_monotone": energy_monotone(E, result.saturated),
-            "E0_J": float(E[0]),
-            "E_end_J": float(E[-1]),
-            "V_positive": bool(np.all(V > 0)),
-            "V_max_increase_J": float(max(0.0, np.max(np.diff(V)))) if len(V) > 1 else 0.0,
-            "gamma_per_s": gamma,
-            "gamma_rule": "largest gamma with V(t) <= V(0) exp(-gamma t) for all logged t (Eq. 38)",
-        }
-        return {"time": t, "E": E, "V": V, "summary": summary}
-    finally:
-        if own:
-            me.close()
+    k = result.controller.k
+    J, H = result["J"], result["H"]
+    JHJ = np.einsum("tij,tjk,tlk->til", J, H, J)
+    jhj_max = float(np.linalg.eigvalsh(JHJ)[:, -1].max())
+    rule = "given"
+    if beta is None:
+        beta = choose_beta(k, jhj_max)
+        rule = "1/2 min(1/sqrt(k max lambda_max(J H J^T)), 4/k) (Eq. 33, 34)"
+    cond33 = float(np.linalg.eigvalsh(np.eye(2) - beta ** 2 * k * JHJ)[:, 0].min())
+    E = result.E
+    V = lyapunov_V(result, beta)
+    t = result.time
+    later = t > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rates = -np.log(V[later] / V[0]) / t[later]
+    gamma = float(np.min(rates)) if V[0] > 0 and np.all(V[later] > 0) else None
+    summary = {
+        "beta": float(beta),
+        "beta_rule": rule,
+        "max_lambda_JHJt_kg_m2": jhj_max,
+        "min_eig_I_minus_beta2_k_JHJt": cond33,
+        "energy_monotone": energy_monotone(E, result.saturated),
+        "E0_J": float(E[0]),
+        "E_end_J": float(E[-1]),
+        "V_positive": bool(np.all(V > 0)),
+        "V_max_increase_J": float(max(0.0, np.max(np.diff(V)))) if len(V) > 1 else 0.0,
+        "gamma_per_s": gamma,
+        "gamma_rule": "largest gamma with V(t) <= V(0) exp(-gamma t) for all logged t (Eq. 38)",
+    }
+    return {"time": t, "E": E, "V": V, "summary": summary}
 
 
 def energy_monotone(E, saturated, rtol=ENERGY_RTOL) -> dict:

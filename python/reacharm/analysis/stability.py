@@ -154,7 +154,11 @@ def analyze(result, fmu=None, *, label: str = "") -> StabilityAnalysis:
             branch_sys = linear.linearize_closed_loop(me, c, target, eq.state, rest="one-sided", direction=w_end,
                                                       name=f"closed_loop_branch_{label}")
             branch_modes = linear.modes(branch_sys, J)
-        monitors = lyapunov.along_run(result, me)
+        missing = [n for n in lyapunov.OUTPUTS if n not in result]
+        if missing:
+            raise ValueError(f"run {result.run_id!r} did not log the FMU outputs {', '.join(missing)} the "
+                             f"Lyapunov monitor reads: run it with outputs={list(lyapunov.OUTPUTS)}")
+        monitors = lyapunov.along_run(result)
         return StabilityAnalysis(result.run_id, eq, system, modes, direction, branch_sys, branch_modes, decay,
                                  monitors)
     finally:

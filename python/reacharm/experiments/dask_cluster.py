@@ -99,7 +99,7 @@ def _dask_task(task: Task, shipment: Shipment) -> tuple[RunOutcome, float]:
         worker = _dask_worker_engine(shipment)
     except Exception as e:
         return failed(task, f"cannot open the engine on the Dask worker: {e}"), 0.0
-    o = run_task(task, *worker)
+    o = run_task(task, worker)
     return o, time.perf_counter() - t0
 
 

@@ -7,9 +7,9 @@ Every strategy takes the same list of :class:`reacharm.experiments.runs.Task` an
     LocalPool     --jobs N       N worker processes, spawned (a fork would copy this process's FMU instance)
     DaskCluster   --dask ADDR    the workers of a Dask cluster; ``--dask local`` starts a LocalCluster
 
-A worker opens its engine once (the FMU extracted and instantiated, and a Model Exchange
-instance for V and the ellipsoids) and resets it between runs; the engine sets every
-parameter on every run, so a run's result depends on its task only and
+A worker opens its engine once (the FMU extracted and instantiated; V and the ellipsoids are
+computed from the FMU outputs each run logs) and resets it between runs; each run sets its
+own overrides after the reset, so a run's result depends on its task only and
 :func:`reacharm.experiments.sweep.run_scenarios`, which collects the results in task order,
 gives the same results whatever the strategy and however many workers. A run that fails inside a worker,
 even by killing the worker process, comes back as a failed outcome naming the run and the
@@ -35,7 +35,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ..engines import EngineSpec
 from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
-from .runs import RunMonitors, RunOutcome, Task, run_task
+from .runs import RunOutcome, Task, run_task
 from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c
 
 __all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "open_worker", "default_jobs",
@@ -44,15 +44,12 @@ __all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "
 
 # ---------------------------------------------------------------------- in this process
 class Serial:
-    """The runs one after the other on ``engine`` (and ``monitors``) in this process."""
+    """The runs one after the other on ``engine`` in this process."""
 
     shares_files = True  # the run CSVs are written where the results go, not sent back
 
-    def __init__(self, engine, monitors: RunMonitors | None = None, *, owns_monitors: bool = False,
-                 owns_engine: bool = False):
+    def __init__(self, engine, *, owns_engine: bool = False):
         self.engine = engine
-        self.monitors = monitors
-        self._owns = owns_monitors
         self._owns_engine = owns_engine
 
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
@@ -60,13 +57,10 @@ class Serial:
             if started is not None:
                 started(task)
             t0 = time.perf_counter()
-            o = run_task(task, self.engine, self.monitors)
+            o = run_task(task, self.engine)
             yield task, o, time.perf_counter() - t0
 
     def close(self) -> None:
-        if self._owns and self.monitors is not None:
-            self.monitors.close()
-            self.monitors = None
         if self._owns_engine and self.engine is not None:
             self.engine.close()
             self.engine = None
@@ -79,7 +73,7 @@ class Serial:
 
 
 # ---------------------------------------------------------------------- local worker processes
-_WORKER = None  # in a pool worker: (engine, monitors), or why they could not be opened
+_WORKER = None  # in a pool worker: its engine, or why it could not be opened
 
 
 def _pool_init(engine: EngineSpec) -> None:
@@ -98,7 +92,7 @@ def _pool_task(task: Task) -> tuple[RunOutcome, float]:
     t0 = time.perf_counter()
     if isinstance(_WORKER, str):
         return failed(task, _WORKER), 0.0
-    o = run_task(task, *_WORKER)
+    o = run_task(task, _WORKER)
     return o, time.perf_counter() - t0
 
 
@@ -217,6 +211,6 @@ def open_executor(spec: EngineSpec, engine=None, *, runs: int, jobs: int | None 
         return DaskCluster(spec, dask, jobs if dask == "local" else None)
     if jobs <= 1:
         if engine is None:
-            return Serial(*open_worker(spec), owns_monitors=True, owns_engine=True)
-        return Serial(engine, RunMonitors(spec.plant_fmu), owns_monitors=True)
+            return Serial(open_worker(spec), owns_engine=True)
+        return Serial(engine)
     return LocalPool(spec, jobs)

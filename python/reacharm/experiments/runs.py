@@ -11,39 +11,28 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 from ..analysis import ellipsoid, lyapunov
 from ..engines import RunResult, SimulationError
-from ..engines.modelexchange import ModelExchange
 from .checks import Check
 from .scenario import RunSpec, Scenario
 
-__all__ = ["RunOutcome", "RunMonitors", "Task", "execute", "run_task", "tasks_of", "ELLIPSOID_STRIDE"]
+__all__ = ["RunOutcome", "Task", "execute", "run_task", "tasks_of", "needed_outputs", "ELLIPSOID_STRIDE",
+           "GEOMETRY_OUTPUTS"]
 
 ELLIPSOID_STRIDE = 10  # ellipsoid every 10th sample: 10 ms at the default 1 ms step
+GEOMETRY_OUTPUTS = ("joints", "origin", "insertion")
+"""FMU outputs the stick figures draw: joint positions and muscle attachment points."""
 
 
-class RunMonitors:
-    """Per-worker Model Exchange instance of the plant FMU for V (Eq. 29) and the damping ellipsoid.
-
-    The plant's W, J, p and H theta_dot at each logged state come from the FMU itself
-    (outputs and directional derivatives), for either engine.
-    """
-
-    def __init__(self, plant_fmu: Path):
-        self.me = ModelExchange(plant_fmu, instance_name="monitors")
-
-    def __call__(self, result: RunResult, ellipsoids: bool, lyapunov_V: bool = True) -> tuple[dict | None, dict | None]:
-        if not (ellipsoids or lyapunov_V):
-            return None, None
-        self.me.reset(result.parameters)
-        mon = lyapunov.along_run(result, self.me) if lyapunov_V else None
-        ell = ellipsoid.along_run(result, self.me, stride=ELLIPSOID_STRIDE) if ellipsoids else None
-        return mon, ell
-
-    def close(self) -> None:
-        self.me.close()
+def needed_outputs(outputs: Sequence[str] = (), *, lyapunov_V: bool = False, ellipsoids: bool = False,
+                   geometry: bool = False) -> tuple[str, ...]:
+    """The FMU outputs a run logs: the user's, then what its monitors and figures read."""
+    names = list(outputs)
+    names += list(lyapunov.OUTPUTS) if lyapunov_V else []
+    names += list(ellipsoid.OUTPUTS) if ellipsoids else []
+    names += list(GEOMETRY_OUTPUTS) if geometry else []
+    return tuple(dict.fromkeys(names))
 
 
 @dataclass
@@ -65,6 +54,7 @@ class RunOutcome:
     ellipsoid: dict | None = None  # ellipsoid.along_run
     wall_time_s: float | None = None
     files: dict | None = None
+    outputs: tuple[str, ...] = ()  # the FMU outputs the user asked to log (columns of the run file)
 
     @property
     def run_id(self) -> str:
@@ -82,27 +72,29 @@ class RunOutcome:
                        ellipsoid=self.ellipsoid if keep_files else None)
 
 
-def execute(spec: RunSpec, checks: Sequence[Check], engine, monitors: RunMonitors | None = None,
-            ellipsoids: bool = False, *, lyapunov_V: bool = True, outputs: Sequence[str] = ()) -> RunOutcome:
+def execute(spec: RunSpec, checks: Sequence[Check], engine, *, ellipsoids: bool = False, lyapunov_V: bool = True,
+            outputs: Sequence[str] = (), geometry: bool = False) -> RunOutcome:
     """Simulate one run on ``engine``, score it and evaluate the checks that apply to it.
 
-    With ``monitors``, V(t) (``lyapunov_V``) and the damping ellipsoid (``ellipsoids``) are
-    computed along the run; ``outputs`` are further FMU outputs to log.
+    V(t) (``lyapunov_V``, Eq. 29) and the damping ellipsoid (``ellipsoids``, Eq. 41) are
+    computed along the run from FMU outputs the run logs for them; ``outputs`` are further
+    FMU outputs to log, ``geometry`` logs what the stick figures draw.
     """
     from . import metrics
 
+    logged = needed_outputs(outputs, lyapunov_V=lyapunov_V, ellipsoids=ellipsoids, geometry=geometry)
     try:
         result = engine.run(spec.target, spec.controller(), t_end=spec.t_end, dt=spec.dt,
                             parameters=spec.parameters, tolerance=spec.tolerance, run_id=spec.run_id,
-                            hold=spec.hold, step=spec.step,
-                            outputs=tuple(outputs))
+                            hold=spec.hold, step=spec.step, outputs=logged)
     except SimulationError as e:
-        return RunOutcome(spec, None, str(e))
+        return RunOutcome(spec, None, str(e), outputs=tuple(outputs))
     result.target_name = spec.target_name
     m = metrics.of_run(result)
-    mon, ell = monitors(result, ellipsoids, lyapunov_V) if monitors is not None else (None, None)
+    mon = lyapunov.along_run(result) if lyapunov_V else None
+    ell = ellipsoid.along_run(result, stride=ELLIPSOID_STRIDE) if ellipsoids else None
     return RunOutcome(spec, result, None, m, [c.evaluate(result, m) for c in checks], mon, ell,
-                      wall_time_s=result.wall_time_s)
+                      wall_time_s=result.wall_time_s, outputs=tuple(outputs))
 
 
 @dataclass(frozen=True)
@@ -121,21 +113,22 @@ class Task:
     ellipsoids: bool
     outputs: tuple[str, ...] = ()
     finish: Callable[[RunOutcome], RunOutcome] | None = None
+    geometry: bool = False  # log what the stick figures draw
 
     @property
     def label(self) -> str:
         return f"{self.spec.scenario}/{self.spec.run_id}"
 
 
-def run_task(task: Task, engine, monitors: RunMonitors | None) -> RunOutcome:
+def run_task(task: Task, engine) -> RunOutcome:
     """Execute one run on a worker's engine, then ``task.finish`` there.
 
     Any exception is the run's failure, not the sweep's: it comes back as a failed outcome
     naming the run and the reason.
     """
     try:
-        o = execute(task.spec, task.checks, engine, monitors, task.ellipsoids, lyapunov_V=task.lyapunov_V,
-                    outputs=task.outputs)
+        o = execute(task.spec, task.checks, engine, ellipsoids=task.ellipsoids, lyapunov_V=task.lyapunov_V,
+                    outputs=task.outputs, geometry=task.geometry)
         if task.finish is not None:
             o = task.finish(o)
     except Exception as e:
@@ -144,16 +137,18 @@ def run_task(task: Task, engine, monitors: RunMonitors | None) -> RunOutcome:
 
 
 def tasks_of(scenarios: Sequence[Scenario], ellipsoids: bool | None = None, outputs: Sequence[str] = (),
-             finish: Sequence[Callable | None] | None = None) -> list[Task]:
+             finish: Sequence[Callable | None] | None = None, geometry: Sequence[bool] | None = None) -> list[Task]:
     """Every run of ``scenarios``, numbered in order.
 
     ``ellipsoids`` None follows each scenario's ``outputs.ellipsoids``; True or False
-    overrides it. ``finish``: per scenario, the :attr:`Task.finish` of its runs.
+    overrides it. ``finish``, ``geometry``: per scenario, the :attr:`Task.finish` of its runs
+    and whether they log what the stick figures draw.
     """
     tasks = []
     for si, scenario in enumerate(scenarios):
         for spec in scenario.runs:
             tasks.append(Task(len(tasks), spec, tuple(scenario.checks_for(spec)), scenario.lyapunov,
                               scenario.ellipsoids if ellipsoids is None else ellipsoids, tuple(outputs),
-                              finish[si] if finish is not None else None))
+                              finish[si] if finish is not None else None,
+                              bool(geometry[si]) if geometry is not None else False))
     return tasks

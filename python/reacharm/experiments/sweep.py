@@ -79,10 +79,14 @@ class Sink(Protocol):
 
 
 class Collect:
-    """The in-memory sink: keeps every outcome with its samples."""
+    """The in-memory sink: keeps every outcome with its samples (and the arm's geometry, so
+    that the results can be saved with every figure later)."""
 
     def finisher(self, index):
         return None
+
+    def draws_stick_figures(self, index):
+        return True
 
     def add(self, index, task, outcome):
         return outcome
@@ -136,7 +140,9 @@ def run_scenarios(scenarios: Sequence[Scenario], executor, *, sink=None, ellipso
 
     stream = None
     try:
-        tasks = tasks_of(scenarios, ellipsoids, outputs, [sink.finisher(si) for si in range(len(scenarios))])
+        geometry = [getattr(sink, "draws_stick_figures", lambda i: False)(si) for si in range(len(scenarios))]
+        tasks = tasks_of(scenarios, ellipsoids, outputs, [sink.finisher(si) for si in range(len(scenarios))],
+                         geometry)
         stream = executor.run(tasks, started=started)
         for si in [si for si, n in enumerate(left) if n == 0]:
             complete(si)

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from ..engines import EngineSpec
-from .runs import RunMonitors, RunOutcome, Task
+from .runs import RunOutcome, Task
 
 __all__ = ["Started", "Finished", "default_jobs", "workers_ignore_ctrl_c", "failed", "open_worker", "close_worker"]
 
@@ -70,16 +70,9 @@ def failed(task: Task, reason: str) -> RunOutcome:
 
 
 def open_worker(spec: EngineSpec):
-    """(engine, monitors) of one worker: the engine and a Model Exchange instance of the plant."""
-    engine = spec.open()
-    try:
-        return engine, RunMonitors(spec.plant_fmu)
-    except BaseException:
-        engine.close()
-        raise
+    """The engine of one worker (its monitors read the FMU outputs each run logs)."""
+    return spec.open()
 
 
 def close_worker(worker) -> None:
-    plant, monitors = worker
-    monitors.close()
-    plant.close()
+    worker.close()

@@ -23,12 +23,36 @@ __all__ = ["plot_paths", "plot_speeds", "plot_transients", "plot_on_path", "plot
            "save_figure", "fmt_gain"]
 
 
+DPI = 100
+
+
 def save_figure(fig, path: Path) -> Path:
     """Write ``fig`` as PNG to ``path`` and close it."""
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+def thin(n: int, most: int = 1500) -> slice:
+    """A slice keeping at most about ``most`` of ``n`` samples: a curve drawn 3 to 5 inches
+    wide shows no more, and drawing 8,000 points per curve is most of a figure's time."""
+    return slice(None, None, max(1, -(-n // most)))
+
+
+def grid_figure(n_cols: int, n_rows: int = 1, panel=(4.6, 3.6), *, left=0.8, right=0.25, top=0.75,
+                bottom=0.55, wspace=0.8, hspace=0.75, sharex=False, sharey=False):
+    """A figure of ``n_rows`` x ``n_cols`` panels with a fixed layout (margins in inches).
+
+    matplotlib's constrained layout measured every label of every panel at each save and took
+    most of the drawing time; fixed margins do not.
+    """
+    w = left + right + n_cols * panel[0] + (n_cols - 1) * wspace
+    h = top + bottom + n_rows * panel[1] + (n_rows - 1) * hspace
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(w, h), squeeze=False, sharex=sharex, sharey=sharey)
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wspace / panel[0], hspace=hspace / panel[1])
+    return fig, axes
 
 
 def fmt_gain(v) -> str:
@@ -83,13 +107,12 @@ def _mark_targets(ax, runs):
 
 
 def _figure(n_panels, rows=1, size=(5.2, 4.2)):
-    fig, axes = plt.subplots(rows, n_panels, figsize=(size[0] * n_panels, size[1] * rows),
-                             squeeze=False, constrained_layout=True)
-    return fig, axes
+    return grid_figure(n_panels, rows, (size[0] - 0.9, size[1] - 0.9))
 
 
-def _legend(ax, n):
-    ax.legend(fontsize=7 if n > 8 else 8, ncol=2 if n > 8 else 1, loc="best", framealpha=0.8)
+def _legend(ax, n, loc="upper right"):
+    # a fixed corner: loc="best" tries every position against every point of every curve
+    ax.legend(fontsize=7 if n > 8 else 8, ncol=2 if n > 8 else 1, loc=loc, framealpha=0.8)
 
 
 def plot_paths(runs, path: Path, title: str = "") -> Path:
@@ -99,7 +122,8 @@ def plot_paths(runs, path: Path, title: str = "") -> Path:
     for ax, (ptitle, rs) in zip(axes[0], panels):
         for r, (label, color, ls) in zip(rs, _styles(rs)):
             ax.plot([r.x[0, 0], r.target[0]], [r.x[0, 1], r.target[1]], color="0.8", lw=0.8, zorder=1)
-            ax.plot(r.x[:, 0], r.x[:, 1], color=color, ls=ls, lw=1.4, label=label)
+            k = thin(len(r.time))
+            ax.plot(r.x[k, 0], r.x[k, 1], color=color, ls=ls, lw=1.4, label=label)
         _mark_targets(ax, rs)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
@@ -118,7 +142,8 @@ def plot_speeds(runs, path: Path, title: str = "") -> Path:
     fig, axes = _figure(len(panels), size=(5.6, 3.8))
     for ax, (ptitle, rs) in zip(axes[0], panels):
         for r, (label, color, ls) in zip(rs, _styles(rs)):
-            ax.plot(r.time, r.speed, color=color, ls=ls, lw=1.3, label=label)
+            k = thin(len(r.time))
+            ax.plot(r.time[k], r.speed[k], color=color, ls=ls, lw=1.3, label=label)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("end-point speed |v| [m/s]")
         ax.set_title(ptitle, fontsize=10)
@@ -140,7 +165,8 @@ def plot_transients(runs, path: Path, title: str = "", settling: Mapping[str, Ma
         for row, (axis, name) in enumerate(((0, "x"), (1, "y"))):
             ax = axes[row, col]
             for r, (label, color, ls) in zip(rs, _styles(rs)):
-                ax.plot(r.time, r.x[:, axis], color=color, ls=ls, lw=1.3, label=label)
+                k = thin(len(r.time))
+                ax.plot(r.time[k], r.x[k, axis], color=color, ls=ls, lw=1.3, label=label)
                 ax.axhline(r.target[axis], color="red", lw=0.7, ls="--")
                 ts = settling.get(r.run_id, {}).get("settling_time_s", {}).get(name) if settling else None
                 if ts is not None:
@@ -251,8 +277,8 @@ def draw_scenario(result, outdir: Path) -> list[Path]:
         plot_transients(runs, outdir / "transients.png", scenario.name, metrics_by_run),
     ]
     for o in ok:
-        prm = {**result.parameter_defaults, **o.spec.parameters}
-        files.append(figures_run.plot_stick_figure(o.result, prm, outdir / f"stick_{o.spec.run_id}.png"))
+        if "joints" in o.result:  # the run logged the arm's geometry (the runs of reacharm run do)
+            files.append(figures_run.plot_stick_figure(o.result, outdir / f"stick_{o.spec.run_id}.png"))
         files.append(figures_run.plot_forces(o.result, outdir / f"forces_{o.spec.run_id}.png"))
     ells = {o.spec.run_id: o.ellipsoid for o in ok if o.ellipsoid is not None}
     if ells:

@@ -102,23 +102,24 @@ def _gzip_csv(columns: Sequence[str], data: np.ndarray) -> bytes:
     return gzip.compress(buf.getvalue(), compresslevel=6, mtime=0)
 
 
-def run_columns(result) -> list[str]:
-    """The columns of a run file: :data:`CSV_COLUMNS`, then every other logged FMU output."""
-    extra = [name for name in result.signals if name not in _STANDARD + ("abar_raw", "Ekin", "E")
-             and name not in ("J", "W", "p")]  # the controller's inputs are logged, not kept
-    return list(CSV_COLUMNS) + [c for name in extra for c in scalar_names(name, result.signals[name].shape[1:])]
+def _extra(result, outputs: Sequence[str]) -> list[str]:
+    return [name for name in dict.fromkeys(outputs) if name in result.signals and name not in _STANDARD + ("E",)]
 
 
-def render_csv(result, mon: dict | None) -> bytes:
+def run_columns(result, outputs: Sequence[str] = ()) -> list[str]:
+    """The columns of a run file: :data:`CSV_COLUMNS`, then the FMU ``outputs`` the user asked to log."""
+    return list(CSV_COLUMNS) + [c for name in _extra(result, outputs)
+                                for c in scalar_names(name, result.signals[name].shape[1:])]
+
+
+def render_csv(result, mon: dict | None, outputs: Sequence[str] = ()) -> bytes:
     """The run file (:func:`run_columns`): gzip-compressed CSV; V is NaN without the Lyapunov monitor."""
     nan = np.full(len(result.time), np.nan)
     V = mon["V"] if mon is not None else nan
-    columns = run_columns(result)
-    extra = [result.signals[name].reshape(len(result.time), -1) for name in result.signals
-             if name not in _STANDARD + ("abar_raw", "Ekin", "E", "J", "W", "p")]
+    extra = [result.signals[name].reshape(len(result.time), -1) for name in _extra(result, outputs)]
     data = np.column_stack([result.time, result.x, result.v, result.theta, result.omega,
                             result.abar, result.F, result.E, V, *extra])
-    return _gzip_csv(columns, data)
+    return _gzip_csv(run_columns(result, outputs), data)
 
 
 def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
@@ -215,7 +216,7 @@ class WriteRunFiles:
 
     def __call__(self, o):
         if o.result is not None:
-            data = render_csv(o.result, o.monitors)
+            data = render_csv(o.result, o.monitors, o.outputs)
             if self.directory is not None:
                 (Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data)
                 o = replace(o, files={"csv_written": True})
@@ -252,6 +253,10 @@ class ScenarioWriter:
             self._staging[index] = tmp
         return self._staging[index] / "runs"
 
+    def draws_stick_figures(self, index: int) -> bool:
+        """Whether the runs of scenario ``index`` must log the arm's geometry for the figures."""
+        return _draws_runs(self.scenarios[index], self.plots)
+
     def finisher(self, index: int):
         directory = str(self._runs_dir(index)) if self.shares_files else None
         return WriteRunFiles(directory, _draws_runs(self.scenarios[index], self.plots))
@@ -261,7 +266,8 @@ class ScenarioWriter:
         runs = self._runs_dir(index)
         if o.error is None and not (o.files or {}).get("csv_written"):
             data = (o.files or {}).get("csv")
-            (runs / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data if data is not None else render_csv(o.result, o.monitors))
+            (runs / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(
+                data if data is not None else render_csv(o.result, o.monitors, o.outputs))
         if o.ellipsoid is not None:
             write_ellipsoid_csv(runs / f"{o.spec.run_id}{ELLIPSOID_SUFFIX}", o.ellipsoid)
         # the entry now: it summarises arrays (the ellipsoid) that are dropped below
