@@ -25,7 +25,6 @@ from reacharm.engines import SimulationError, session
 from reacharm.engines.cosim import CosimEngine
 from reacharm.engines.fmu_loop import FmuLoopEngine
 from reacharm.engines.modelexchange import ModelExchange
-from reacharm.engines.session import read_description
 
 MIDDLE = (-0.40, 0.20)
 SHORT = (-0.20, 0.40)
