@@ -4,7 +4,9 @@ import csv
 import gzip
 import io
 import json
+import re
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,11 +99,16 @@ def test_run_writes_summary_csv_and_plots(tmp_path, plant_fmu, capsys):
     assert {"paths.png", "speed.png", "transients.png", "stick_short_k10_ke20_zeta0.png",
             "forces_short_k10_ke25_zeta0.png"} <= pngs
 
-    # the report embeds everything
+    # the report links every figure where it is; --self-contained embeds them instead
     assert main("report", out) == 0
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == len(pngs)
+    linked = re.findall(r'src="([^"]+\.png)"', page)
+    assert sorted(Path(src).name for src in linked) == sorted(pngs)
+    assert all((out / src).is_file() for src in linked) and "data:image" not in page
     assert "short_k10_ke25_zeta0" in page and 'src="http' not in page
+    assert main("report", out, "--self-contained", "--output", tmp_path / "mail.html") == 0
+    page = (tmp_path / "mail.html").read_text()
+    assert page.count("data:image/png;base64,") == len(pngs)
 
 
 def test_failing_check_exits_1(tmp_path, plant_fmu, capsys):

@@ -185,7 +185,7 @@ def _cmd_report(args) -> int:
     from .outputs import report
 
     try:
-        path = report.write_report(args.dir, args.output)
+        path = report.write_report(args.dir, args.output, self_contained=args.self_contained)
     except (FileNotFoundError, ValueError) as e:
         return _error(e)
     print(path)
@@ -255,9 +255,11 @@ def parser() -> argparse.ArgumentParser:
     _fmu_dir(p)
     p.set_defaults(func=_cmd_stability)
 
-    p = sub.add_parser("report", help="one self-contained HTML page of every scenario in DIR")
+    p = sub.add_parser("report", help="one HTML page of every scenario in DIR")
     p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
     p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
+    p.add_argument("--self-contained", action="store_true",
+                   help="embed the figures in the page (to mail or archive it alone) instead of linking them")
     p.set_defaults(func=_cmd_report)
     return top
 

@@ -97,26 +97,31 @@ def _pool_task(task: Task) -> tuple[RunOutcome, float]:
 
 
 class LocalPool:
-    """``jobs`` worker processes on this machine, each holding one engine.
+    """``jobs`` workers on this machine, each holding one engine.
 
-    At most ``2 jobs`` runs are in flight. When a worker process dies, every run in flight
+    With ``local`` (an engine open in this process) this process is one of the workers and
+    ``jobs - 1`` worker processes are spawned: it starts running while they start up (a
+    Python with numpy, fmpy and matplotlib takes about a second to be ready). At most two
+    runs per worker process are in flight. When a worker process dies, every run in flight
     is suspect: those are run again one at a time, and the one that kills its worker alone
     is reported failed; the others get their normal result.
     """
 
     shares_files = True
 
-    def __init__(self, engine: EngineSpec, jobs: int, *, start_method: str = "spawn"):
-        if jobs < 1:
-            raise ValueError(f"jobs must be >= 1, got {jobs}")
+    def __init__(self, engine: EngineSpec, jobs: int, *, local=None, start_method: str = "spawn"):
+        if jobs < 1 or (local is not None and jobs < 2):
+            raise ValueError(f"jobs must be >= {2 if local is not None else 1}, got {jobs}")
         self.engine = engine
         self.jobs = jobs
+        self.local = local
+        self.processes = jobs - 1 if local is not None else jobs
         self.context = multiprocessing.get_context(start_method)
         self._pool: ProcessPoolExecutor | None = None
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(self.jobs, mp_context=self.context, initializer=_pool_init,
+            self._pool = ProcessPoolExecutor(self.processes, mp_context=self.context, initializer=_pool_init,
                                              initargs=(self.engine,))
         return self._pool
 
@@ -127,7 +132,7 @@ class LocalPool:
         try:
             while queue or suspects or running:
                 alone = bool(suspects)
-                source, limit = (suspects, 1) if alone else (queue, 2 * self.jobs)
+                source, limit = (suspects, 1) if alone else (queue, 2 * self.processes)
                 broken = False
                 while source and len(running) < limit:
                     task = source.popleft()
@@ -138,8 +143,9 @@ class LocalPool:
                         source.appendleft(task)
                         broken = True
                         break
+                here = self.local is not None and not alone and queue  # this process can take a run
                 if running:
-                    done, _ = wait(running, return_when=FIRST_COMPLETED)
+                    done, _ = wait(running, timeout=0 if here else None, return_when=FIRST_COMPLETED)
                     for fut in done:
                         task, solo = running.pop(fut)
                         try:
@@ -155,6 +161,15 @@ class LocalPool:
                         except Exception as e:  # e.g. a result that cannot be sent back
                             o, seconds = failed(task, f"{type(e).__name__}: {e}"), None
                         yield task, o, seconds
+                    if done:
+                        continue  # hand the processes new runs before taking one here
+                if here and not broken:
+                    task = queue.popleft()
+                    if started is not None:
+                        started(task)
+                    t0 = time.perf_counter()
+                    o = run_task(task, self.local)
+                    yield task, o, time.perf_counter() - t0
                 if broken:
                     # every run still in flight failed with the pool; those that finished first keep their result
                     wait(running)
@@ -213,4 +228,4 @@ def open_executor(spec: EngineSpec, engine=None, *, runs: int, jobs: int | None 
         if engine is None:
             return Serial(open_worker(spec), owns_engine=True)
         return Serial(engine)
-    return LocalPool(spec, jobs)
+    return LocalPool(spec, jobs, local=engine)

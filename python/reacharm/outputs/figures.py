@@ -198,7 +198,8 @@ def plot_on_path(ax, ell: dict[str, np.ndarray], *, n: int = 12, scale: float | 
     if scale is None:
         extent = max(float(np.ptp(x[:, 0])), float(np.ptp(x[:, 1])), 0.05)
         scale = 0.06 * extent / float(np.max(ell["major"][picks]))
-    ax.plot(x[:, 0], x[:, 1], color=color, lw=1.0, label=label)
+    k = thin(len(x))
+    ax.plot(x[k, 0], x[k, 1], color=color, lw=1.0, label=label)
     for i in picks:
         ax.add_patch(Ellipse(tuple(x[i]), 2 * scale * ell["major"][i], 2 * scale * ell["minor"][i],
                              angle=float(np.degrees(ell["angle_rad"][i])), fill=False, color=color,
@@ -224,7 +225,7 @@ def plot_ellipsoids(ells: dict[str, dict], path, *, targets: dict[str, np.ndarra
     ids = list(ells)
     cols = min(3, len(ids))
     rows = -(-len(ids) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.4 * rows), squeeze=False)
+    fig, axes = grid_figure(cols, rows, (3.8, 3.4), top=0.9, hspace=0.95)
     every = [float(np.max(e["major"])) for e in ells.values()]
     extent = max(max(float(np.ptp(e["x"][:, 0])), float(np.ptp(e["x"][:, 1]))) for e in ells.values())
     scale = 0.1 * max(extent, 0.05) / max(every)
@@ -244,28 +245,46 @@ def plot_ellipsoids(ells: dict[str, dict], path, *, targets: dict[str, np.ndarra
         ax.set_visible(False)
     fig.suptitle(f"{title}  dynamic damping ellipsoid D (Eq. 41); "
                  f"drawn scale {scale * 1e3:.3g} mm per N s/m", fontsize=10)
-    fig.tight_layout()
     return save_figure(fig, path)
 
 
-def draw_scenario(result, outdir: Path) -> list[Path]:
+def draw_run(outcome, outdir: Path) -> list[Path]:
+    """The per-run figures of one run (stick figure, muscle forces) into ``outdir``.
+
+    Workers draw these where the run executed (reacharm.outputs.results.WriteRunFiles), so
+    that figures are drawn in parallel like the runs.
+    """
+    from . import figures_run
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    if outcome.error is not None or outcome.result is None:
+        return []
+    files = []
+    if "joints" in outcome.result:  # the run logged the arm's geometry (the runs of reacharm run do)
+        files.append(figures_run.plot_stick_figure(outcome.result, outdir / f"stick_{outcome.spec.run_id}.png"))
+    files.append(figures_run.plot_forces(outcome.result, outdir / f"forces_{outcome.spec.run_id}.png"))
+    return files
+
+
+def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
     """Every figure of a :class:`~reacharm.experiments.sweep.ScenarioResult` into ``outdir``.
 
-    A grid of targets gets the workspace heat map; other scenarios the sweep figures, one
-    stick figure and one force figure per run, and the ellipsoids where they were computed.
+    A grid of targets gets the workspace heat map; other scenarios the sweep figures (paths,
+    speed, transients: they need each run's ``x`` and ``v`` only), the ellipsoids where they
+    were computed, and with ``per_run`` the figures of :func:`draw_run` for every run.
     """
     from ..engines import arm_reach
-    from . import figures_run, figures_workspace
+    from . import figures_workspace
 
     scenario = result.scenario
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     if scenario.grid is not None:
         prm = {**result.parameter_defaults, **scenario.parameters}
-        start = result.start
         return [figures_workspace.plot_workspace_heatmap(
             scenario.grid, [(o.spec, o.metrics) for o in result.runs], outdir / "workspace.png", scenario.name,
-            start=start, reach=arm_reach(prm) if "L[1]" in prm else None)]
+            start=result.start, reach=arm_reach(prm) if "L[1]" in prm else None)]
     ok = [o for o in result.runs if o.error is None and o.result is not None]
     if not ok:
         return []
@@ -276,10 +295,9 @@ def draw_scenario(result, outdir: Path) -> list[Path]:
         plot_speeds(runs, outdir / "speed.png", scenario.name),
         plot_transients(runs, outdir / "transients.png", scenario.name, metrics_by_run),
     ]
-    for o in ok:
-        if "joints" in o.result:  # the run logged the arm's geometry (the runs of reacharm run do)
-            files.append(figures_run.plot_stick_figure(o.result, outdir / f"stick_{o.spec.run_id}.png"))
-        files.append(figures_run.plot_forces(o.result, outdir / f"forces_{o.spec.run_id}.png"))
+    if per_run:
+        for o in ok:
+            files += draw_run(o, outdir)
     ells = {o.spec.run_id: o.ellipsoid for o in ok if o.ellipsoid is not None}
     if ells:
         targets = {o.spec.run_id: np.asarray(o.spec.target) for o in ok if o.ellipsoid is not None}

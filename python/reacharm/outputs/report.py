@@ -1,7 +1,9 @@
-"""``reacharm report DIR``: one self-contained HTML page of every scenario result in DIR.
+"""``reacharm report DIR``: one HTML page of every scenario result in DIR.
 
 Reads ``DIR/<scenario>/summary.json`` and ``DIR/<scenario>/plots/*.png`` as written by
-``reacharm run`` and embeds the images as base64, so the page can be mailed or archived.
+``reacharm run``. By default the page links the figures where they are (a few hundred kB for
+the paper's scenarios; open it inside DIR); ``self_contained=True`` (``--self-contained``)
+embeds them as base64 instead, for a page that can be mailed or archived alone.
 """
 
 from __future__ import annotations
@@ -9,7 +11,9 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
 from pathlib import Path
+from urllib.parse import quote
 
 from ..experiments.scenario import FAILED_SUFFIX
 from .atomic import replace_file
@@ -42,16 +46,20 @@ def _num(v, scale=1.0, digits=2) -> str:
     return html.escape(str(v))
 
 
-def _img(path: Path) -> str:
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return f'<img alt="{html.escape(path.name)}" src="data:image/png;base64,{data}">'
+def _img(path: Path, base: Path, embed: bool) -> str:
+    """An <img> of ``path``: embedded, or linked relative to the page's directory ``base``."""
+    if embed:
+        src = "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+    else:
+        src = "/".join(quote(part) for part in Path(os.path.relpath(path, base)).parts)
+    return f'<img alt="{html.escape(path.name)}" loading="lazy" src="{src}">'
 
 
 def _verdict(passed: bool) -> str:
     return '<span class="pass">pass</span>' if passed else '<span class="fail">FAIL</span>'
 
 
-def _scenario_html(d: Path, s: dict) -> str:
+def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
     out = [f'<h2 id="{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</h2>',
            f"<p>{html.escape(s.get('description', ''))}</p>",
            f'<p class="note">file {html.escape(s.get("file", ""))}, written {html.escape(s.get("created", ""))}, '
@@ -96,23 +104,28 @@ def _scenario_html(d: Path, s: dict) -> str:
     if plots.is_dir():
         for name in _SWEEP:
             if (plots / name).is_file():
-                out.append(_img(plots / name))
+                out.append(_img(plots / name, base, embed))
         for r in s["runs"]:
             figs = [plots / f"{kind}_{r['id']}.png" for kind in ("stick", "forces")]
             figs = [f for f in figs if f.is_file()]
             if figs:
                 out.append(f"<details><summary>{html.escape(r['id'])}: stick figure and muscle forces</summary>"
-                           + "".join(_img(f) for f in figs) + "</details>")
+                           + "".join(_img(f, base, embed) for f in figs) + "</details>")
     if (d / "stability.txt").is_file():
         out.append("<h3>Linear stability at the reached equilibria (reacharm stability)</h3>")
         out.append(f"<pre>{html.escape((d / 'stability.txt').read_text())}</pre>")
-        out += [_img(d / name) for name in _STABILITY if (d / name).is_file()]
+        out += [_img(d / name, base, embed) for name in _STABILITY if (d / name).is_file()]
     return "\n".join(out)
 
 
-def render(results_dir: Path) -> str:
-    """The HTML text of the report of every ``*/summary.json`` under ``results_dir``."""
+def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) -> str:
+    """The HTML text of the report of every ``*/summary.json`` under ``results_dir``.
+
+    Figures are linked relative to ``base`` (the page's directory, default ``results_dir``),
+    or embedded with ``embed``.
+    """
     results_dir = Path(results_dir)
+    base = Path(base or results_dir)
     if not results_dir.is_dir():
         raise FileNotFoundError(f"{results_dir}: no such results directory")
     found = []
@@ -127,16 +140,19 @@ def render(results_dir: Path) -> str:
         raise FileNotFoundError(f"{results_dir}: no */summary.json (run `reacharm run` first)")
     toc = "".join(f'<li><a href="#{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</a> '
                   f'{_verdict(s.get("passed", False))}</li>' for _, s in found)
-    body = "\n".join(_scenario_html(d, s) for d, s in found)
+    body = "\n".join(_scenario_html(d, s, base, embed) for d, s in found)
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>reacharm report</title>"
             f"<style>{_CSS}</style></head><body>\n<h1>reacharm results: {html.escape(str(results_dir))}</h1>\n"
             f"<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', ''))}</p>\n"
             f"{body}\n</body></html>\n")
 
 
-def write_report(results_dir, output=None) -> Path:
-    """Write the report (default ``results_dir/report.html``) atomically; returns its path."""
+def write_report(results_dir, output=None, *, self_contained: bool = False) -> Path:
+    """Write the report (default ``results_dir/report.html``) atomically; returns its path.
+
+    ``self_contained`` embeds the figures instead of linking them.
+    """
     results_dir = Path(results_dir)
-    text = render(results_dir)
     output = Path(output) if output else results_dir / "report.html"
+    text = render(results_dir, base=output.resolve().parent, embed=self_contained)
     return replace_file(output, lambda p: p.write_text(text, encoding="utf-8"))

@@ -30,6 +30,7 @@ import csv
 import gzip
 import io
 import shutil
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from datetime import datetime, timezone
@@ -202,27 +203,50 @@ def _draws_runs(scenario, plots: bool) -> bool:
     return plots and scenario.grid is None
 
 
+SWEEP_SIGNALS = ("x", "v")
+"""What the sweep figures draw of each run: all a worker sends back of the samples."""
+
+
 @dataclass(frozen=True)
 class WriteRunFiles:
-    """A task's finisher (:attr:`reacharm.experiments.runs.Task.finish`): write the run's CSV where it ran.
+    """A task's finisher (:attr:`reacharm.experiments.runs.Task.finish`): the run's files where it ran.
 
-    With ``directory`` (a worker on this file system) the CSV goes there; without it the
-    CSV bytes travel back in ``outcome.files``. The samples travel back only when
-    ``keep_samples`` (the scenario's figures draw them).
+    The run's CSV and, with ``figures``, its own figures (stick figure, muscle forces) are
+    made by the worker: written into ``directory`` and ``plots`` (a worker on this file
+    system), or sent back as bytes in ``outcome.files`` (a remote one). Of the samples only
+    :data:`SWEEP_SIGNALS` travel back, and only when ``keep_samples`` (the scenario's sweep
+    figures draw them).
     """
 
     directory: str | None
     keep_samples: bool
+    plots: str | None = None
+    figures: bool = False
 
     def __call__(self, o):
-        if o.result is not None:
-            data = render_csv(o.result, o.monitors, o.outputs)
-            if self.directory is not None:
-                (Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data)
-                o = replace(o, files={"csv_written": True})
+        if o.result is None:
+            return o if self.keep_samples else o.without_samples(keep_files=True)
+        files = {}
+        data = render_csv(o.result, o.monitors, o.outputs)
+        if self.directory is not None:
+            (Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data)
+            files["csv_written"] = True
+        else:
+            files["csv"] = data
+        if self.figures:
+            from .figures import draw_run
+
+            if self.plots is not None:
+                draw_run(o, Path(self.plots))
+                files["figures_drawn"] = True
             else:
-                o = replace(o, files={"csv": data})
-        return o if self.keep_samples else o.without_samples(keep_files=True)
+                with tempfile.TemporaryDirectory() as tmp:
+                    files["figures"] = {p.name: p.read_bytes() for p in draw_run(o, Path(tmp))}
+        o = replace(o, files=files)
+        if not self.keep_samples:
+            return o.without_samples(keep_files=True)
+        light = replace(o.result, signals={k: o.result.signals[k] for k in SWEEP_SIGNALS})
+        return replace(o, result=light, monitors={"summary": o.monitors["summary"]} if o.monitors else None)
 
 
 class ScenarioWriter:
@@ -244,6 +268,7 @@ class ScenarioWriter:
         self._entries: dict[int, dict[str, dict]] = {}  # scenario -> run id -> summary entry
         self.written: list[Path] = []
         self.failed_attempts: dict[str, tuple[Path, Path]] = {}  # name -> (kept results, this attempt)
+        self._drawn: set[tuple[int, str]] = set()  # runs whose own figures a worker drew
         clean_stale(self.out_dir)  # staging directories of writers that were killed
 
     def _runs_dir(self, index: int) -> Path:
@@ -258,8 +283,11 @@ class ScenarioWriter:
         return _draws_runs(self.scenarios[index], self.plots)
 
     def finisher(self, index: int):
-        directory = str(self._runs_dir(index)) if self.shares_files else None
-        return WriteRunFiles(directory, _draws_runs(self.scenarios[index], self.plots))
+        draws = _draws_runs(self.scenarios[index], self.plots)
+        if self.shares_files:
+            runs = self._runs_dir(index)
+            return WriteRunFiles(str(runs), draws, str(runs.parent / "plots"), draws)
+        return WriteRunFiles(None, draws, None, draws)
 
     def add(self, index: int, task, o):
         """Write one run's files; returns the outcome without the samples the figures do not need."""
@@ -270,6 +298,11 @@ class ScenarioWriter:
                 data if data is not None else render_csv(o.result, o.monitors, o.outputs))
         if o.ellipsoid is not None:
             write_ellipsoid_csv(runs / f"{o.spec.run_id}{ELLIPSOID_SUFFIX}", o.ellipsoid)
+        for name, png in (o.files or {}).get("figures", {}).items():  # drawn by a remote worker
+            (runs.parent / "plots").mkdir(exist_ok=True)
+            (runs.parent / "plots" / name).write_bytes(png)
+        if (o.files or {}).get("figures_drawn") or (o.files or {}).get("figures"):
+            self._drawn.add((index, o.spec.run_id))
         # the entry now: it summarises arrays (the ellipsoid) that are dropped below
         self._entries.setdefault(index, {})[o.spec.run_id] = run_entry(o)
         return replace(o, files=None) if _draws_runs(self.scenarios[index], self.plots) else o.without_samples()
@@ -283,7 +316,8 @@ class ScenarioWriter:
                 draw = self.figures
                 if draw is None:
                     from .figures import draw_scenario as draw
-                draw(result, tmp / "plots")
+                drawn = all((index, o.spec.run_id) in self._drawn for o in result.runs if o.error is None)
+                draw(result, tmp / "plots", per_run=not drawn)
             known = self._entries.pop(index, {})
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
