@@ -245,15 +245,22 @@ class Tty(io.StringIO):
         return True
 
 
-def test_progress_bar_on_a_terminal():
+def test_progress_bar_on_a_terminal(monkeypatch):
+    from reacharm.outputs import progress
+
+    clock = iter([100.0, 103.0, 110.0, 120.0])  # start, then 3 s per run: 1 of 4 done at 103 s
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
     stream = Tty()
-    bar = Progress(2, stream, width=10)
+    bar = Progress(4, stream, width=8)
     bar.start("a")
     bar.finish("a", "ok", 0.1)
     bar.finish("b", "ok", 0.1)
     text = stream.getvalue()
-    assert "\r[#####.....] 1/2 a: ok" in text and "\r[##########] 2/2 b: ok" in text
-    assert text.endswith("\n")
+    assert "\r[##......] 1/4 ETA 9 s a: ok" in text  # 3 s for 1 run, 3 left
+    assert "\r[####....] 2/4 ETA 10 s b: ok" in text  # 10 s for 2 runs, 2 left
+    bar.finish("c", "ok", 0.1)
+    bar.finish("d", "ok", 0.1)
+    assert "4/4 d: ok" in stream.getvalue() and stream.getvalue().endswith("\n")
 
 
 def test_progress_bar_counts_failures_and_reports_each_on_its_own_line():
@@ -264,7 +271,7 @@ def test_progress_bar_counts_failures_and_reports_each_on_its_own_line():
     bar.finish("s/c", "ok", 0.1)
     text = stream.getvalue()
     assert "\rs/b: failed: run 'b' failed at t = 0.1 s: diverged\n" in text  # stays on screen
-    assert "\r[####..] 2/3 (1 failed) s/b" in text and "\r[######] 3/3 (1 failed) s/c: ok" in text
+    assert "\r[####..] 2/3 (1 failed) ETA" in text and "\r[######] 3/3 (1 failed) s/c: ok" in text
 
 
 def test_run_logs_energy_lyapunov_and_ellipsoids(tmp_path, plant_fmu):
