@@ -217,6 +217,27 @@ def test_stick_figure_geometry_is_the_model_geometry(plant, tmp_path):
     assert png.stat().st_size > 20_000
 
 
+def test_reused_run_figures_are_the_fresh_figures(plant, tmp_path):
+    """A per-run figure drawn on the figure a worker reuses after another run (other
+    target, gains, duration, number of postures) is pixel for pixel the figure drawn fresh."""
+    from matplotlib.image import imread
+
+    from reacharm.controllers import Controller
+    from reacharm.experiments.runs import GEOMETRY_OUTPUTS
+
+    a = plant.run([-0.2, 0.4], Controller(k=10.0, ke=30.0, zeta=1.0), t_end=2.0, outputs=GEOMETRY_OUTPUTS)
+    b = plant.run([-0.4, 0.2], Controller(k=10.0, ke=5.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
+    draw = {"stick": figures_run.plot_stick_figure, "forces": figures_run.plot_forces}
+    for kind, plot in draw.items():
+        figures_run.clear()
+        fresh = imread(plot(b, tmp_path / f"{kind}_fresh.png"))
+        plot(a, tmp_path / f"{kind}_a.png")
+        reused = imread(plot(b, tmp_path / f"{kind}_reused.png"))
+        assert fresh.shape == reused.shape and np.array_equal(fresh, reused), kind
+        assert not np.array_equal(imread(tmp_path / f"{kind}_a.png"), reused)
+    figures_run.clear()
+
+
 def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     """The limits in scenarios/*.yaml hold for the current model (they were set from it)."""
     from pathlib import Path

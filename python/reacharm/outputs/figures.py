@@ -27,9 +27,13 @@ DPI = 100
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Write ``fig`` as PNG to ``path`` and close it."""
+    """Write ``fig`` as PNG to ``path`` and close it.
+
+    zlib level 1: our line plots compress nearly as well as at PIL's default level 6, which
+    took a fifth of a figure's time.
+    """
     path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return path
 
@@ -65,7 +69,7 @@ def _panels(runs) -> list[tuple[str, list]]:
     groups: dict[tuple, list] = {}
     for r in runs:
         groups.setdefault((r.controller.k, r.controller.zeta), []).append(r)
-    return [(f"k = {k:g}, $\\zeta$ = {z:g}", rs) for (k, z), rs in groups.items()]
+    return [(f"k = {k:g}, ζ = {z:g}", rs) for (k, z), rs in groups.items()]
 
 
 def _styles(runs) -> list[tuple[str, tuple, str]]:
@@ -82,11 +86,11 @@ def _styles(runs) -> list[tuple[str, tuple, str]]:
         if by_ke:
             ci = kes.index(r.controller.ke)
             color = ke_cmap(ci / max(1, len(kes) - 1) * 0.9)
-            label = f"$k_e$ = {fmt_gain(r.controller.ke)}" + (f" ({tname})" if len(targets) > 1 else "")
+            label = f"kₑ = {fmt_gain(r.controller.ke)}" + (f" ({tname})" if len(targets) > 1 else "")
             ls = lines[ti % len(lines)]
         else:
             color = plt.get_cmap("tab10")(ti % 10)
-            label = tname if len(targets) > 1 else f"$k_e$ = {fmt_gain(r.controller.ke)}"
+            label = tname if len(targets) > 1 else f"kₑ = {fmt_gain(r.controller.ke)}"
             ls = "-"
         out.append((label, color, ls))
     return out

@@ -99,7 +99,7 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
             ax.set_aspect("equal")
             ax.set_xlim(xe[0], xe[-1])
             ax.set_ylim(ye[0], ye[-1])
-            ax.set_title(f"k = {k:g}, $k_e$ = {fmt_gain(ke)}, $\\zeta$ = {zeta:g}", fontsize=9)
+            ax.set_title(f"k = {k:g}, kₑ = {fmt_gain(ke)}, ζ = {zeta:g}", fontsize=9)
             if row == 1:
                 ax.set_xlabel("target x [m]")
             if col == 0:

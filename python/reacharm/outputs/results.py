@@ -95,12 +95,12 @@ ELLIPSOID_SUFFIX = ".ellipsoid.csv.gz"
 def _gzip_csv(columns: Sequence[str], data: np.ndarray) -> bytes:
     """CSV of ``data`` under ``columns``, gzip-compressed with a fixed header (the same bytes
     for the same data, whichever worker wrote it): the first column to 1e-9, the rest to 6
-    significant digits."""
+    significant digits. zlib level 4: within 6 % of level 6's size at a third of its time."""
     buf = io.BytesIO()
     fmt = ["%.9g"] + ["%.6g"] * (data.shape[1] - 1)
     header = ",".join(f'"{c}"' if "," in c else c for c in columns)  # D[1,2]: quoted, as CSV wants
     np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt=fmt)
-    return gzip.compress(buf.getvalue(), compresslevel=6, mtime=0)
+    return gzip.compress(buf.getvalue(), compresslevel=4, mtime=0)
 
 
 def _extra(result, outputs: Sequence[str]) -> list[str]:
