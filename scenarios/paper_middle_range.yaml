@@ -9,6 +9,7 @@ controller:
 targets:
   points: {middle: [-0.40, 0.20]}
 outputs: {ellipsoids: true}             # damping ellipsoids along every run (Figs. 16-18)
+plots: {runs: {ke: [5, 25]}, ellipsoids: {ke: [10, 25]}}   # Figs. 10, 11; Figs. 17, 18
 simulation: {t_end: 8.0, dt: 0.001, tolerance: 1.0e-6}
 # What our defaults reproduce of Section 4 (measured values in the comments; see README.md).
 checks:

@@ -9,6 +9,7 @@ controller:
 targets:
   points: {short: [-0.20, 0.40], middle: [-0.40, 0.20]}
 outputs: {ellipsoids: true}             # damping ellipsoids along every run (Figs. 16-18)
+plots: {runs: {target: middle, ke: [5, 25]}, ellipsoids: {target: middle, ke: [5, 25]}}   # Figs. 20-23
 simulation: {t_end: 8.0, dt: 0.001, tolerance: 1.0e-6}
 # What our defaults reproduce of Section 6 (measured values in the comments; see README.md).
 checks:

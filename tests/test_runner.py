@@ -217,6 +217,31 @@ def test_stick_figure_geometry_is_the_model_geometry(plant, tmp_path):
     assert png.stat().st_size > 20_000
 
 
+def test_plots_field_limits_the_figures_to_the_selected_runs(tmp_path, plant):
+    """plots.runs: only the selected runs get a stick figure and forces (and log the geometry);
+    plots.ellipsoids: the panels; the sweep figures still show every run."""
+    text = SCENARIO.replace("ke: [20, 25]", "ke: [20, 25, 30]") + (
+        "outputs: {ellipsoids: true}\nplots: {runs: {ke: 25}, ellipsoids: {ke: [20, 30]}}\n")
+    seen = []
+    real = figures.plot_ellipsoids
+
+    def spy(ells, *args, **kw):
+        seen.append(sorted(ells))
+        return real(ells, *args, **kw)
+
+    import unittest.mock
+
+    with unittest.mock.patch.object(figures, "plot_ellipsoids", spy):
+        ok, rows, _ = run_scenarios([write(tmp_path, text)], tmp_path / "res", plant.path)
+    assert ok
+    pngs = {p.name for p in (tmp_path / "res" / "tiny" / "plots").glob("*.png")}
+    assert pngs == {"paths.png", "speed.png", "transients.png", "ellipsoids.png",
+                    "stick_short_k10_ke25_zeta0.png", "forces_short_k10_ke25_zeta0.png"}
+    assert seen == [["short_k10_ke20_zeta0", "short_k10_ke30_zeta0"]]
+    tasks = runs.tasks_of([reacharm.load_scenario(write(tmp_path, text), model=None)], geometry=[True])
+    assert [t.geometry for t in tasks] == [False, True, False]
+
+
 def test_reused_run_figures_are_the_fresh_figures(plant, tmp_path):
     """A per-run figure drawn on the figure a worker reuses after another run (other
     target, gains, duration, number of postures) is pixel for pixel the figure drawn fresh."""

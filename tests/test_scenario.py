@@ -272,6 +272,27 @@ def test_outputs_switch_the_monitors(tmp_path):
     assert err.path == "outputs.lyapunov" and "true or false" in str(err)
 
 
+def test_plots_select_the_runs_with_figures_of_their_own(tmp_path):
+    sweep = BASE.replace("ke: 25", "ke: [5, 25]")
+    s = load_text(tmp_path, sweep)
+    assert all(s.plotted(kind, r) for kind in ("runs", "ellipsoids") for r in s.runs)  # default: every run
+    s = load_text(tmp_path, sweep + "outputs: {ellipsoids: true}\nplots: {runs: {ke: 5}, ellipsoids: false}\n")
+    assert [s.plotted("runs", r) for r in s.runs] == [True, False]
+    assert not any(s.plotted("ellipsoids", r) for r in s.runs)
+    cases = {
+        "plots.stick": sweep + "plots: {stick: true}\n",
+        "plots.runs": sweep + "plots: {runs: 3}\n",
+        "plots.runs.colour": sweep + "plots: {runs: {colour: red}}\n",
+        "plots.ellipsoids": sweep + "plots: {ellipsoids: {ke: 5}}\n",  # no ellipsoids computed
+        "plots": sweep + "plots: [runs]\n",
+    }
+    for path, text in cases.items():
+        assert error_of(tmp_path, text).path == path, path
+    err = error_of(tmp_path, sweep + "plots: {runs: {ke: 7}}\n")
+    assert err.path == "plots.runs" and "matched none" in str(err) and "short_k10_ke5_zeta0" in str(err)
+    assert "outputs: {ellipsoids: true}" in str(error_of(tmp_path, cases["plots.ellipsoids"]))
+
+
 def test_checks_select_runs_with_where(tmp_path):
     s = load_text(tmp_path, BASE.replace("ke: 25", "ke: [5, 25]") + textwrap.dedent("""\
         checks:

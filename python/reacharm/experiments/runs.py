@@ -142,7 +142,8 @@ def tasks_of(scenarios: Sequence[Scenario], ellipsoids: bool | None = None, outp
 
     ``ellipsoids`` None follows each scenario's ``outputs.ellipsoids``; True or False
     overrides it. ``finish``, ``geometry``: per scenario, the :attr:`Task.finish` of its runs
-    and whether they log what the stick figures draw.
+    and whether they log what the stick figures draw (those the scenario's ``plots.runs``
+    selects).
     """
     tasks = []
     for si, scenario in enumerate(scenarios):
@@ -150,5 +151,6 @@ def tasks_of(scenarios: Sequence[Scenario], ellipsoids: bool | None = None, outp
             tasks.append(Task(len(tasks), spec, tuple(scenario.checks_for(spec)), scenario.lyapunov,
                               scenario.ellipsoids if ellipsoids is None else ellipsoids, tuple(outputs),
                               finish[si] if finish is not None else None,
-                              bool(geometry[si]) if geometry is not None else False))
+                              bool(geometry[si]) and scenario.plotted("runs", spec) if geometry is not None
+                              else False))
     return tasks

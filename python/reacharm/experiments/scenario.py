@@ -28,6 +28,9 @@ into a sweep grid; each grid point and target is one :class:`RunSpec`. Example::
     compare:                    # relations between runs, paired by target
       - {metric: max_force_N, less: {ke: 5, zeta: 1}, than: {ke: 25, zeta: 0}}
     outputs: {ellipsoids: false, lyapunov: true}   # the defaults
+    plots:                      # which runs get figures of their own; default: every run
+      runs: {ke: [5, 25]}       # stick figure and muscle forces (true: all, false: none, or a `where`)
+      ellipsoids: {ke: [10, 25]}  # panels of the damping-ellipsoid figure (same forms)
 
 Grid targets are named ``x<x>_y<y>`` (millimetre precision, e.g. ``x-0.250_y0.400``).
 
@@ -50,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import DEFAULT_KE, N_MUSCLES, TaskSpaceController
-from .checks import Check, Comparison, read_checks, read_comparisons
+from .checks import Check, Comparison, Selector, read_checks, read_comparisons, read_selector
 from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, target_ref
 
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
@@ -126,6 +129,13 @@ class Scenario:
     lyapunov: bool = True  # outputs.lyapunov: V(t) of Eq. (29) along every run
     grid: TargetGrid | None = None  # targets.grid, if the scenario has one
     notes: list[str] = field(default_factory=list)  # how ambiguous fields were read
+    plots: Mapping[str, Selector | bool] = field(default_factory=dict)  # plots.runs / plots.ellipsoids
+
+    def plotted(self, kind: str, spec: RunSpec) -> bool:
+        """Whether run ``spec`` gets the figure ``kind`` (``runs``: its stick figure and forces;
+        ``ellipsoids``: a panel of the ellipsoid figure), by the scenario's ``plots`` field."""
+        choice = self.plots.get(kind, True)
+        return choice if isinstance(choice, bool) else choice.matches(spec)
 
     def checks_for(self, spec: RunSpec) -> list[Check]:
         return [c for c in self.checks if c.applies(spec)]
@@ -146,7 +156,9 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------- the loader
-_TOP = ("name", "description", "model", "controller", "targets", "simulation", "checks", "compare", "outputs")
+_TOP = ("name", "description", "model", "controller", "targets", "simulation", "checks", "compare", "outputs",
+        "plots")
+_PLOTS = ("runs", "ellipsoids")
 _GROUP = ("k", "ke", "zeta", "targets")
 
 
@@ -287,10 +299,35 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
 
     checks = read_checks(r, doc.get("checks", []), targets, runs)
     comparisons = read_comparisons(r, doc.get("compare", []), targets, runs)
+    plots = _plots(r, doc.get("plots", {}), targets, runs)
+    if isinstance(plots.get("ellipsoids"), Selector) and not ellipsoids:
+        r.fail("plots.ellipsoids", "", message="selects ellipsoid panels, but the runs compute no ellipsoids "
+               "(set outputs: {ellipsoids: true})")
     return Scenario(path=path, name=name, description=description, parameters=overrides,
                     targets=targets, runs=runs, checks=checks, comparisons=comparisons,
                     t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
-                    grid=grid, notes=notes)
+                    grid=grid, notes=notes, plots=plots)
+
+
+def _plots(r: Reader, doc, targets, runs) -> dict[str, Selector | bool]:
+    """``plots``: per kind, true (every run, the default), false (none) or a selector that
+    matches at least one run."""
+    doc = r.mapping(doc if doc is not None else {}, "plots", _PLOTS)
+    out: dict[str, Selector | bool] = {}
+    for kind, value in doc.items():
+        path = f"plots.{kind}"
+        if isinstance(value, bool):
+            out[kind] = value
+            continue
+        if not isinstance(value, Mapping) or not value:
+            r.fail(path, "true, false or a non-empty selector like {ke: [5, 25]} (the keys of a check's `where`)",
+                   value)
+        selector = read_selector(r, value, path, targets)
+        if not any(selector.matches(spec) for spec in runs):
+            r.fail(path, "", message="expected a selector matching at least one run, matched none "
+                   f"(the runs are {', '.join(s.run_id for s in runs[:6])}{', ...' if len(runs) > 6 else ''})")
+        out[kind] = selector
+    return out
 
 
 def _number_id(v: float) -> str:

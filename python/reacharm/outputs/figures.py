@@ -276,7 +276,8 @@ def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
 
     A grid of targets gets the workspace heat map; other scenarios the sweep figures (paths,
     speed, transients: they need each run's ``x`` and ``v`` only), the ellipsoids where they
-    were computed, and with ``per_run`` the figures of :func:`draw_run` for every run.
+    were computed, and with ``per_run`` the figures of :func:`draw_run`; the scenario's
+    ``plots`` field says which runs get their own figures and which are ellipsoid panels.
     """
     from ..engines import arm_reach
     from . import figures_workspace
@@ -301,9 +302,11 @@ def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
     ]
     if per_run:
         for o in ok:
-            files += draw_run(o, outdir)
-    ells = {o.spec.run_id: o.ellipsoid for o in ok if o.ellipsoid is not None}
+            if scenario.plotted("runs", o.spec):
+                files += draw_run(o, outdir)
+    panels = [o for o in ok if o.ellipsoid is not None and scenario.plotted("ellipsoids", o.spec)]
+    ells = {o.spec.run_id: o.ellipsoid for o in panels}
     if ells:
-        targets = {o.spec.run_id: np.asarray(o.spec.target) for o in ok if o.ellipsoid is not None}
+        targets = {o.spec.run_id: np.asarray(o.spec.target) for o in panels}
         files.append(plot_ellipsoids(ells, outdir / "ellipsoids.png", targets=targets, title=scenario.name))
     return files

@@ -95,12 +95,12 @@ ELLIPSOID_SUFFIX = ".ellipsoid.csv.gz"
 def _gzip_csv(columns: Sequence[str], data: np.ndarray) -> bytes:
     """CSV of ``data`` under ``columns``, gzip-compressed with a fixed header (the same bytes
     for the same data, whichever worker wrote it): the first column to 1e-9, the rest to 6
-    significant digits. zlib level 4: within 6 % of level 6's size at a third of its time."""
+    significant digits. zlib level 5: level 6's size (0.1 % more) at half its time."""
     buf = io.BytesIO()
     fmt = ["%.9g"] + ["%.6g"] * (data.shape[1] - 1)
     header = ",".join(f'"{c}"' if "," in c else c for c in columns)  # D[1,2]: quoted, as CSV wants
     np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt=fmt)
-    return gzip.compress(buf.getvalue(), compresslevel=4, mtime=0)
+    return gzip.compress(buf.getvalue(), compresslevel=5, mtime=0)
 
 
 def _extra(result, outputs: Sequence[str]) -> list[str]:
@@ -123,13 +123,17 @@ def render_csv(result, mon: dict | None, outputs: Sequence[str] = ()) -> bytes:
     return _gzip_csv(run_columns(result, outputs), data)
 
 
+def ellipsoid_rows(ell: dict[str, np.ndarray]) -> np.ndarray:
+    """The ellipsoid file's table (:data:`ELLIPSOID_COLUMNS`) of ``ellipsoid.along_run``'s result."""
+    D = ell["D"]
+    return np.column_stack([ell["time"], ell["x"], D[:, 0, 0], D[:, 0, 1], D[:, 1, 1], ell["major"],
+                            ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
+
+
 def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
     """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path`` (gzip CSV)."""
     path = Path(path)
-    D = ell["D"]
-    rows = np.column_stack([ell["time"], ell["x"], D[:, 0, 0], D[:, 0, 1], D[:, 1, 1], ell["major"],
-                            ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
-    path.write_bytes(_gzip_csv(ELLIPSOID_COLUMNS, rows))
+    path.write_bytes(_gzip_csv(ELLIPSOID_COLUMNS, ellipsoid_rows(ell)))
     return path
 
 
@@ -215,13 +219,14 @@ class WriteRunFiles:
     made by the worker: written into ``directory`` and ``plots`` (a worker on this file
     system), or sent back as bytes in ``outcome.files`` (a remote one). Of the samples only
     :data:`SWEEP_SIGNALS` travel back, and only when ``keep_samples`` (the scenario's sweep
-    figures draw them).
+    figures draw them). ``only``: the run ids that get figures (the scenario's ``plots.runs``).
     """
 
     directory: str | None
     keep_samples: bool
     plots: str | None = None
     figures: bool = False
+    only: frozenset[str] | None = None
 
     def __call__(self, o):
         if o.result is None:
@@ -233,7 +238,7 @@ class WriteRunFiles:
             files["csv_written"] = True
         else:
             files["csv"] = data
-        if self.figures:
+        if self.figures and (self.only is None or o.spec.run_id in self.only):
             from .figures import draw_run
 
             if self.plots is not None:
@@ -283,11 +288,13 @@ class ScenarioWriter:
         return _draws_runs(self.scenarios[index], self.plots)
 
     def finisher(self, index: int):
-        draws = _draws_runs(self.scenarios[index], self.plots)
+        scenario = self.scenarios[index]
+        draws = _draws_runs(scenario, self.plots)
+        only = frozenset(s.run_id for s in scenario.runs if scenario.plotted("runs", s))
         if self.shares_files:
             runs = self._runs_dir(index)
-            return WriteRunFiles(str(runs), draws, str(runs.parent / "plots"), draws)
-        return WriteRunFiles(None, draws, None, draws)
+            return WriteRunFiles(str(runs), draws, str(runs.parent / "plots"), draws, only)
+        return WriteRunFiles(None, draws, None, draws, only)
 
     def add(self, index: int, task, o):
         """Write one run's files; returns the outcome without the samples the figures do not need."""
@@ -316,7 +323,8 @@ class ScenarioWriter:
                 draw = self.figures
                 if draw is None:
                     from .figures import draw_scenario as draw
-                drawn = all((index, o.spec.run_id) in self._drawn for o in result.runs if o.error is None)
+                drawn = all((index, o.spec.run_id) in self._drawn for o in result.runs
+                            if o.error is None and result.scenario.plotted("runs", o.spec))
                 draw(result, tmp / "plots", per_run=not drawn)
             known = self._entries.pop(index, {})
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
