@@ -34,17 +34,16 @@ paper: fmu
 test: fmu
 	$(BIN)/python -m pytest -q tests
 
-# Benchmarks (not tests): every figure is a ratio against a baseline measured in the same run.
-# `make bench` takes a few minutes; `make bench-quick` about one.
+# Benchmarks (not tests): every figure is a ratio against a baseline measured in the same run,
+# printed beside its goal. `make bench` takes about 8 minutes; `make bench-quick` about one.
 bench: fmu
-	$(BIN)/python bench/bench_fmu.py
-	$(BIN)/python bench/bench_reach.py --json
 	$(BIN)/python bench/bench_engines.py --json
+	$(BIN)/python bench/bench_job.py --json
 	$(BIN)/python bench/bench_parallel.py
+	$(BIN)/python bench/bench_fmu.py
 
 bench-quick: fmu
-	$(BIN)/python bench/bench_fmu.py
-	$(BIN)/python bench/bench_reach.py --quick --json
+	$(BIN)/python bench/bench_engines.py --quick
 
 clean:
 	rm -rf fmu/build $(OUT)

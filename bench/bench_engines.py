@@ -1,18 +1,26 @@
-"""Benchmark: the python engine (CosimEngine) and the fmu engine (FmuLoopEngine) against scipy.
+"""Benchmark per reach: the two engines against the closed loop a user would write in scipy.
 
-The same closed loop, Eq. (14)/(43), three ways in this process:
-- python engine: the arm FMU co-simulated with the Python controller, held over 1 ms steps;
-- fmu engine: ClosedLoopReach.fmu, arm and Modelica controller in one FMU, one doStep per
-  1 ms logged sample (no Python in the loop; the controller acts continuously);
-- baseline: ``bench/scipy_closed_loop.py``, the numpy reference arm under solve_ivp (RK45,
-  rtol 1e-8) with the controller held over 1 ms steps ("zoh").
+One 5 s middle-range reach (k = 10, ke = 25, zeta = 0, samples every 1 ms), timed in this
+process for:
 
-Reported: wall times, speed ratios against the baseline, and the largest end-point path
-differences (the fmu engine differs from the two held loops by the hold's O(dt) error).
-For the scenario sweep the baseline runs only ``--baseline-runs`` of the runs (default 2)
-and its time is extrapolated to the whole sweep, as the table says.
+- python engine: the arm FMU co-simulated with the Python controller (first-order hold);
+- fmu engine: ClosedLoopReach.fmu, arm and Modelica controller in one FMU;
+- fair baseline (bench/fair_baseline.py): the closed loop hand-written in numpy for speed,
+  controller inside the right-hand side, one ``solve_ivp`` call with the fastest of DOP853,
+  RK45 and LSODA at the engines' tolerance (rtol 1e-6), with what the engines log (x, v,
+  abar, F, E) computed from its samples. Every ratio the README quotes is against this one;
+- plain baseline: the same continuous loop written plainly on the numpy reference arm
+  (tests/reference_arm.py via bench/scipy_closed_loop.py), fastest method at rtol 1e-6, its
+  logged signals computed sample by sample, as a user following the paper would write it;
+- step-by-step baseline: scipy_closed_loop's zero-order hold, one ``solve_ivp`` per 1 ms
+  (labelled; it is what the earlier benchmark compared against).
 
-    PYTHONPATH=python .venv/bin/python bench/bench_engines.py [--json]      (~1 min)
+Accuracy: every path's largest distance from the continuous closed loop (the fair baseline
+at rtol 1e-10). Marginal cost through the command line: ``reacharm run -j 1 --no-plots`` with
+its default monitors and result files on 7 reaches minus 1 reach, over 6, for both engines,
+against the fair baseline of the same 6 reaches. Goals (issue 10) are printed beside.
+
+    .venv/bin/python bench/bench_engines.py [--quick] [--json]     (~1.5 min; --quick ~40 s)
 """
 
 from __future__ import annotations
@@ -20,7 +28,9 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -31,24 +41,23 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(HERE))
 
-from bench_reach import _baseline_prm, _row, baseline  # noqa: E402
+import fair_baseline as fair  # noqa: E402
+import scipy_closed_loop as plain  # noqa: E402
 
 from reacharm import build  # noqa: E402
 from reacharm.controllers import Controller  # noqa: E402
-from reacharm.engines import ArmModel  # noqa: E402
-from reacharm.engines.cosim import CosimEngine as Plant  # noqa: E402
-from reacharm.engines.fmu_loop import FmuLoopEngine as ClosedLoopPlant  # noqa: E402
-from reacharm.experiments.scenario import load  # noqa: E402
+from reacharm.engines.cosim import CosimEngine  # noqa: E402
+from reacharm.engines.fmu_loop import FmuLoopEngine  # noqa: E402
 
-MIDDLE = np.array([-0.40, 0.20])
-SWEEP = ROOT / "scenarios" / "paper_middle_range.yaml"
-
-
-def _diff(a, b) -> float:
-    return float(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=1).max())
+MIDDLE = (-0.40, 0.20)
+CASE = dict(k=10.0, ke=25.0, zeta=0.0)
+GOALS = {"python": 20.0, "fmu": 100.0}  # x the fair baseline per reach (issue 10)
+PATH_GOAL_M = 1e-3
+# the reaches of the marginal-cost runs: around the middle-range target
+TARGETS = [(-0.40, 0.20), (-0.38, 0.22), (-0.42, 0.18), (-0.36, 0.24), (-0.44, 0.20), (-0.40, 0.24), (-0.36, 0.18)]
 
 
-def _timed(run, repeat: int):
+def _median(run, repeat: int):
     """(median wall time, last result) of ``repeat`` calls of ``run``."""
     times, result = [], None
     for _ in range(repeat):
@@ -58,111 +67,120 @@ def _timed(run, repeat: int):
     return float(np.median(times)), result
 
 
-def bench_single(engines: dict, repeat: int) -> dict:
-    """One 5 s middle-range reach (k = 10, ke = 25, zeta = 0) on every engine and the baseline."""
-    c = Controller(k=10.0, ke=25.0, zeta=0.0)
-    out = {"case": "middle range, k=10, ke=25, zeta=0, 5 s, dt=1 ms", "engines": {}}
-    paths = {}
-    for name, engine in engines.items():
-        wall, r = _timed(lambda: engine.run(MIDDLE, c, t_end=5.0, dt=1e-3), repeat)
-        out["engines"][name] = {"wall_s": wall, "repeat": repeat}
-        paths[name] = r.x
-    t0 = time.perf_counter()
-    b = baseline.simulate(MIDDLE, k=10.0, ke=25.0, zeta=0.0, t_end=5.0, dt=1e-3, prm=None,
-                          rtol=1e-8, atol=1e-10, mode="zoh")
-    out["scipy_s"] = time.perf_counter() - t0
-    for name, e in out["engines"].items():
-        e["ratio"] = out["scipy_s"] / e["wall_s"]
-        e["diff_scipy_m"] = _diff(paths[name], b["x"])
-        e["diff_python_m"] = _diff(paths[name], paths["python"])
+def _diff(a, b) -> float:
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=1).max())
+
+
+def per_reach(repeat: int, step_by_step: bool) -> dict:
+    """Wall time and path difference to the continuous loop of one reach, every way."""
+    ref = fair.simulate(MIDDLE, **CASE, method="DOP853", rtol=1e-10, atol=1e-12)["x"]
+    rows = {}
+    # fair baseline: each method, the fastest is the baseline
+    for method in fair.METHODS:
+        wall, r = _median(lambda: fair.simulate(MIDDLE, **CASE, method=method), repeat)
+        rows[f"fair {method}"] = {"wall_s": wall, "path_m": _diff(r["x"], ref), "nfev": int(r["nfev"])}
+    best = min(fair.METHODS, key=lambda m: rows[f"fair {m}"]["wall_s"])
+    # plain baseline: fastest method, timed once each (about a second per reach)
+    for method in fair.METHODS:
+        wall, r = _median(lambda: plain.simulate(MIDDLE, **CASE, mode="continuous", method=method,
+                                                 rtol=1e-6, atol=1e-9), 1)
+        rows[f"plain {method}"] = {"wall_s": wall, "path_m": _diff(r["x"], ref)}
+    plain_best = min(fair.METHODS, key=lambda m: rows[f"plain {m}"]["wall_s"])
+    if step_by_step:
+        wall, r = _median(lambda: plain.simulate(MIDDLE, **CASE, mode="zoh", rtol=1e-6, atol=1e-9), 1)
+        rows["step-by-step RK45"] = {"wall_s": wall, "path_m": _diff(r["x"], ref)}
+    c = Controller(**CASE)
+    with CosimEngine(build.ensure_fmu("MusculoskeletalArm")) as py, \
+            FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), build.ensure_fmu("MusculoskeletalArm")) as fm:
+        for name, engine in (("python engine", py), ("fmu engine", fm)):
+            engine.run(MIDDLE, c, t_end=1.0)  # warm: the first run pays for lazy set-up
+            wall, r = _median(lambda: engine.run(MIDDLE, c, t_end=5.0, dt=1e-3), repeat)
+            rows[name] = {"wall_s": wall, "path_m": _diff(r.x, ref)}
+    return {"rows": rows, "fair": f"fair {best}", "plain": f"plain {plain_best}"}
+
+
+def _scenario(path: Path, n: int, engine_note: str) -> Path:
+    points = ", ".join(f"p{i}: [{x}, {y}]" for i, (x, y) in enumerate(TARGETS[:n]))
+    path.write_text(f"name: marginal{n}\ndescription: {engine_note}\ncontroller: {{k: 10, ke: 25, zeta: 0}}\n"
+                    f"targets:\n  points: {{{points}}}\nsimulation: {{t_end: 5.0, dt: 0.001, tolerance: 1.0e-6}}\n")
+    return path
+
+
+def marginal(repeat: int, method: str) -> dict:
+    """Seconds per additional 5 s reach through ``reacharm run -j 1 --no-plots`` (7 reaches minus 1, over 6)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        files = {n: _scenario(tmp / f"m{n}.yaml", n, "bench_engines marginal cost") for n in (1, 7)}
+        for engine in ("python", "fmu"):
+            wall = {}
+            for n, f in files.items():
+                times = []
+                for i in range(repeat):
+                    cmd = [sys.executable, "-m", "reacharm", "run", str(f), "--out", str(tmp / f"out{i}"),
+                           "-j", "1", "--no-plots", "--engine", engine]
+                    t0 = time.perf_counter()
+                    subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True)
+                    times.append(time.perf_counter() - t0)
+                wall[n] = float(np.median(times))
+            out[engine] = {"one_s": wall[1], "seven_s": wall[7], "per_reach_s": (wall[7] - wall[1]) / 6}
+    base = [fair.simulate(t, **CASE, method=method)["wall_s"] for t in TARGETS[1:]]
+    out["fair_per_reach_s"] = float(np.mean(base))
     return out
 
 
-def bench_sweep(engines: dict, path: Path, baseline_runs: int) -> dict:
-    """The scenario's whole sweep on every engine; the baseline on ``baseline_runs`` of its runs."""
-    first = next(iter(engines.values()))
-    s = load(path, ArmModel(build.ensure_fmu()))
-    out = {"scenario": s.name, "runs": len(s.runs), "simulated_s": sum(r.t_end for r in s.runs), "engines": {}}
-    paths = {}
-    for name, engine in engines.items():
-        t0 = time.perf_counter()
-        paths[name] = [engine.run(r.target, r.controller(), t_end=r.t_end, dt=r.dt, parameters=r.parameters,
-                                  tolerance=r.tolerance, run_id=r.run_id).x for r in s.runs]
-        out["engines"][name] = {"wall_s": time.perf_counter() - t0}
-    # spread the timed baseline runs over the sweep (first and last ke by default)
-    picked = sorted({round(i * (len(s.runs) - 1) / max(1, baseline_runs - 1)) for i in range(baseline_runs)})
-    t0 = time.perf_counter()
-    base = {i: baseline.simulate(np.array(s.runs[i].target), k=s.runs[i].k, ke=s.runs[i].ke, zeta=s.runs[i].zeta,
-                                 t_end=s.runs[i].t_end, dt=s.runs[i].dt,
-                                 prm=_baseline_prm(first, s.runs[i].parameters), mode="zoh")["x"]
-            for i in picked}
-    measured = time.perf_counter() - t0
-    out["scipy_runs"] = [s.runs[i].run_id for i in picked]
-    out["scipy_measured_s"] = measured
-    out["scipy_s"] = measured * len(s.runs) / len(picked)
-    out["scipy_extrapolated"] = len(picked) < len(s.runs)
-    for name, e in out["engines"].items():
-        e["ratio"] = out["scipy_s"] / e["wall_s"]
-        e["diff_scipy_m"] = max(_diff(paths[name][i], base[i]) for i in picked)
-        e["diff_python_m"] = max(_diff(a, b) for a, b in zip(paths[name], paths["python"]))
-    return out
+def _row(cells, widths):
+    return "  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+
+def table(head, rows) -> str:
+    widths = [max(len(str(r[i])) for r in list(rows) + [head]) for i in range(len(head))]
+    return "\n".join([_row(head, widths), "  ".join("-" * w for w in widths)] + [_row(r, widths) for r in rows])
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5, help="engine repeats of the single reach (median)")
-    ap.add_argument("--baseline-runs", type=int, default=2,
-                    help="sweep runs the scipy baseline simulates (the rest is extrapolated)")
+    ap.add_argument("--quick", action="store_true", help="no step-by-step baseline, 3 repeats, 1 CLI repeat")
     ap.add_argument("--json", action="store_true", help="also write bench/out/bench_engines.json")
     args = ap.parse_args(argv)
+    repeat = 3 if args.quick else 5
+    build.ensure_fmu("MusculoskeletalArm")
+    build.ensure_fmu("ClosedLoopReach")
 
-    arm_fmu, closed_fmu = build.ensure_fmu("MusculoskeletalArm"), build.ensure_fmu("ClosedLoopReach")
-    load_s = {}
-    t0 = time.perf_counter()
-    python_engine = Plant(arm_fmu)
-    load_s["python"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fmu_engine = ClosedLoopPlant(closed_fmu, arm_fmu)
-    load_s["fmu"] = time.perf_counter() - t0
-    engines = {"python": python_engine, "fmu": fmu_engine}
-    try:
-        single = bench_single(engines, args.repeat)
-        print("  ... single reach done", file=sys.stderr)
-        sweep = bench_sweep(engines, SWEEP, args.baseline_runs)
-    finally:
-        python_engine.close()
-        fmu_engine.close()
+    single = per_reach(repeat, step_by_step=not args.quick)
+    rows = single["rows"]
+    fair_s, plain_s = rows[single["fair"]]["wall_s"], rows[single["plain"]]["wall_s"]
+    print(f"one 5 s middle-range reach (k = 10, ke = 25, zeta = 0), median of {repeat}; fair baseline = "
+          f"{single['fair']}, plain baseline = {single['plain']}")
+    body = []
+    for name, r in rows.items():
+        goal = GOALS.get(name.split()[0]) if name.endswith("engine") else None
+        vs_fair = fair_s / r["wall_s"]
+        body.append((name, f"{r['wall_s']:.4f}", f"{vs_fair:.2f}x", f"{plain_s / r['wall_s']:.1f}x",
+                     f"{r['path_m']:.1e}",
+                     "" if goal is None else f">= {goal:g}x fair: {'met' if vs_fair >= goal else 'NOT met'}; "
+                                             f"path <= 1 mm: {'met' if r['path_m'] <= PATH_GOAL_M else 'NOT met'}"))
+    print(table(("way", "wall [s]", "vs fair", "vs plain", "path to continuous [m]", "goal"), body))
 
-    print(f"engines loaded in {load_s['python']:.3f} s (python: {arm_fmu.name}), "
-          f"{load_s['fmu']:.3f} s (fmu: {closed_fmu.name}), once per worker")
-    head = ("case", "engine", "wall [s]", "scipy [s]", "ratio", "diff. scipy [m]", "diff. python [m]")
-    rows = []
-    for label, res in ((f"one 5 s reach (x{args.repeat}, median)", single),
-                       (f"{sweep['scenario']} ({sweep['runs']} runs)", sweep)):
-        scipy = f"{res['scipy_s']:.1f}" + ("*" if res.get("scipy_extrapolated") else "")
-        for name, e in res["engines"].items():
-            rows.append((label, name, f"{e['wall_s']:.3f}", scipy, f"{e['ratio']:.0f}x",
-                         f"{e['diff_scipy_m']:.1e}", "-" if name == "python" else f"{e['diff_python_m']:.1e}"))
-            label = scipy = ""
-    widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
-    print(_row(head, widths))
-    print("  ".join("-" * w for w in widths))
-    for r in rows:
-        print(_row(r, widths))
-    if sweep["scipy_extrapolated"]:
-        print(f"* scipy timed on {', '.join(sweep['scipy_runs'])} ({sweep['scipy_measured_s']:.1f} s) and "
-              f"extrapolated to the {sweep['runs']} runs; its path differences are over those runs only")
-    speedup = single["engines"]["python"]["wall_s"] / single["engines"]["fmu"]["wall_s"]
-    print(f"fmu engine vs python engine: {speedup:.1f}x faster per reach; paths differ by the python "
-          f"engine's 1 ms hold (O(dt), see tests/test_closed_loop.py)")
+    m = marginal(1 if args.quick else 3, single["fair"].split()[1])
+    print(f"\nmarginal cost of one more 5 s reach through `reacharm run -j 1 --no-plots` "
+          f"(default monitors and result files; 7 reaches minus 1, over 6)")
+    body = []
+    for engine in ("python", "fmu"):
+        e = m[engine]
+        ratio = m["fair_per_reach_s"] / e["per_reach_s"]
+        body.append((f"{engine} engine", f"{e['one_s']:.2f}", f"{e['seven_s']:.2f}", f"{e['per_reach_s']:.3f}",
+                     f"{ratio:.2f}x", f"{plain_s / e['per_reach_s']:.1f}x",
+                     f">= {GOALS[engine]:g}x fair: {'met' if ratio >= GOALS[engine] else 'NOT met'}"))
+    print(table(("engine", "1 reach [s]", "7 reaches [s]", "per reach [s]", "vs fair", "vs plain", "goal"), body))
+    print(f"fair baseline per reach over the same 6 reaches: {m['fair_per_reach_s']:.4f} s")
 
     if args.json:
         out = HERE / "out"
         out.mkdir(exist_ok=True)
         (out / "bench_engines.json").write_text(json.dumps({
-            "machine": platform.platform(), "python": platform.python_version(), "load_s": load_s,
-            "single": single, "sweep": sweep,
-        }, indent=2) + "\n")
+            "machine": platform.platform(), "python": platform.python_version(), "per_reach": single,
+            "marginal": m, "goals": GOALS, "path_goal_m": PATH_GOAL_M}, indent=2) + "\n")
         print(f"wrote {out / 'bench_engines.json'}")
     return 0
 

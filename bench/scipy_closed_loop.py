@@ -61,8 +61,9 @@ def energy(theta, omega, xd, k=10.0, prm=None) -> float:
 
 
 def simulate(xd, k=10.0, ke=25.0, zeta=0.0, t_end=5.0, dt=1e-3, prm=None,
-             rtol=1e-8, atol=1e-10, mode="zoh", theta0=None, omega0=None) -> dict:
-    """Simulate one reach to ``xd`` from rest at ``prm['theta0']``.
+             rtol=1e-8, atol=1e-10, mode="zoh", theta0=None, omega0=None, method="RK45") -> dict:
+    """Simulate one reach to ``xd`` from rest at ``prm['theta0']`` (``method``: the
+    ``solve_ivp`` method of the continuous mode; the step-by-step mode uses RK45).
 
     Returns a dict of numpy arrays sampled at ``time = n dt`` (N = round(t_end/dt) + 1):
     ``time``, ``theta`` (N,3), ``omega`` (N,3), ``x`` (N,2), ``v`` (N,2), ``abar`` (N,9)
@@ -90,7 +91,7 @@ def simulate(xd, k=10.0, ke=25.0, zeta=0.0, t_end=5.0, dt=1e-3, prm=None,
             y[n + 1] = sol.y[:, -1]
     elif mode == "continuous":
         sol = solve_ivp(lambda _t, s: ra.rhs(s, ctrl(s), prm), (0.0, t[-1]), y[0],
-                        method="RK45", rtol=rtol, atol=atol, dense_output=True)
+                        method=method, rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
         y = sol.sol(t).T
