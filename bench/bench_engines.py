@@ -163,8 +163,8 @@ def main(argv=None) -> int:
     print(table(("way", "wall [s]", "vs fair", "vs plain", "path to continuous [m]", "goal"), body))
 
     m = marginal(1 if args.quick else 3, single["fair"].split()[1])
-    print(f"\nmarginal cost of one more 5 s reach through `reacharm run -j 1 --no-plots` "
-          f"(default monitors and result files; 7 reaches minus 1, over 6)")
+    print("\nmarginal cost of one more 5 s reach through `reacharm run -j 1 --no-plots` "
+          "(default monitors and result files; 7 reaches minus 1, over 6)")
     body = []
     for engine in ("python", "fmu"):
         e = m[engine]

@@ -110,7 +110,7 @@ def test_wrong_type_in_a_sweep_names_the_element(tmp_path):
 
 @pytest.mark.parametrize("field,value", [("dt", 0), ("dt", -0.001), ("t_end", 0), ("t_end", -2)])
 def test_non_positive_dt_or_t_end(tmp_path, field, value):
-    text = BASE.replace("  t_end: 1.0", f"  t_end: 1.0\n  dt: 0.001") if field == "dt" else BASE
+    text = BASE.replace("  t_end: 1.0", "  t_end: 1.0\n  dt: 0.001") if field == "dt" else BASE
     text = text.replace(f"{field}: 0.001" if field == "dt" else "t_end: 1.0", f"{field}: {value}")
     err = error_of(tmp_path, text)
     assert err.path == f"simulation.{field}"
