@@ -243,17 +243,19 @@ def test_a_run_that_kills_its_worker_fails_alone(tmp_path, plant, plant_fmu):
         assert got[i].error is None and got[i].metrics == o.metrics and got[i].files == o.files, i
 
 
-def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu):
+@pytest.mark.parametrize("start_method", ["fork", "spawn"])  # Linux's default, and elsewhere's
+def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu, start_method):
     """A worker killed mid-sweep (OOM killer, kill -9): the runs in flight are run again."""
     import multiprocessing
 
     tasks = _tasks(tmp_path, plant)
     expected = _by_index(parallel.Serial(plant).run(tasks))
     got = {}
-    with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2) as pool:
+    with parallel.LocalPool(EngineSpec.resolve("python", plant_fmu), 2, start_method=start_method) as pool:
         for task, o, _ in pool.run(tasks):
             if not got:
-                victim = next(p for p in multiprocessing.active_children() if p.name.startswith("SpawnProcess"))
+                prefix = f"{start_method.capitalize()}Process"
+                victim = next(p for p in multiprocessing.active_children() if p.name.startswith(prefix))
                 os.kill(victim.pid, signal.SIGKILL)
             got[task.index] = o
     assert sorted(got) == list(range(6))

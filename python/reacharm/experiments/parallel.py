@@ -4,7 +4,7 @@ Every strategy takes the same list of :class:`reacharm.experiments.runs.Task` an
 ``(task, RunOutcome, seconds)`` as the runs finish:
 
     Serial        --jobs 1       one after the other on the caller's engine, in this process
-    LocalPool     --jobs N       N worker processes, spawned (a fork would copy this process's FMU instance)
+    LocalPool     --jobs N       N worker processes (forked on Linux, spawned elsewhere)
     DaskCluster   --dask ADDR    the workers of a Dask cluster; ``--dask local`` starts a LocalCluster
 
 A worker opens its engine once (the FMU extracted and instantiated; V and the ellipsoids are
@@ -26,7 +26,6 @@ from __future__ import annotations
 import multiprocessing
 import multiprocessing.util
 import os
-import signal
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -36,7 +35,8 @@ from concurrent.futures.process import BrokenProcessPool
 from ..engines import EngineSpec
 from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
 from .runs import RunOutcome, Task, run_task
-from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c
+from .workers import (Finished, Started, close_worker, default_jobs, default_start_method, failed, open_worker,
+                      unblock_ctrl_c_ignored, workers_ignore_ctrl_c)
 
 __all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "open_worker", "default_jobs",
            "require_dask", "DASK_MISSING"]
@@ -77,7 +77,7 @@ _WORKER = None  # in a pool worker: its engine, or why it could not be opened
 
 
 def _pool_init(engine: EngineSpec) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    unblock_ctrl_c_ignored()  # Ctrl-C is the parent's to handle
     global _WORKER
     try:
         _WORKER = open_worker(engine)
@@ -100,8 +100,9 @@ class LocalPool:
     """``jobs`` workers on this machine, each holding one engine.
 
     With ``local`` (an engine open in this process) this process is one of the workers and
-    ``jobs - 1`` worker processes are spawned: it starts running while they start up (a
-    Python with numpy, fmpy and matplotlib takes about a second to be ready). At most two
+    ``jobs - 1`` worker processes are started: it starts running while they start up (a
+    spawned Python with numpy, fmpy and matplotlib takes over half a second to be ready, a
+    forked one 0.04 s; see :func:`~reacharm.experiments.workers.default_start_method`). At most two
     runs per worker process are in flight. When a worker process dies, every run in flight
     is suspect: those are run again one at a time, and the one that kills its worker alone
     is reported failed; the others get their normal result.
@@ -109,14 +110,15 @@ class LocalPool:
 
     shares_files = True
 
-    def __init__(self, engine: EngineSpec, jobs: int, *, local=None, start_method: str = "spawn"):
+    def __init__(self, engine: EngineSpec, jobs: int, *, local=None, start_method: str | None = None):
         if jobs < 1 or (local is not None and jobs < 2):
             raise ValueError(f"jobs must be >= {2 if local is not None else 1}, got {jobs}")
         self.engine = engine
         self.jobs = jobs
         self.local = local
         self.processes = jobs - 1 if local is not None else jobs
-        self.context = multiprocessing.get_context(start_method)
+        self.start_method = start_method or default_start_method()
+        self.context = multiprocessing.get_context(self.start_method)
         self._pool: ProcessPoolExecutor | None = None
 
     def _executor(self) -> ProcessPoolExecutor:
@@ -137,7 +139,7 @@ class LocalPool:
                 while source and len(running) < limit:
                     task = source.popleft()
                     try:
-                        with workers_ignore_ctrl_c():  # submit starts the worker processes
+                        with workers_ignore_ctrl_c(self.start_method):  # submit starts the worker processes
                             running[self._executor().submit(_pool_task, task)] = (task, alone)
                     except BrokenProcessPool:
                         source.appendleft(task)

@@ -9,7 +9,8 @@ from contextlib import contextmanager
 from ..engines import EngineSpec
 from .runs import RunOutcome, Task
 
-__all__ = ["Started", "Finished", "default_jobs", "workers_ignore_ctrl_c", "failed", "open_worker", "close_worker"]
+__all__ = ["Started", "Finished", "default_jobs", "default_start_method", "workers_ignore_ctrl_c", "failed",
+           "open_worker", "close_worker"]
 
 
 Started = Callable[[Task], None] | None
@@ -24,9 +25,24 @@ def default_jobs() -> int:
         return os.cpu_count() or 1
 
 
+def default_start_method() -> str:
+    """How local workers start: forked on Linux, where a worker is ready in 0.04 s instead of
+    the 0.6 s a spawned Python takes to import numpy, fmpy and matplotlib again (a sweep of a
+    few runs is over in a few seconds); spawned elsewhere, where fork is unsafe.
+
+    A forked worker inherits this process's memory, its open FMU instance included; it never
+    uses it: it opens an engine of its own (the FMU extracted again, its own copy of the
+    binary loaded) and ends with ``os._exit``, so nothing of the parent's is closed or
+    deleted by the child.
+    """
+    import sys
+
+    return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
 @contextmanager
-def workers_ignore_ctrl_c():
-    """Worker processes spawned inside start with SIGINT ignored, and Python keeps it so.
+def workers_ignore_ctrl_c(start_method: str = "spawn"):
+    """Worker processes started inside ignore SIGINT from their first instruction on.
 
     Ctrl-C at a terminal reaches every process of the group, and only the parent decides
     what it means. A spawned Python would install its own SIGINT handler at start-up and die
@@ -35,7 +51,20 @@ def workers_ignore_ctrl_c():
     threads would then drop a Ctrl-C that arrives in that moment), so the children are
     started through a two-line shell wrapper that ignores SIGINT and execs Python (the
     spawn start method's executable, set while inside; it is the same for Dask's workers).
+
+    A forked child inherits the signal mask instead: SIGINT is blocked in this thread while
+    inside (a Ctrl-C meanwhile stays pending and is delivered on the way out, never lost), and
+    the pool initialiser ignores it before unblocking it (:func:`unblock_ctrl_c_ignored`).
     """
+    if start_method == "fork":
+        import signal
+
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        return
     import multiprocessing.spawn as spawn
 
     previous = spawn.get_executable()
@@ -44,6 +73,14 @@ def workers_ignore_ctrl_c():
         yield
     finally:
         spawn.set_executable(previous)
+
+
+def unblock_ctrl_c_ignored() -> None:
+    """In a worker: ignore SIGINT, then let it through (a forked worker starts with it blocked)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 _WRAPPERS: dict[str, str] = {}
