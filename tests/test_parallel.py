@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from reacharm import cli
@@ -145,6 +146,54 @@ def test_serial_local_pool_and_dask_give_identical_results(tmp_path, plant_fmu, 
         assert snaps[name].keys() == serial.keys(), name
         for f in serial:
             assert snaps[name][f] == serial[f], (name, f)
+
+
+def test_figures_shared_with_idle_workers_are_the_serial_figures(tmp_path, plant_fmu, capsys):
+    """With --jobs 2 the last scenario's figures are dealt between this process and the idle
+    worker; every figure is the one a serial run draws, pixel for pixel."""
+    from matplotlib.image import imread
+
+    f = write(tmp_path, SWEEP, "sweep")
+    for name, jobs in (("serial", "1"), ("pool", "2")):
+        assert run_cli(f, "--out", tmp_path / name, "--fmu", plant_fmu, "--jobs", jobs) == 0, name
+    capsys.readouterr()
+    serial = sorted(p.name for p in (tmp_path / "serial" / "sweep" / "plots").glob("*.png"))
+    assert "ellipsoids.png" in serial and len(serial) == 4 + 2 * 6
+    for png in serial:
+        a, b = (imread(tmp_path / d / "sweep" / "plots" / png) for d in ("serial", "pool"))
+        assert a.shape == b.shape and np.array_equal(a, b), png
+
+
+def test_figures_are_dealt_round_robin_to_idle_workers(tmp_path):
+    """_draw_shared: most expensive first, every (n + 1)-th figure here, the rest elsewhere."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from reacharm.outputs import figures, results
+
+    drawn = {}
+
+    class Helpers:
+        def __init__(self, idle):
+            self.idle, self.pool = idle, ThreadPoolExecutor(1)
+
+        def idle_workers(self):
+            return self.idle
+
+        def submit(self, fn, job):
+            return self.pool.submit(lambda: drawn.setdefault(job[1], "worker"))
+
+    jobs = [(None, name, {}) for name in "abcde"]
+    real_jobs, real_draw = figures.figure_jobs, figures.draw
+    try:
+        figures.figure_jobs = lambda *a, **k: jobs
+        figures.draw = lambda job: drawn.setdefault(job[1], "here")
+        results._draw_shared(None, tmp_path, True, Helpers(1))
+        assert drawn == {"a": "here", "b": "worker", "c": "here", "d": "worker", "e": "here"}
+        drawn.clear()
+        results._draw_shared(None, tmp_path, True, Helpers(0))  # nobody idle: all here
+        assert set(drawn.values()) == {"here"} and len(drawn) == 5
+    finally:
+        figures.figure_jobs, figures.draw = real_jobs, real_draw
 
 
 def test_the_fmu_engine_ships_both_fmus(tmp_path, plant_fmu, scheduler):

@@ -175,7 +175,7 @@ def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monk
         def broken(*a, **k):
             raise RuntimeError("disk full while plotting")
 
-        monkeypatch.setattr(figures, "draw_scenario", broken)
+        monkeypatch.setattr(figures, "figure_jobs", broken)
         exc = RuntimeError
     with pytest.raises(exc):
         run_scenarios([scen], out, plant.path, plots=True)

@@ -15,6 +15,7 @@ Everything the command line does is a call here; the names are re-exported by
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -99,13 +100,16 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
             total = sum(len(s.runs) for s in loaded)
             if hasattr(progress, "begin"):
                 progress.begin(total)
+            if out_dir is not None and plots:
+                importlib.import_module(".outputs.figures_run", __package__)  # forked workers start with matplotlib
             with parallel.open_executor(spec, eng, runs=total, jobs=jobs, dask=dask) as executor:
                 sink = None
                 if out_dir is not None:
                     from .outputs.results import ScenarioWriter
 
                     sink = ScenarioWriter(out_dir, loaded, plots=plots,
-                                          shares_files=getattr(executor, "shares_files", False))
+                                          shares_files=getattr(executor, "shares_files", False),
+                                          helpers=executor if hasattr(executor, "idle_workers") else None)
                 return run_scenarios(
                     loaded, executor, sink=sink, ellipsoids=ellipsoids, outputs=outputs, engine=spec.kind,
                     fmu=spec.fmu, plant_fmu=spec.plant_fmu, parameter_defaults=eng.parameter_defaults,

@@ -120,6 +120,16 @@ class LocalPool:
         self.start_method = start_method or default_start_method()
         self.context = multiprocessing.get_context(self.start_method)
         self._pool: ProcessPoolExecutor | None = None
+        self._in_flight: dict = {}  # the runs the worker processes hold now
+
+    def idle_workers(self) -> int:
+        """Worker processes holding no run now (between runs, e.g. after a sweep's last run)."""
+        return max(0, self.processes - len(self._in_flight)) if self._pool is not None else 0
+
+    def submit(self, fn, *args) -> Future:
+        """Other work for the worker processes (a scenario's figures): ``fn(*args)`` in one of them."""
+        with workers_ignore_ctrl_c(self.start_method):
+            return self._executor().submit(fn, *args)
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -131,6 +141,7 @@ class LocalPool:
         queue = deque(tasks)
         suspects: deque[Task] = deque()
         running: dict[Future, tuple[Task, bool]] = {}  # future -> (task, runs alone)
+        self._in_flight = running
         try:
             while queue or suspects or running:
                 alone = bool(suspects)

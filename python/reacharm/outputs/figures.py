@@ -271,8 +271,10 @@ def draw_run(outcome, outdir: Path) -> list[Path]:
     return files
 
 
-def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
-    """Every figure of a :class:`~reacharm.experiments.sweep.ScenarioResult` into ``outdir``.
+def figure_jobs(result, outdir: Path, *, per_run: bool = True) -> list[tuple]:
+    """The figures of a :class:`~reacharm.experiments.sweep.ScenarioResult`, not drawn yet:
+    ``(function, args, kwargs)`` each, independent of one another (any process may draw any
+    of them), the most expensive first.
 
     A grid of targets gets the workspace heat map; other scenarios the sweep figures (paths,
     speed, transients: they need each run's ``x`` and ``v`` only), the ellipsoids where they
@@ -287,26 +289,35 @@ def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
     outdir.mkdir(parents=True, exist_ok=True)
     if scenario.grid is not None:
         prm = {**result.parameter_defaults, **scenario.parameters}
-        return [figures_workspace.plot_workspace_heatmap(
-            scenario.grid, [(o.spec, o.metrics) for o in result.runs], outdir / "workspace.png", scenario.name,
-            start=result.start, reach=arm_reach(prm) if "L[1]" in prm else None)]
+        return [(figures_workspace.plot_workspace_heatmap,
+                 (scenario.grid, [(o.spec, o.metrics) for o in result.runs], outdir / "workspace.png", scenario.name),
+                 {"start": result.start, "reach": arm_reach(prm) if "L[1]" in prm else None})]
     ok = [o for o in result.runs if o.error is None and o.result is not None]
     if not ok:
         return []
     runs = [o.result for o in ok]
-    metrics_by_run = {o.spec.run_id: o.metrics for o in ok}
-    files = [
-        plot_paths(runs, outdir / "paths.png", scenario.name),
-        plot_speeds(runs, outdir / "speed.png", scenario.name),
-        plot_transients(runs, outdir / "transients.png", scenario.name, metrics_by_run),
+    jobs = []
+    panels = [o for o in ok if o.ellipsoid is not None and scenario.plotted("ellipsoids", o.spec)]
+    if panels:
+        jobs.append((plot_ellipsoids, ({o.spec.run_id: o.ellipsoid for o in panels}, outdir / "ellipsoids.png"),
+                     {"targets": {o.spec.run_id: np.asarray(o.spec.target) for o in panels}, "title": scenario.name}))
+    jobs += [
+        (plot_transients, (runs, outdir / "transients.png", scenario.name, {o.spec.run_id: o.metrics for o in ok}), {}),
+        (plot_paths, (runs, outdir / "paths.png", scenario.name), {}),
+        (plot_speeds, (runs, outdir / "speed.png", scenario.name), {}),
     ]
     if per_run:
-        for o in ok:
-            if scenario.plotted("runs", o.spec):
-                files += draw_run(o, outdir)
-    panels = [o for o in ok if o.ellipsoid is not None and scenario.plotted("ellipsoids", o.spec)]
-    ells = {o.spec.run_id: o.ellipsoid for o in panels}
-    if ells:
-        targets = {o.spec.run_id: np.asarray(o.spec.target) for o in panels}
-        files.append(plot_ellipsoids(ells, outdir / "ellipsoids.png", targets=targets, title=scenario.name))
-    return files
+        jobs += [(draw_run, (o, outdir), {}) for o in ok if scenario.plotted("runs", o.spec)]
+    return jobs
+
+
+def draw(job) -> list[Path]:
+    """Draw one of :func:`figure_jobs`; the files written."""
+    fn, args, kwargs = job
+    out = fn(*args, **kwargs)
+    return list(out) if isinstance(out, list) else [out]
+
+
+def draw_scenario(result, outdir: Path, *, per_run: bool = True) -> list[Path]:
+    """Every figure of :func:`figure_jobs`, drawn here, one after the other."""
+    return [f for job in figure_jobs(result, outdir, per_run=per_run) for f in draw(job)]

@@ -254,6 +254,20 @@ class WriteRunFiles:
         return replace(o, result=light, monitors={"summary": o.monitors["summary"]} if o.monitors else None)
 
 
+def _draw_shared(result, outdir: Path, per_run: bool, helpers) -> None:
+    """A scenario's figures, dealt round-robin (most expensive first) between this process
+    and the idle worker processes of ``helpers``, if any; back when every one is written."""
+    from .figures import draw, figure_jobs
+
+    jobs = figure_jobs(result, outdir, per_run=per_run)
+    n = helpers.idle_workers() if helpers is not None and len(jobs) > 1 else 0
+    elsewhere = [helpers.submit(draw, job) for i, job in enumerate(jobs) if i % (n + 1)] if n else []
+    for job in jobs[::n + 1]:
+        draw(job)
+    for future in elsewhere:
+        future.result()
+
+
 class ScenarioWriter:
     """Sink of :func:`~reacharm.experiments.sweep.run_scenarios`: each scenario's files, atomically.
 
@@ -263,12 +277,13 @@ class ScenarioWriter:
     """
 
     def __init__(self, out_dir: Path, scenarios: Sequence, *, plots: bool = True, shares_files: bool = False,
-                 figures=None):
+                 figures=None, helpers=None):
         self.out_dir = Path(out_dir)
         self.scenarios = list(scenarios)
         self.plots = plots
         self.shares_files = shares_files
         self.figures = figures
+        self.helpers = helpers  # idle worker processes that draw a share of the figures (LocalPool)
         self._staging: dict[int, Path] = {}
         self._entries: dict[int, dict[str, dict]] = {}  # scenario -> run id -> summary entry
         self.written: list[Path] = []
@@ -320,12 +335,12 @@ class ScenarioWriter:
         tmp = self._staging.pop(index)
         try:
             if self.plots:
-                draw = self.figures
-                if draw is None:
-                    from .figures import draw_scenario as draw
                 drawn = all((index, o.spec.run_id) in self._drawn for o in result.runs
                             if o.error is None and result.scenario.plotted("runs", o.spec))
-                draw(result, tmp / "plots", per_run=not drawn)
+                if self.figures is not None:
+                    self.figures(result, tmp / "plots", per_run=not drawn)
+                else:
+                    _draw_shared(result, tmp / "plots", not drawn, self.helpers)
             known = self._entries.pop(index, {})
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
