@@ -13,14 +13,14 @@ static void set_defaults(Instance *c)
     for (i = 0; i < c->nx; i++)
         c->x[i] = 0.0;
     for (i = 0; i < c->nu; i++) {
-        c->u[i] = c->u_ref[i] = model_info.u_start[i];
+        c->u[i] = c->u_ref[i] = c->u_start[i];
         c->udot[i] = c->t_ref[i] = 0.0;
     }
     for (i = 0; i < c->np; i++)
-        c->p[i] = model_info.p_start[i];
+        c->p[i] = c->p_start[i];
     for (i = 0; i < model_info.n_bound; i++)
-        c->p_set[i] = 0.0;
-    c->bound_valid = 1; /* the start values are the defaults computed from the start values */
+        c->p_set[i] = c->p_set_start[i];
+    c->bound_valid = 0; /* unchosen bound parameters follow their bindings of the start values */
     c->mode = MODE_INSTANTIATED;
     c->time = 0.0;
     c->tolerance = DEFAULT_TOLERANCE;
@@ -101,7 +101,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2CallbackFreeMemory release;
     Instance *c;
     size_t n_values, n_doubles;
-    (void)fmuResourceLocation; /* the model needs no resources */
     (void)visible;
 
     if (!functions)
@@ -176,7 +175,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     n_values = (size_t)(c->nx + 4 * c->nu + c->np + FMU_N_BOUND);
     n_doubles = n_values + (size_t)c->nx + (size_t)c->ny
                 + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu) + (size_t)c->nu
-                + FMU_N_BOUND + DP5_WORK_SIZE(c->nx);
+                + FMU_N_BOUND + DP5_WORK_SIZE(c->nx) + (size_t)(c->nu + c->np) + FMU_N_BOUND;
     c->name = allocate(strlen(instanceName) + 1, 1);
     c->values = allocate(n_doubles + 1, sizeof(double)); /* + 1: never a zero-size request */
     if (!c->name || !c->values) {
@@ -201,6 +200,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->u_t = c->jac + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu);
     c->p_bound = c->u_t + c->nu;
     c->work = c->p_bound + FMU_N_BOUND;
+    c->u_start = c->work + DP5_WORK_SIZE(c->nx);
+    c->p_start = c->u_start + c->nu;
+    c->p_set_start = c->p_start + c->np;
+    memcpy(c->u_start, model_info.u_start, (size_t)c->nu * sizeof(double));
+    memcpy(c->p_start, model_info.p_start, (size_t)c->np * sizeof(double));
+    if (layer_read_start_values(functions, instanceName, fmuResourceLocation, allocate, release,
+                                c->u_start, c->p_start)
+        || layer_bound_start_set(c, c->p_start, c->p_set_start)) {
+        release(c->values);
+        release(c->name);
+        release(c);
+        return NULL;
+    }
     set_defaults(c);
     layer_log(c, fmi2OK, LOG_CALL, "fmi2Instantiate: %s instance of %s",
               fmuType == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",

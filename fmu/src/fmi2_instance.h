@@ -6,6 +6,7 @@
  *     fmi2_eval.c      model evaluation with checks (x0, f, g, Jacobian) and its caches,
  *                      bound parameters, inputs and their first-order interpolation
  *     fmi2_api.c       instantiation, logging control and the common modes
+ *     fmi2_start.c     start values from the FMU's modelDescription.xml
  *     fmi2_values.c    fmi2Get/Set of variables
  *     fmi2_me.c        Model Exchange
  *     fmi2_cs.c        Co-Simulation: fmi2DoStep with the integrator, input and output
@@ -110,6 +111,10 @@ typedef struct {
     double *p_bound; /* the defaults model_info.bound_defaults computes */
     double *u_t;  /* the inputs at an integrator trial time */
     double *work; /* integrator workspace */
+
+    /* fixed at instantiation, restored by fmi2Reset: the start values of modelDescription.xml
+     * (the compiled defaults where it has none) and which bound parameters they choose */
+    double *u_start, *p_start, *p_set_start;
 } Instance;
 
 /* Internal helpers are shared between the layer's files but never exported from the FMU. */
@@ -149,6 +154,15 @@ fmi2Status layer_ensure_outputs(Instance *c);
 fmi2Status layer_ensure_jacobian(Instance *c);
 /* f(t, x, u(t), p) as the integrator's callback (ctx is the instance); logs a failure. */
 int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot);
+
+/* fmi2_start.c: start values of inputs and parameters from the modelDescription.xml beside
+ * the resources directory into u_start, p_start (left as they are when there is none);
+ * returns non-zero after logging why the description cannot be used. */
+int layer_read_start_values(const fmi2CallbackFunctions *functions, fmi2String name,
+                            fmi2String resource_location, fmi2CallbackAllocateMemory allocate,
+                            fmi2CallbackFreeMemory release, double *u_start, double *p_start);
+/* p_set[k] = 1 where the start value of bound parameter k is not its binding's value. */
+int layer_bound_start_set(Instance *c, const double *p_start, double *p_set);
 
 /* fmi2_eval.c: parameters; a set bound parameter is marked, so it keeps the host's value */
 void layer_set_parameter(Instance *c, int j, double value);

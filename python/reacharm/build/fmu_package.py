@@ -50,9 +50,9 @@ log = logging.getLogger(__name__)
 CONFIG_HEADER = "fmu_config.h"
 # The generic layer, split by job (see fmu/src/fmi2_instance.h), and its integrator; every FMU
 # compiles and ships exactly these next to its model sources.
-LAYER_SOURCES = ("fmi2_instance.h", "fmi2_calls.c", "fmi2_eval.c", "fmi2_api.c", "fmi2_values.c",
-                 "fmi2_me.c", "fmi2_cs.c", "fmi2_state.c", "fmi2_jacobian.c", "dopri5.h",
-                 "dopri5.c", "model_interface.h")
+LAYER_SOURCES = ("fmi2_instance.h", "fmi2_calls.c", "fmi2_eval.c", "fmi2_api.c", "fmi2_start.c",
+                 "fmi2_values.c", "fmi2_me.c", "fmi2_cs.c", "fmi2_state.c", "fmi2_jacobian.c",
+                 "dopri5.h", "dopri5.c", "model_interface.h")
 PLATFORM = "linux64"
 
 # Must match layer_log_category_names in fmu/src/fmi2_calls.c.
