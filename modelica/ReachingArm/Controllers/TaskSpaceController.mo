@@ -16,6 +16,13 @@ block TaskSpaceController "Task-space feedback with internal forces, Eq. (14), a
   Real Fx[2](each unit = "N") "Virtual spring-damper force k dx + zeta sqrt(k mRef) xdot (opposes the velocity)";
   Real A[3, 3](each unit = "m2") "Wbar Wbar'";
   Real y[3](each unit = "N/m") "Solution of (Wbar Wbar') y = J' Fx + Wbar ke";
+protected
+  // A co-simulation master may step the controller before any plant output reaches it
+  // (fmpy.ssp starts every connection at 0). The arm's p = b/(b + |vm|) is never 0, so p = 0
+  // means no outputs yet; then Wbar = 0, whose pseudo-inverse is 0, and Eq. (14) gives
+  // abar = ke: a regular stand-in for the zero Wbar Wbar' gives exactly that. A singular
+  // Wbar Wbar' of an actual arm posture stays an error.
+  parameter Real aZero(unit = "m2") = 1 "Stands in for Wbar Wbar' while p = 0 (no plant outputs yet)";
 equation
   for j in 1:9 loop
     Wbar[:, j] = W[:, j]*p[j];
@@ -24,10 +31,13 @@ equation
   A = Wbar*transpose(Wbar);
   // -Wbar+ J' Fx + (I - Wbar+ Wbar) ke = ke - Wbar' y, with Wbar+ = Wbar' (Wbar Wbar')^-1:
   // one linear solve instead of an explicit inverse.
-  A*y = transpose(J)*Fx + Wbar*ke;
+  (A + (if sum(p) > 0 then 0 else aZero)*identity(3))*y = transpose(J)*Fx + Wbar*ke;
   abarRaw = ke - transpose(Wbar)*y;
+  // max, not an if-expression: the same values, and casadi's derivative of it has no branch
+  // (an if-expression per input gives the Jacobian code hundreds of branches, which gcc -O2
+  // takes a minute to compile)
   for i in 1:9 loop
-    abar[i] = if abarRaw[i] > 0 then abarRaw[i] else 0.0;
+    abar[i] = max(abarRaw[i], 0.0);
   end for;
   annotation(Documentation(info = "<html><p>Units of Eq. (43): the paper writes the damper as zeta sqrt(k) xdot with k in N/m. A force needs a damping coefficient in N.s/m = kg/s, and sqrt(k) has the unit kg^(1/2)/s, so the term is read as zeta sqrt(k mRef) xdot with the reference mass mRef = 1 kg: zeta stays dimensionless and, for a point mass M on the spring k, zeta = 2 sqrt(M/mRef) times the damping ratio. Numerically this is the paper's zeta sqrt(k).</p></html>"));
 end TaskSpaceController;

@@ -49,6 +49,11 @@ MODELS: dict[str, ModelConfig] = {
         description="Reaching experiment: the musculo-skeletal arm under the task-space controller "
         "of Eq. (14) and Eq. (43) (parameters xd, k, ke, zeta, theta0, l0, c0; no inputs)",
     ),
+    "TaskSpaceController": ModelConfig(
+        modelica_name="ReachingArm.Controllers.TaskSpaceController",
+        description="Task-space controller of Eq. (14) and Eq. (43) without states: inputs the plant's "
+        "outputs x, v, J, W, p; outputs the muscle inputs abar (N); parameters xd, k, ke, zeta",
+    ),
 }
 
 
