@@ -7,18 +7,16 @@ SSP system wires the two name to name. It must compute what the Python controlle
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from reacharm import build
 from reacharm.controllers import TaskSpaceController
 from reacharm.engines.modelexchange import ModelExchange
+from test_fmi_zero_states import test_checkers_accept_it as checkers_accept
 
 SIGNALS = {"x": (2,), "v": (2,), "J": (2, 3), "W": (3, 9), "p": (9,)}
 
@@ -40,13 +38,7 @@ def controller_fmu() -> Path:
 
 
 def test_checkers_accept_it(controller_fmu: Path) -> None:
-    assert validate_fmu(str(controller_fmu)) == []
-    fmutool = Path(sys.executable).with_name("fmutool")
-    proc = subprocess.run([str(fmutool), "-input", str(controller_fmu), "-check"], capture_output=True,
-                          text=True, timeout=120)
-    report = proc.stdout + proc.stderr
-    assert proc.returncode == 0, report
-    assert "compliant with FMI-2.0" in report and "No semantic error" in report, report
+    checkers_accept(controller_fmu)  # fmpy's validate_fmu and fmutool -check
 
 
 def test_interface_is_the_plant_outputs_in_and_abar_out(controller_fmu: Path, plant_fmu: Path) -> None:

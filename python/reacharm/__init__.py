@@ -18,8 +18,8 @@ Layers (each imports only the ones before it): ``build`` (Modelica -> FMU), ``en
 
 __version__ = "0.1.0"
 
-from .api import (analyze_stability, build_fmus, linearize, load_scenario, run,  # noqa: E402
-                  save_results, simulate)
+from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,  # noqa: E402
+                  run, save_results, simulate)
 from .build import BuildError  # noqa: E402
 from .controllers import Controller, TaskSpaceController  # noqa: E402
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine  # noqa: E402
@@ -30,6 +30,7 @@ from .experiments.sweep import Interrupted, ScenarioResult  # noqa: E402
 __all__ = [
     "__version__",
     "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
+    "export_ssp",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
     "TaskSpaceController", "Controller",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",

@@ -18,7 +18,7 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from .build import MODELS, ensure_fmu
+from .build import MODELS, BuildError, ensure_fmu
 from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, open_engine
 from .experiments import parallel
@@ -27,7 +27,7 @@ from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
 __all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize",
-           "stability_entries", "build_fmus", "check_scenarios"]
+           "stability_entries", "build_fmus", "check_scenarios", "export_ssp"]
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
@@ -134,6 +134,30 @@ def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Pa
 
     items = [results] if isinstance(results, ScenarioResult) else list(results)
     return save(items, Path(out_dir), plots=plots)
+
+
+def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None,
+               plant_fmu: Path | None = None, controller_fmu: Path | None = None) -> Path:
+    """Write run ``run_id`` of ``scenario`` as a self-contained SSP 1.0 archive; returns its path.
+
+    ``scenario``: a :class:`Scenario`, a path or a dict. The archive holds the plant and the
+    controller FMU (``TaskSpaceController.fmu``), every connection between them, and the run's
+    target, gains and plant overrides both as a parameter set bound in the system and as the
+    start values of the FMU copies (see :mod:`reacharm.outputs.ssp`). Run it with
+    ``fmpy.ssp.simulate_ssp(path, stop_time=..., step_size=...)`` or turn it into one FMU with
+    ``fmucontainer``. Raises ScenarioError (bad scenario, unknown run id), FmuError, OSError.
+    """
+    from .outputs import ssp
+
+    try:
+        plant = Path(plant_fmu) if plant_fmu else ensure_fmu("MusculoskeletalArm", build_dir=fmu_dir)
+        controller = Path(controller_fmu) if controller_fmu else ensure_fmu("TaskSpaceController", build_dir=fmu_dir)
+    except BuildError as e:
+        raise FmuError(f"cannot build the FMUs: {e}") from None
+    if not isinstance(scenario, Scenario):
+        with ArmModel(plant) as model:
+            scenario = load_scenario(scenario, model=model)
+    return ssp.export(scenario, run_id, path, plant_fmu=plant, controller_fmu=controller)
 
 
 def _result_of(run) -> RunResult:

@@ -1,4 +1,4 @@
-"""Command line: ``reacharm build-fmu | run | stability | report``.
+"""Command line: ``reacharm build-fmu | run | stability | report | export-ssp``.
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
 else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
@@ -192,6 +192,20 @@ def _cmd_report(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- export-ssp
+def _cmd_export_ssp(args) -> int:
+    if args.out.is_dir():
+        return _error(f"--out {args.out}: expected the path of the .ssp file to write, got a directory")
+    try:
+        path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir)
+    except (FmuError, ScenarioError, BuildError) as e:
+        return _error(e)
+    except OSError as e:
+        return _error(f"--out {args.out}: cannot write there: {e.strerror or e}")
+    print(path)
+    return 0
+
+
 # ---------------------------------------------------------------------- the parser
 def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", type=Path, default=None,
@@ -259,6 +273,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
     p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("export-ssp", help="one run of a scenario as an SSP 1.0 system: plant FMU, controller "
+                                          "FMU, their connections and the run's parameters")
+    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
+    p.add_argument("--run", required=True, metavar="RUN_ID", help="id of the run to export (as `reacharm run` "
+                                                                  "lists them, e.g. middle_k10_ke25_zeta0)")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp", help="the .ssp archive to write")
+    _fmu_dir(p)
+    p.set_defaults(func=_cmd_export_ssp)
     return top
 
 
