@@ -106,6 +106,7 @@ def test_every_input_of_both_fmus_is_connected_name_to_name(middle: Path, plant_
 
 
 def test_run_values_are_a_bound_parameter_set_and_the_start_values_of_the_copies(custom: Path, plant_fmu) -> None:
+    read_ssd(str(custom), validate=True)
     with zipfile.ZipFile(custom) as zf:
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
     ns = {"ssd": ssp.SSD_NS}
@@ -166,6 +167,7 @@ def test_the_command_line_exports_and_fmpy_reaches_the_target_as_the_python_engi
                                                                                    controller_fmu) -> None:
     out = tmp_path / "loop.ssp"
     assert cli.main(["export-ssp", str(MIDDLE), "--run", RUN, "--out", str(out)]) == 0
+    read_ssd(str(out), validate=True)
     result = simulate_ssp(str(out), stop_time=5.0, step_size=0.001)
     steps = len(result)  # the last row holds x at the end of step number `steps`
     end = np.array([result["x[1]"][-1], result["x[2]"][-1]])

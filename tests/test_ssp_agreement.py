@@ -31,6 +31,7 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import read_ssd
 
 import reacharm
 from reacharm.controllers import TaskSpaceController
@@ -52,7 +53,10 @@ def run_id(ke: int) -> str:
 def archives(tmp_path_factory) -> dict[int, Path]:
     out = tmp_path_factory.mktemp("ssp")
     scenario = reacharm.load_scenario(SCENARIO)
-    return {ke: reacharm.export_ssp(scenario, run_id(ke), out / f"{run_id(ke)}.ssp") for ke in (25, 5)}
+    archives = {ke: reacharm.export_ssp(scenario, run_id(ke), out / f"{run_id(ke)}.ssp") for ke in (25, 5)}
+    for archive in archives.values():
+        read_ssd(str(archive), validate=True)
+    return archives
 
 
 @pytest.fixture(scope="module")
