@@ -33,7 +33,7 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
                            start: Sequence[float] | None = None, reach: float | None = None) -> Path:
     """Settling time and final error over a grid of targets, one column per controller setting.
 
-    ``grid`` is a :class:`reacharm.scenario.TargetGrid`; ``runs`` are ``(RunSpec, metrics)``
+    ``grid`` is a :class:`reacharm.experiments.scenario.TargetGrid`; ``runs`` are ``(RunSpec, metrics)``
     pairs (metrics None for a failed run). Settling time is the later of the x and y
     settling times (2 % bands); cells whose run did not settle by t_end are hatched, cells
     of failed runs crossed, cells without a target left blank.
