@@ -1,7 +1,17 @@
-"""Reach metrics computed from a logged run: errors, settling, overshoot, energy (Eq. 19).
+"""Reach metrics computed from a logged run: errors, settling, overshoot, path, speed, energy (Eq. 19).
 
 Every function takes plain arrays (time, end point, ...) and returns plain numbers or
-dicts, so the same code scores an FMU co-simulation and any other closed-loop run.
+dicts, so the same code scores an FMU co-simulation and any other closed-loop run. The
+definitions are those of ``docs/model.md`` (section "Metrics"):
+
+* settling time of a coordinate: the last exit from the band
+  ``max(2 % of |x_d - x(0)|, 1 mm)`` around the target (:func:`settling_time`);
+* speed settling time: the last time ``|v|`` exceeds 2 % of its peak
+  (:func:`speed_settling_time`), and the number of speed peaks (:func:`speed_peaks`):
+  the paper's "oscillatory" and "settling after 3 s" of Fig. 13 are read off |v|;
+* path deviation: the signed perpendicular distance from the straight line start-target,
+  the largest on each side (:func:`path_deviation`); travel past the target along that
+  line is the overshoot (:func:`overshoot`), not deviation.
 """
 
 from __future__ import annotations
@@ -12,6 +22,8 @@ from ..analysis.lyapunov import ENERGY_RTOL, energy_monotone
 
 __all__ = [
     "settling_time",
+    "speed_settling_time",
+    "speed_peaks",
     "overshoot",
     "path_deviation",
     "energy_monotone",
@@ -19,40 +31,87 @@ __all__ = [
     "reach_metrics",
     "of_run",
     "SETTLING_FRACTION",
-    "SETTLING_MIN_DISPLACEMENT",
+    "SETTLING_MIN_BAND",
+    "SPEED_SETTLING_FRACTION",
+    "SPEED_PEAK_PROMINENCE",
     "ENERGY_RTOL",
 ]
 
 SETTLING_FRACTION = 0.02
-"""Settling band: 2 % of a coordinate's own displacement |x_d - x(0)| (docs/model.md)."""
+"""Settling band: 2 % of a coordinate's own displacement |x_d - x(0)| (docs/model.md) ..."""
 
-SETTLING_MIN_DISPLACEMENT = 1e-3
-"""Below this displacement (m) a coordinate "barely moves": use an absolute 1 mm band."""
+SETTLING_MIN_BAND = 1e-3
+"""... but never narrower than 1 mm (m): the band is max(2 % |x_d - x(0)|, 1 mm), continuous in
+the displacement (2 % and 1 mm meet at 50 mm); a coordinate that barely moves gets 1 mm."""
+
+SPEED_SETTLING_FRACTION = 0.02
+"""Speed settling: |v| stays below 2 % of its peak from then on (the fraction of the position band)."""
+
+SPEED_PEAK_PROMINENCE = 0.05
+"""A speed peak counts when it rises at least 5 % of the peak speed above the deeper of the two
+troughs that separate it from higher ground (its topographic prominence): a bell-shaped
+profile has one, every reversal of the motion adds one."""
+
+BAND_RULE = "max(2 % of |x_d - x(0)|, 1 mm)"
+NOT_SETTLED = "not settled within t_end"
+
+
+def _last_exit(time, outside) -> tuple[float | None, str]:
+    """Time of the first sample after the last one flagged ``outside``, and a status.
+
+    A signal still outside at the last sample, or back inside only at the last sample, has
+    not been seen to stay inside: ``None``, "not settled within t_end".
+    """
+    idx = np.flatnonzero(outside)
+    if idx.size == 0:
+        return float(time[0]), "settled"
+    if idx[-1] >= len(time) - 2:
+        return None, NOT_SETTLED
+    return float(time[idx[-1] + 1]), "settled"
 
 
 def settling_time(time, y, y_target) -> dict:
-    """Last time the coordinate ``y`` is outside its band around ``y_target``.
+    """Last exit of the coordinate ``y`` from its band around ``y_target``.
 
-    The band is 2 % of the displacement ``|y_target - y(0)|``, or an absolute 1 mm when the
-    displacement is below 1 mm. Returns ``{"value": s | None, "band_m", "band_rule"}``;
-    ``value`` is ``None`` when ``y`` is still outside the band at the last sample.
+    The band is ``max(0.02 |y_target - y(0)|, 1 mm)`` (:data:`SETTLING_FRACTION`,
+    :data:`SETTLING_MIN_BAND`); the value is the first sample after the last one outside
+    the band (a "last exit", not a first entry). Returns ``{"value": s | None, "band_m",
+    "band_rule", "status"}``; ``value`` is ``None`` ("not settled within t_end") when ``y``
+    is outside the band at the last sample or only enters it there.
     """
-    time = np.asarray(time)
-    y = np.asarray(y)
-    displacement = abs(y_target - y[0])
-    if displacement < SETTLING_MIN_DISPLACEMENT:
-        band, rule = SETTLING_MIN_DISPLACEMENT, "absolute 1 mm (displacement < 1 mm)"
-    else:
-        band, rule = SETTLING_FRACTION * displacement, "2 % of |x_d - x(0)|"
-    outside = np.flatnonzero(np.abs(y - y_target) > band)
-    if outside.size == 0:
-        value = 0.0
-    elif outside[-1] == len(y) - 1:
-        value = None
-    else:
-        # first sample inside the band for good
-        value = float(time[outside[-1] + 1])
-    return {"value": value, "band_m": float(band), "band_rule": rule}
+    time = np.asarray(time, dtype=float)
+    y = np.asarray(y, dtype=float)
+    band = max(SETTLING_FRACTION * abs(y_target - y[0]), SETTLING_MIN_BAND)
+    value, status = _last_exit(time, np.abs(y - y_target) > band)
+    return {"value": value, "band_m": float(band), "band_rule": BAND_RULE, "status": status}
+
+
+def speed_settling_time(time, speed, fraction: float = SPEED_SETTLING_FRACTION) -> dict:
+    """Last time the end-point speed exceeds ``fraction`` of its peak (s).
+
+    Returns ``{"value": s | None, "threshold_mps", "status"}`` with the same "not settled
+    within t_end" rule as :func:`settling_time`.
+    """
+    time = np.asarray(time, dtype=float)
+    speed = np.asarray(speed, dtype=float)
+    threshold = fraction * float(speed.max())
+    value, status = _last_exit(time, speed > threshold)
+    return {"value": value, "threshold_mps": threshold, "status": status}
+
+
+def speed_peaks(speed, prominence: float = SPEED_PEAK_PROMINENCE) -> int:
+    """Number of local maxima of |v| whose prominence is at least ``prominence`` x peak speed."""
+    from scipy.signal import find_peaks
+
+    speed = np.asarray(speed, dtype=float)
+    peak = float(speed.max())
+    if not peak > 0:
+        return 0
+    # a maximum at the first or last sample is not a local maximum for find_peaks: pad with 0
+    # (a reach starts at rest; one cut off mid-motion still has its last rise counted)
+    padded = np.concatenate([[0.0], speed, [0.0]])
+    idx, _ = find_peaks(padded, prominence=prominence * peak)
+    return int(len(idx))
 
 
 def overshoot(x, target) -> float:
@@ -69,17 +128,26 @@ def overshoot(x, target) -> float:
     return float(max(0.0, along.max()))
 
 
-def path_deviation(x, target) -> float:
-    """Largest distance of the end-point path from the straight segment start-target (m)."""
-    x = np.asarray(x)
+def path_deviation(x, target) -> dict:
+    """Largest perpendicular distance of the path from the straight line start-target, per side (m).
+
+    The signed distance is positive to the left of the reach direction (the unit vector from
+    the start ``x[0]`` to ``target`` turned 90 deg counter-clockwise), negative to the right.
+    Returns ``{"left": m, "right": m, "max": m}`` (each >= 0). Motion along the line, past
+    the target included, is not deviation (:func:`overshoot` measures it). A reach to its
+    own start has no line: the largest distance from the start is returned on both sides.
+    """
+    x = np.asarray(x, dtype=float)
     a = x[0]
-    d = target - a
-    dd = float(d @ d)
-    if dd == 0.0:
-        return float(np.linalg.norm(x - a, axis=1).max())
-    s = np.clip(((x - a) @ d) / dd, 0.0, 1.0)
-    nearest = a + s[:, None] * d
-    return float(np.linalg.norm(x - nearest, axis=1).max())
+    d = np.asarray(target, dtype=float) - a
+    dist = float(np.linalg.norm(d))
+    if dist == 0.0:
+        r = float(np.linalg.norm(x - a, axis=1).max())
+        return {"left": r, "right": r, "max": r}
+    normal = np.array([-d[1], d[0]]) / dist
+    signed = (x - a) @ normal
+    left, right = float(max(0.0, signed.max())), float(max(0.0, -signed.min()))
+    return {"left": left, "right": right, "max": max(left, right)}
 
 
 def convergence_time(time, x, target, tol) -> float | None:
@@ -93,30 +161,43 @@ def convergence_time(time, x, target, tol) -> float | None:
     return float(time[outside[-1] + 1])
 
 
-def reach_metrics(time, x, v, F, E, saturated, target) -> dict:
+def reach_metrics(time, x, v, F, E, saturated, target, theta=None) -> dict:
     """All summary metrics of one reach (the ``metrics`` block of ``summary.json``).
 
-    ``E`` is the closed-loop energy of Eq. (19) at every sample (``RunResult.E``).
+    ``E`` is the closed-loop energy of Eq. (19) at every sample (``RunResult.E``); with the
+    joint angles ``theta`` the final wrist angle is reported too (the paper's remark on the
+    wrist's final orientation, Section 6).
     """
     target = np.asarray(target, dtype=float)
     time = np.asarray(time)
     x = np.asarray(x)
+    speed = np.linalg.norm(v, axis=1)
     sx = settling_time(time, x[:, 0], target[0])
     sy = settling_time(time, x[:, 1], target[1])
-    return {
+    sv = speed_settling_time(time, speed)
+    dev = path_deviation(x, target)
+    out = {
         "final_error_m": float(np.linalg.norm(x[-1] - target)),
         "settling_time_s": {"x": sx["value"], "y": sy["value"]},
         "settling_band_m": {"x": sx["band_m"], "y": sy["band_m"]},
         "settling_band_rule": {"x": sx["band_rule"], "y": sy["band_rule"]},
+        "speed_settling_time_s": sv["value"],
+        "speed_settling_threshold_mps": sv["threshold_mps"],
+        "speed_peaks": speed_peaks(speed),
         "overshoot_m": overshoot(x, target),
-        "peak_speed_mps": float(np.linalg.norm(v, axis=1).max()),
-        "max_path_deviation_m": path_deviation(x, target),
+        "peak_speed_mps": float(speed.max()),
+        "max_path_deviation_m": dev["max"],
+        "path_deviation_m": {"left": dev["left"], "right": dev["right"]},
         "max_force_N": float(np.max(F)),
         "energy_monotone": energy_monotone(E, saturated),
         "saturated_fraction": float(np.mean(saturated)),
     }
+    if theta is not None:
+        out["final_wrist_angle_deg"] = float(np.degrees(np.asarray(theta)[-1, 2]))
+    return out
 
 
 def of_run(result) -> dict:
     """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult`."""
-    return reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target)
+    return reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target,
+                         theta=result.theta)
