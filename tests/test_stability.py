@@ -10,8 +10,12 @@ import pytest
 
 import reference_arm as ref
 from reacharm import api, cli, simulate
-from reacharm.analysis import lyapunov
+from reacharm import build
+from reacharm.analysis import feasibility, linear, lyapunov
+from reacharm.analysis import stability as analysis
 from reacharm.controllers import Controller
+from reacharm.engines.fmu_loop import FmuLoopEngine
+from reacharm.engines.modelexchange import ModelExchange
 from reacharm.engines import ArmModel
 from reacharm.experiments.scenario import load
 from reacharm.outputs import stability
@@ -78,39 +82,59 @@ def test_json_holds_the_equilibrium_and_its_modes(cli_run):
         assert run["slowest_time_constant_s"] == pytest.approx(-1 / slowest)
         assert run["parameters"] == {}
         assert run["monitors"]["energy_monotone"]["value"] is True
-    # ke = 25: a real slowest mode; the nonlinear run's error decays at its rate
+        assert run["rest"]["converged"] and run["feasibility"]["feasible"]
+    # ke = 25: a real slowest mode, a motion that keeps its sign pattern: the branch predicts the
+    # decay, the averaged system (c = 1.25/b for all) does not
     run = doc["runs"][1]
     assert run["slowest_eigenvalue"][1] == 0.0
+    assert run["branch"]["kept"] and run["branch"]["self_consistent"]
+    assert run["prediction"]["model"] == "branch"
     c = run["comparison"]
-    assert c["nonlinear_rate_per_s"] == pytest.approx(c["linear_rate_per_s"], rel=0.03)
-    # the one-sided branch the run ends on predicts it closer still
     assert c["nonlinear_rate_per_s"] == pytest.approx(c["branch_rate_per_s"], rel=0.01)
     assert run["nonlinear_decay"]["r2"] > 0.999
+    # the lengthening muscles of that cone damp with c = 2.25/b: faster than the average
+    assert c["branch_rate_per_s"] > c["linear_rate_per_s"] * 1.005
 
 
-def test_a_run_without_equilibrium_is_reported_and_the_others_go_on(plant_fmu, scenario_file, tmp_path):
+def test_a_run_stopped_mid_reach_is_continued_to_its_equilibrium(plant_fmu, scenario_file):
+    """Stopped at 0.3 s, mid-reach, the run is continued on the continuous closed loop to the
+    equilibrium its trajectory converges to: the one the full run ends at (the python engine's
+    hold makes the two trajectories differ by ~0.1 mm), reported with how far the run was."""
     with ArmModel(plant_fmu) as model:
         sc = load(scenario_file, model)
-    # stop the first run mid-reach: no rest point near its end
-    sc.runs[0] = dataclasses.replace(sc.runs[0], t_end=0.3)
+    full = dict(zip(["ke10", "ke25"], api.stability_entries(sc, fmu=plant_fmu, t_end=12.0)))
+    sc.runs[:] = [dataclasses.replace(s, t_end=0.3) for s in sc.runs]
+    for key, early in zip(["ke10", "ke25"], api.stability_entries(sc, fmu=plant_fmu)):
+        assert early["status"] == "ok"
+        assert early["rest"]["continued_s"] > 2.0 and early["rest"]["run_end_error_m"] > 0.05
+        assert early["rest"]["run_end_distance_rad"] > 0.2
+        np.testing.assert_allclose(early["theta"], full[key]["theta"], atol=2e-3)
+
+
+def test_an_analysis_that_fails_is_reported_and_the_others_go_on(plant_fmu, scenario_file, tmp_path,
+                                                                  monkeypatch):
+    real = linear.find_equilibrium
+
+    def failing(me, controller, target, theta, **kw):
+        if controller.ke == 10.0:
+            raise linear.EquilibriumError(f"{kw.get('label', '')}: Newton did not converge (test)")
+        return real(me, controller, target, theta, **kw)
+
+    monkeypatch.setattr(linear, "find_equilibrium", failing)
+    with ArmModel(plant_fmu) as model:
+        sc = load(scenario_file, model)
     entries = api.stability_entries(sc, fmu=plant_fmu)
     stability.write_outputs(tmp_path, sc, entries, fmu=plant_fmu)
     bad, good = entries
     assert bad["status"] == "no equilibrium"
-    assert "middle_k10_ke10_zeta0" in bad["error"] and "had not come to rest" in bad["error"]
+    assert "middle_k10_ke10_zeta0" in bad["error"] and "did not converge" in bad["error"]
     assert good["status"] == "ok" and good["stable_on_manifold"]
     doc = json.loads((tmp_path / "stab_middle" / "stability.json").read_text())
     assert doc["runs"][0]["status"] == "no equilibrium"
     assert "eigenvalues" not in doc["runs"][0] and doc["all_stable_on_manifold"] is False
-    assert "had not come to rest" in (tmp_path / "stab_middle" / "stability.txt").read_text()
-
-
-def test_cli_exit_code_when_no_run_has_an_equilibrium(plant_fmu, tmp_path, capsys):
-    path = tmp_path / "early.yaml"
-    path.write_text(SCENARIO.format(target=MIDDLE, t_end=0.3).replace("ke: [10, 25]", "ke: 25"))
-    rc = cli.main(["stability", str(path), "--out", str(tmp_path), "--fmu", str(plant_fmu)])
+    assert "did not converge" in (tmp_path / "stab_middle" / "stability.txt").read_text()
+    rc = cli.main(["stability", str(scenario_file), "--out", str(tmp_path), "--fmu", str(plant_fmu)])
     assert rc == 1
-    assert "no equilibrium" in capsys.readouterr().out
 
 
 def test_cli_bad_scenario_file(plant_fmu, tmp_path, capsys):
@@ -118,6 +142,124 @@ def test_cli_bad_scenario_file(plant_fmu, tmp_path, capsys):
     path.write_text("name: bad\ncontroller: {k: 10}\n")
     assert cli.main(["stability", str(path), "--out", str(tmp_path), "--fmu", str(plant_fmu)]) == 2
     assert "bad.yaml" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- the branch the motion stays in
+BRANCH_RUNS = [([-0.20, 0.40], ke, 0.0) for ke in (10.0, 15.0, 20.0, 25.0, 30.0)] + [
+    ([-0.40, 0.20], ke, 0.0) for ke in (5.0, 15.0, 25.0)] + [([-0.40, 0.20], 10.0, 1.0)]
+
+
+@pytest.fixture(scope="module")
+def long_runs(plant_fmu):
+    """Runs long enough (20 s) for one mode to be left in the decay window, with their analyses."""
+    out = []
+    with ModelExchange(plant_fmu, instance_name="branch") as me:
+        for target, ke, zeta in BRANCH_RUNS:
+            r = simulate(target, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=20.0,
+                         outputs=lyapunov.OUTPUTS, run_id=f"{target[0]:g}_ke{ke:g}_zeta{zeta:g}")
+            out.append((r, analysis.analyze(r, me)))
+    return out
+
+
+def test_the_reported_branch_reproduces_the_nonlinear_decay_where_the_motion_keeps_its_sign_pattern(long_runs):
+    """The closed loop at rest is one linear system per sign pattern of W^T theta_dot: where the
+    decaying motion stays in one cone and one mode is left, that cone's slowest mode is the
+    nonlinear decay rate within 1 %, and the reported prediction is that branch."""
+    checked = 0
+    for r, a in long_runs:
+        pred = a.prediction()
+        if a.branch["kept"] and a.branch["self_consistent"] and a.decay["steady"]:
+            assert pred["model"] == "branch", r.run_id
+            assert abs(pred["relative_error"]) < 0.01, (r.run_id, pred)
+            checked += 1
+        # the flag is earned: the branch's pattern is that of the motion in the window, and the
+        # velocity part of the branch's slowest mode has it too
+        if a.branch["self_consistent"]:
+            assert a.branch["slowest_mode_sign_pattern"] in (a.branch["sign_pattern"],
+                                                             [-s for s in a.branch["sign_pattern"]])
+    assert checked >= 6, "the test must not be vacuous"
+
+
+def test_the_averaged_system_is_what_an_oscillating_slow_mode_follows(long_runs):
+    """Middle range, ke = 5: the slowest mode oscillates through vm = 0, the describing-function
+    (averaged) system predicts its envelope decay, within 3 %; its branch would be 16 % off."""
+    r, a = next(x for x in long_runs if x[0].run_id == "-0.4_ke5_zeta0")
+    assert a.modes.slowest_eigenvalue.imag != 0
+    assert not a.branch["kept"] and a.branch["patterns_in_window"] > 2
+    pred = a.prediction()
+    assert pred["model"] == "averaged" and abs(pred["relative_error"]) < 0.03
+    # where the motion does keep its pattern, the averaged system is off: short range, ke = 25
+    r, a = next(x for x in long_runs if x[0].run_id == "-0.2_ke25_zeta0")
+    lin = 1.0 / a.modes.slowest_time_constant_s
+    assert abs(a.decay["rate_per_s"] / lin - 1) > 0.1
+
+
+def test_an_unconverged_run_gets_the_equilibrium_its_trajectory_converges_to(plant_fmu):
+    """Middle range, ke = 5, 8 s: still 4 mm from the target and moving. Newton from that state
+    lands elsewhere on the self-motion manifold; the continued state is the trajectory's limit,
+    the state of the same reach simulated by the python engine for 100 s."""
+    c = Controller(k=10.0, ke=5.0)
+    with ModelExchange(plant_fmu, instance_name="limit") as me:
+        r8 = simulate(MIDDLE, c, fmu=plant_fmu, t_end=8.0, outputs=lyapunov.OUTPUTS)
+        a = analysis.analyze(r8, me)
+        r100 = simulate(MIDDLE, c, fmu=plant_fmu, t_end=100.0)
+        limit = linear.find_equilibrium(me, c, np.array(MIDDLE), r100.theta[-1])
+        assert np.linalg.norm(r100.omega[-1]) < 1e-7
+    assert a.rest["run_end_error_m"] > 3e-3
+    np.testing.assert_allclose(a.equilibrium.theta, limit.theta, atol=2e-4)
+    newton = np.radians(a.rest["newton_from_run_end_theta_deg"])
+    assert np.linalg.norm(newton - limit.theta) > 0.02  # ~1.8 deg: the point the continuation corrects
+    assert a.rest["run_end_distance_deg"] > 0.5
+    np.testing.assert_allclose(np.degrees(a.equilibrium.theta), [143.6, 56.5, -153.5], atol=0.1)
+
+
+# ---------------------------------------------------------------------- Section 3: Eq. (23), (32)-(38)
+@pytest.fixture(scope="module")
+def continuous_run(plant_fmu):
+    """Middle range, ke = 25, zeta = 0 on the continuous closed loop (the fmu engine), 4 s."""
+    with FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+        return eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=lyapunov.OUTPUTS)
+
+
+def test_eq23_holds_along_the_run_with_h_as_derived(plant_fmu, continuous_run):
+    """Eq. (23) is an identity of the closed loop (Eq. 16): dV/dt = -theta_dot' Dm theta_dot
+    - beta k^2 |J' dx|^2 - beta k dx' J Dm theta_dot - beta k h. dV/dt from the run's samples
+    (central differences), the rest from the FMU at each state: a wrong h, Dm or V fails it."""
+    r = continuous_run
+    k, beta = 10.0, 0.08
+    V = lyapunov.lyapunov_V(r, beta)
+    dV = (V[2:] - V[:-2]) / (2 * r.dt)
+    assert not r.saturated[200:].any()
+    worst, scale = 0.0, 0.0
+    with ModelExchange(plant_fmu, instance_name="eq23") as me:
+        for i in range(200, len(r.time) - 1, 97):
+            state = np.concatenate([r.theta[i], r.omega[i]])
+            pt = feasibility._point(me, state, r.abar[i])
+            dx, w, J = pt["x"] - np.array(MIDDLE), r.omega[i], pt["J"]
+            Dm = (pt["W"] * pt["damping"]) @ pt["W"].T
+            h = feasibility.h_term(pt, w, dx)
+            rhs = -w @ Dm @ w - beta * k ** 2 * (J.T @ dx) @ (J.T @ dx) - beta * k * dx @ J @ Dm @ w - beta * k * h
+            worst, scale = max(worst, abs(dV[i - 1] - rhs)), max(scale, abs(rhs), abs(beta * k * h))
+            assert abs(beta * k * h) > 1e-3 * abs(rhs) or abs(rhs) < 1e-6  # h matters where it is checked
+    assert worst < 1e-4 * scale, (worst, scale)
+
+
+def test_eq38_rate_of_the_feasible_conditions_bounds_the_measured_decay(plant_fmu, continuous_run):
+    """Eq. (33)-(35) hold along the run for some beta and gamma > 0; then Eq. (38), V(t) <= V(t0)
+    exp(-gamma (t - t0)), holds on the measured V, and gamma is the paper's conservative rate:
+    below the measured decay rate of V, and positive."""
+    r = continuous_run
+    with ModelExchange(plant_fmu, instance_name="eq38") as me:
+        f = feasibility.evaluate(me, r)
+    assert f["feasible"] and f["gamma_per_s"] > 0.01 and f["zeta0"] > 0
+    assert f["min_eigenvalues"]["33"] > 0 and min(f["min_eigenvalues"].values()) > -1e-9
+    V = lyapunov.lyapunov_V(r, f["beta"])
+    t = r.time
+    tail = (t >= f["from_s"]) & (V > 1e-9 * V[0])
+    i0 = int(np.flatnonzero(tail)[0])
+    assert np.all(V[tail] <= V[i0] * np.exp(-f["gamma_per_s"] * (t[tail] - t[i0])) * (1 + 1e-9))
+    measured = feasibility.eq38_rate(r, f["beta"], f["from_s"])["rate_per_s"]
+    assert f["gamma_per_s"] < measured
 
 
 # ---------------------------------------------------------------------- monitors
@@ -129,13 +271,17 @@ def test_energy_and_lyapunov_function_decrease(plant_fmu, ke, zeta):
     # Eq. (18)-(20): E never increases while no input saturates
     assert s["energy_monotone"]["value"] is True
     assert s["energy_monotone"]["intervals_checked"] > 0.5 * len(r.time)
-    # Eq. (33) holds with the chosen beta, so V > 0; beta = 1/2 min(1/sqrt(k max JHJ^T), 4/k)
-    assert s["min_eig_I_minus_beta2_k_JHJt"] >= 0.75 - 1e-12
-    assert s["beta"] == pytest.approx(lyapunov.choose_beta(10.0, s["max_lambda_JHJt_kg_m2"]))
+    # E and V of Eq. (19), (29) from the FMU's outputs equal those of the independent numpy model
+    # at the run's states, and Eq. (33) holds there with the chosen beta (V is positive definite)
+    k, beta = 10.0, s["beta"]
+    for i in range(0, len(r.time), 250):
+        H, J = ref.inertia_matrix(r.theta[i]), ref.jacobian(r.theta[i])
+        dx = ref.end_point(r.theta[i]) - np.array(MIDDLE)
+        E = 0.5 * r.omega[i] @ H @ r.omega[i] + 0.5 * k * dx @ dx
+        assert mon["E"][i] == pytest.approx(E, rel=1e-9, abs=1e-12)
+        assert mon["V"][i] == pytest.approx(E + beta * k * dx @ J @ H @ r.omega[i], rel=1e-9, abs=1e-12)
+        assert np.linalg.eigvalsh(np.eye(2) - beta ** 2 * k * J @ H @ J.T)[0] >= 0.75 - 1e-9
     assert s["V_positive"]
     # V differs from E by the cross term of Eq. (29), which vanishes at rest
     assert np.max(np.abs(mon["V"] - mon["E"])) > 1e-3 * mon["E"][0]
     assert mon["V"][0] == pytest.approx(mon["E"][0])
-    # Eq. (38): V(t) <= V(0) exp(-gamma t) with some gamma > 0 over the run
-    assert s["gamma_per_s"] is not None and s["gamma_per_s"] > 0
-    assert np.all(mon["V"] <= mon["V"][0] * np.exp(-s["gamma_per_s"] * mon["time"]) * (1 + 1e-9))

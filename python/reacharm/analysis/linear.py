@@ -10,7 +10,9 @@ plain data class out:
   (x, v, J, W, p) and the target, saturation included, closed around the plant with
   ``control.interconnect``. The controller is the Python block, so its gain comes from
   central differences; the plant part never does.
-* :func:`find_equilibrium` (Newton on der(omega) = 0 at rest); the eigen-structure of
+* :func:`continue_to_rest` (the continuous closed loop integrated on the FMU's derivatives
+  until the motion has died out) and :func:`find_equilibrium` (Newton on der(omega) = 0 at
+  rest from there): the equilibrium the trajectory converges to; the eigen-structure of
   the result (:func:`reacharm.analysis.modes.modes`) and the nonlinear run's decay
   (:func:`reacharm.analysis.modes.nonlinear_decay`) are in :mod:`reacharm.analysis.modes`.
 
@@ -27,8 +29,9 @@ loop at rest is piecewise linear, with damping W P (A C + C0) W^T that depends o
 muscles lengthen. The averaged Jacobian is the same for every direction d (each muscle
 flips sign between +d and -d) and equals the closed loop with c_i = 1.25/b_i, the mean of
 the two branches (the describing-function value for an oscillation through vm = 0).
-``rest="one-sided"`` gives the branch of one direction instead (e.g. the direction the
-nonlinear run moves in at its end).
+``rest="one-sided"`` gives the branch of one direction instead: the cone of joint velocities
+with the sign pattern :func:`sign_pattern` of that direction (e.g. the one the nonlinear run
+keeps while it decays).
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ __all__ = [
     "linearize_closed_loop",
     "closed_loop_matrix",
     "find_equilibrium",
+    "continue_to_rest",
+    "sign_pattern",
     "modes",
     "nonlinear_decay",
     "ModeAnalysis",
@@ -93,6 +98,17 @@ def split_outputs(y) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np
     """(x, v, J, W, p) from a vector ordered as :data:`CONTROLLER_OUTPUTS`."""
     y = np.asarray(y, dtype=float)
     return y[0:2], y[2:4], y[4:10].reshape(2, 3), y[10:37].reshape(3, N_MUSCLES), y[37:46]
+
+
+def sign_pattern(W, omega) -> np.ndarray:
+    """Signs (+1 shortening, -1 lengthening, 0) of the muscle velocities vm = W^T omega (Eq. 2).
+
+    ``W`` is (3, 9) or a stack (n, 3, 9), ``omega`` (3,) or (n, 3). The closed loop at rest is
+    one linear system per pattern (docs/model.md, section 4): a lengthening muscle damps with
+    c = 2.25/b, a shortening one with c = 0.25/b.
+    """
+    vm = np.einsum("...ij,...i->...j", np.asarray(W, dtype=float), np.asarray(omega, dtype=float))
+    return np.sign(vm).astype(int)
 
 
 def _outputs(me, state, names=CONTROLLER_OUTPUTS) -> np.ndarray:
@@ -232,6 +248,40 @@ def closed_loop_matrix(me, controller, target, state, *, rest: str = "exact", di
 
 
 # ---------------------------------------------------------------------- equilibrium
+def continue_to_rest(me, controller, target, state, *, omega_tol: float = 1e-9, chunk: float = 5.0,
+                     t_max: float = 600.0, rtol: float = 1e-10, atol: float = 1e-13) -> dict:
+    """Integrate the continuous closed loop from ``state`` until ``|omega| <= omega_tol`` (rad/s).
+
+    The vector field is the FMU's ``der(theta), der(omega)`` at the saturated input of the
+    controller (Eq. 14/43) evaluated on the FMU's outputs at the same state, the loop the fmu
+    engine runs; LSODA switches to its stiff method for the fast muscle modes. Checked every
+    ``chunk`` seconds, for at most ``t_max`` seconds. Returns ``state`` (the last state),
+    ``time_s`` (how long it took), ``omega_norm`` and ``converged``. A run that stopped before
+    the motion died out ends on its way to rest; its own last state would put Newton on some
+    other point of the self-motion manifold (the equilibria form a curve).
+    """
+    from scipy.integrate import solve_ivp
+
+    target = np.asarray(target, dtype=float)
+    s = np.asarray(state, dtype=float).copy()
+    nq = len(s) // 2
+
+    def f(_t, z):
+        _, _, abar = operating_point(me, controller, target, z)
+        return me.derivatives(z, abar)
+
+    t = 0.0
+    while np.linalg.norm(s[nq:]) > omega_tol and t < t_max:
+        sol = solve_ivp(f, (0.0, chunk), s, method="LSODA", rtol=rtol, atol=atol)
+        if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
+            raise EquilibriumError(f"the closed loop could not be continued from t = {t:g} s: {sol.message}")
+        s = sol.y[:, -1]
+        t += chunk
+    w = float(np.linalg.norm(s[nq:]))
+    return {"state": s, "time_s": t, "omega_norm": w, "converged": w <= omega_tol}
+
+
+
 @dataclass(frozen=True)
 class Equilibrium:
     """A rest state of the closed loop: omega = 0 and der(omega) = 0."""

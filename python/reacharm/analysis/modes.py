@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-__all__ = ["ModeAnalysis", "modes", "nonlinear_decay"]
+__all__ = ["ModeAnalysis", "modes", "nonlinear_decay", "STEADY_RTOL"]
 
 
 @dataclass
@@ -142,6 +142,18 @@ def modes(sys: control.StateSpace, J, *, zero_tol: float | None = None,
 
 
 # ---------------------------------------------------------------------- nonlinear decay
+STEADY_RTOL = 0.01
+"""The decay is "steady" when the two halves of the fit window give rates within 1 % of each other:
+the faster modes have died out and one mode is left."""
+
+
+def _fit(t, le) -> tuple[float, float]:
+    slope, icpt = np.polyfit(t, le, 1)
+    resid = le - (slope * t + icpt)
+    ss = float(np.sum((le - le.mean()) ** 2))
+    return -float(slope), 1.0 - float(resid @ resid) / ss if ss > 0 else 1.0
+
+
 def nonlinear_decay(time, x, target, *, fraction: float = 0.4, floor: float = 1e-8,
                     min_samples: int = 10) -> dict:
     """Late-time exponential decay rate of the end-point error |x - x_d| of a run.
@@ -153,7 +165,9 @@ def nonlinear_decay(time, x, target, *, fraction: float = 0.4, floor: float = 1e
     envelope, instead of every sample. Returns ``rate_per_s`` (minus the slope),
     ``time_constant_s`` (1/rate, ``None`` if the error does not decay), the window, the
     method, the number of points fitted and the fit's R^2; ``rate_per_s`` is ``None`` when
-    fewer than ``min_samples`` samples qualify.
+    fewer than ``min_samples`` samples qualify. ``half_rates_per_s`` are the rates of the two
+    halves of the window and ``steady`` says whether they agree within :data:`STEADY_RTOL`
+    (if not, a faster mode still shows in the window and the fitted rate is not one mode's).
     """
     time = np.asarray(time, dtype=float)
     err = np.linalg.norm(np.asarray(x, dtype=float) - np.asarray(target, dtype=float), axis=1)
@@ -164,7 +178,7 @@ def nonlinear_decay(time, x, target, *, fraction: float = 0.4, floor: float = 1e
     out = {"window_s": [float(t_from), float(time[last])], "fraction": fraction, "floor_m": floor,
            "method": "all samples", "points": int(sel.sum()),
            "error_start_m": float(err[time >= t_from][0]), "error_end_m": float(err[last]),
-           "rate_per_s": None, "time_constant_s": None, "r2": None}
+           "rate_per_s": None, "time_constant_s": None, "r2": None, "half_rates_per_s": None, "steady": None}
     if sel.sum() < min_samples:
         return out
     inner = np.flatnonzero(sel[1:-1]) + 1
@@ -172,11 +186,15 @@ def nonlinear_decay(time, x, target, *, fraction: float = 0.4, floor: float = 1e
     if len(peaks) >= 3:
         sel = peaks
         out.update(method="envelope (local maxima of |x - x_d|)", points=len(peaks))
+    else:
+        sel = np.flatnonzero(sel)
     t, le = time[sel], np.log(err[sel])
-    slope, icpt = np.polyfit(t, le, 1)
-    resid = le - (slope * t + icpt)
-    ss = float(np.sum((le - le.mean()) ** 2))
-    rate = -float(slope)
-    out.update(rate_per_s=rate, time_constant_s=1.0 / rate if rate > 0 else None,
-               r2=1.0 - float(resid @ resid) / ss if ss > 0 else 1.0)
+    rate, r2 = _fit(t, le)
+    out.update(rate_per_s=rate, time_constant_s=1.0 / rate if rate > 0 else None, r2=r2)
+    mid = 0.5 * (t[0] + t[-1])
+    halves = [(t <= mid), (t >= mid)]
+    if all(h.sum() >= 2 for h in halves):
+        rates = [_fit(t[h], le[h])[0] for h in halves]
+        out["half_rates_per_s"] = rates
+        out["steady"] = bool(abs(rates[0] - rates[1]) <= STEADY_RTOL * abs(rate))
     return out

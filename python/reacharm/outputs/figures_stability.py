@@ -13,7 +13,8 @@ __all__ = ["plot_poles", "plot_energy"]
 
 
 def plot_poles(entries: Sequence[dict], path: Path, title: str = "") -> Path:
-    """Pole map (symlog real axis) and slowest time constants, linear against nonlinear."""
+    """Pole map (symlog real axis) and slowest decay rates: averaged and branch linearisations
+    against the nonlinear run, the reported one marked."""
     ok = [e for e in entries if e["status"] == "ok"]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1.6, 1]})
     colors = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(len(ok), 1)))
@@ -36,14 +37,18 @@ def plot_poles(entries: Sequence[dict], path: Path, title: str = "") -> Path:
     ax.set_title(f"{title} closed-loop poles at the equilibria", fontsize=10)
     ids = [e["id"] for e in ok]
     pos = np.arange(len(ok))
-    vals = [[e["slowest_time_constant_s"] for e in ok],
-            [e["branch"]["slowest_time_constant_s"] if e["branch"] else None for e in ok],
-            [e["comparison"]["nonlinear_time_constant_s"] for e in ok]]
-    for j, (v, lab) in enumerate(zip(vals, ("linear (averaged)", "linear (branch of run end)",
+    vals = [[e["comparison"]["linear_rate_per_s"] for e in ok],
+            [e["comparison"]["branch_rate_per_s"] for e in ok],
+            [e["comparison"]["nonlinear_rate_per_s"] for e in ok]]
+    for j, (v, lab) in enumerate(zip(vals, ("linear, averaged (c = 1.25/b)", "linear, branch of the decay window",
                                             "nonlinear run |x - x_d|"))):
         bx.bar(pos + (j - 1) * 0.27, [np.nan if a is None else a for a in v], 0.27, label=lab)
+    for p, e in zip(pos, ok):  # which linear rate the analysis reports for the run
+        off = -0.27 if e["prediction"]["model"] == "averaged" else 0.0
+        bx.plot(p + off, 0, "k^", ms=5)
+    bx.plot([], [], "k^", ms=5, label="reported prediction")
     bx.set_xticks(pos, ids, rotation=30, ha="right", fontsize=7)
-    bx.set_ylabel("slowest time constant [s]")
+    bx.set_ylabel("slowest decay rate [1/s]")
     bx.grid(alpha=0.3, axis="y")
     bx.legend(fontsize=7)
     fig.tight_layout()

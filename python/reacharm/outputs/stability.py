@@ -1,6 +1,6 @@
 """The files of ``reacharm stability``, next to what ``reacharm run`` writes::
 
-    DIR/<scenario name>/stability.json       per run: equilibrium, modes, decay, monitors
+    DIR/<scenario name>/stability.json       per run: equilibrium, modes, branch, decay, Eq. 33-38, monitors
     DIR/<scenario name>/stability.txt        the table printed on stdout
     DIR/<scenario name>/poles.png            pole map and time constants
     DIR/<scenario name>/energy.png           E(t) and V(t)
@@ -36,37 +36,64 @@ def _cplx(p) -> str:
     return f"{re:.4g}" if im == 0 else f"{re:.4g}{im:+.4g}j"
 
 
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:+.2f}"
+
+
 def format_table(entries: Sequence[dict]) -> str:
-    """The readable summary: one row per run, then every run's eigenvalues with wn, zeta, tau."""
-    head = ["run", "status", "theta_eq [deg]", "self-motion [1/s]", "to null(J) [deg]",
-            "slowest [1/s]", "tau_slow [s]", "tau_branch [s]", "NL rate [1/s]", "tau_NL [s]",
-            "NL fit R2", "stable on manifold"]
-    rows = [head]
+    """The readable summary: one row per run, then every run's eigenvalues with wn, zeta, tau,
+    its branch and the conditions of Eq. (33)-(35) and (38)."""
+    head = ["run", "status", "theta_eq [deg]", "run end to eq. [deg]", "self-motion [1/s]", "stable",
+            "slowest avg. [1/s]", "branch kept", "self-cons.", "branch [1/s]", "predicted by", "NL rate [1/s]",
+            "error [%]", "steady", "gamma Eq. 33-35 [1/s]", "V rate [1/s]"]
+    rows = []
     for e in entries:
         if e["status"] != "ok":
-            rows.append([e["id"], e["status"]] + ["-"] * (len(head) - 3) + ["no"])
+            rows.append([e["id"], e["status"]] + ["-"] * (len(head) - 2))
             continue
-        cmp_ = e["comparison"]
+        cmp_, b, pred, f = e["comparison"], e["branch"], e["prediction"], e["feasibility"]
         rows.append([
             e["id"], "ok", " ".join(f"{d:.2f}" for d in e["equilibrium"]["theta_deg"]),
-            _cplx(e["self_motion_eigenvalue"]), _num(e["self_motion_angle_to_null_J_deg"], "{:.1e}"),
-            _cplx(e["slowest_eigenvalue"]), _num(e["slowest_time_constant_s"], "{:.3f}"),
-            _num(e["branch"]["slowest_time_constant_s"] if e["branch"] else None, "{:.3f}"),
-            _num(cmp_["nonlinear_rate_per_s"], "{:.4f}"), _num(cmp_["nonlinear_time_constant_s"], "{:.3f}"),
-            _num(e["nonlinear_decay"]["r2"], "{:.3f}"), "yes" if e["stable_on_manifold"] else "NO",
+            _num(e["rest"]["run_end_distance_deg"], "{:.2g}"),
+            _cplx(e["self_motion_eigenvalue"]), "yes" if e["stable_on_manifold"] else "NO",
+            _cplx(e["slowest_eigenvalue"]), "yes" if b.get("kept") else "no",
+            "yes" if b.get("self_consistent") else "no", _num(cmp_["branch_rate_per_s"], "{:.4f}"),
+            pred["model"], _num(cmp_["nonlinear_rate_per_s"], "{:.4f}"), _pct(pred["relative_error"]),
+            {True: "yes", False: "no", None: "-"}[e["nonlinear_decay"]["steady"]],
+            _num(f.get("gamma_per_s"), "{:.3g}") if f.get("feasible") else "infeasible",
+            _num((f.get("eq38") or {}).get("rate_per_s"), "{:.3g}"),
         ])
-    lines = format_rows(head, rows[1:]).split("\n")
+    lines = format_rows(head, rows).split("\n")
     for e in entries:
         lines.append("")
         if e["status"] != "ok":
             lines.append(f"{e['id']}: {e['error']}")
             continue
-        lines.append(f"{e['id']}: eigenvalues of the closed loop at theta_eq "
-                     f"(|x - x_d| = {e['equilibrium']['error_m']:.1e} m)")
+        rest = e["rest"]
+        lines.append(f"{e['id']}: closed loop at theta_eq (|x - x_d| = {e['equilibrium']['error_m']:.1e} m), "
+                     f"reached {rest['continued_s']:g} s after the run's end (which was "
+                     f"{rest['run_end_error_m'] * 1e3:.3g} mm from the target, {rest['run_end_distance_deg']:.3g} deg "
+                     f"from theta_eq); averaged branch (c = 1.25/b):")
         for md in e["modes"]:
             tag = "  <- self-motion, along null(J)" if md["self_motion"] else ""
             lines.append(f"  {_cplx(md['eigenvalue']):>22}  wn {md['wn_rad_s']:9.4g} rad/s  "
                          f"zeta {md['zeta']:7.3f}  tau {_num(md['time_constant_s'], '{:.4g}'):>9} s{tag}")
+        b = e["branch"]
+        if b.get("eigenvalues"):
+            lines.append(f"  branch of the decay window (lengthening muscles {b['lengthening_muscles']}, "
+                         f"{b['patterns_in_window']} sign pattern(s) in the window, kept from {b['kept_from_s']:.2f} s): "
+                         + ", ".join(_cplx(l) for l in b["eigenvalues"]))
+        pred = e["prediction"]
+        lines.append(f"  prediction: {pred['model']} ({pred['why']}): {_num(pred['rate_per_s'], '{:.4f}')} 1/s "
+                     f"against {_num(e['comparison']['nonlinear_rate_per_s'], '{:.4f}')} 1/s measured")
+        f = e["feasibility"]
+        if f.get("samples"):
+            eq38 = (f.get("eq38") or {}).get("rate_per_s")
+            lines.append(f"  Eq. (32)-(35) from t = {f['from_s']:.3f} s ({f['samples']} samples): zeta0 = "
+                         f"{f['zeta0']:.3g}; " + (f"feasible: beta = {f['beta']:.3g}, gamma = {f['gamma_per_s']:.3g} 1/s "
+                                                 f"(Eq. {f['binding']['equation']} binds at t = {f['binding']['time_s']:.2f} s); "
+                                                 f"V decays at {_num(eq38, '{:.3g}')} 1/s (Eq. 38: >= gamma)"
+                                                 if f["feasible"] else "no beta, gamma > 0 satisfies them"))
         mon = e["monitors"]
         lines.append(f"  E monotone while unsaturated: {mon['energy_monotone']['value']}; "
                      f"V (beta = {mon['beta']:.3g}) positive: {mon['V_positive']}, "
