@@ -58,8 +58,12 @@ def test_damper_opposes_velocity():
         abar = c.unsaturated(x, v, J, W, p, TARGETS[1])
         np.testing.assert_allclose((W * p) @ abar, -J.T @ (k * (x - TARGETS[1]) + zeta * np.sqrt(k) * v),
                                    rtol=1e-10, atol=1e-12)
-        # the damper's end-point force does negative work on the motion
-        assert -(zeta * np.sqrt(k) * v) @ v <= 0.0
+        # the damper's part of the controller output, measured as the difference to the same
+        # controller without it, does the negative work -zeta sqrt(k) |xdot|^2 on the joints
+        damper = abar - Controller(k=k, ke=5.0, zeta=0.0).unsaturated(x, v, J, W, p, TARGETS[1])
+        power = omega @ ((W * p) @ damper)
+        assert power == pytest.approx(-zeta * np.sqrt(k) * (v @ v), rel=1e-9, abs=1e-12)
+        assert power < 0.0
 
 
 def test_fast_path_equals_the_literal_pseudo_inverse_form():

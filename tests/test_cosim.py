@@ -68,9 +68,10 @@ def test_agrees_with_the_scipy_closed_loop(plant):
     base = _baseline()
     r = plant.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-12, hold="constant")
     b = base.simulate(MIDDLE, k=10.0, ke=25.0, zeta=1.0, t_end=0.3, dt=1e-3, rtol=1e-12, atol=1e-14)
-    # both hold the controller over each 1 ms step: the same discrete-time loop
-    assert np.abs(r.x - b["x"]).max() < 1e-10
-    assert np.abs(r.abar - b["abar"]).max() < 1e-7
+    # both hold the controller over each 1 ms step: the same discrete-time loop. Measured:
+    # 1.5e-13 m and 8.3e-11 N; bound at what the README claims for the paths (1e-11 m)
+    assert np.abs(r.x - b["x"]).max() < 1e-11
+    assert np.abs(r.abar - b["abar"]).max() < 1e-9
 
 
 def test_plant_is_extracted_once_and_reset_between_runs(plant_fmu, monkeypatch):
