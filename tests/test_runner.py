@@ -222,7 +222,7 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
                for s, o in rows if not o.passed]
     failing += [c for c in comparisons if not c["passed"]]
     assert ok and not failing, failing
-    assert len(rows) == 42 and len(comparisons) == 22
+    assert len(rows) == 42 and len(comparisons) == 57
     # and they give the numbers of tests/data/reference_metrics.json (see tests/compare_summaries.py)
     import compare_summaries
 

@@ -28,14 +28,38 @@ COMPARABLE_METRICS = (
     "final_error_m",
     "settling_time_x",
     "settling_time_y",
+    "speed_settling_time_s",
+    "speed_peaks",
     "overshoot_m",
     "peak_speed_mps",
     "max_path_deviation_m",
+    "path_deviation_left_m",
+    "path_deviation_right_m",
     "max_force_N",
+    "final_wrist_angle_abs_deg",
+    "ellipsoid_axis_ratio",
+    "ellipsoid_major_at_peak_speed_Ns_per_m",
+    "ellipsoid_minor_to_target_deg",
+    "ellipsoid_major_to_shoulder_deg",
 )
+"""Metrics a ``compare`` entry may relate; the nested and derived ones are read by :func:`_metric_value`."""
 _SELECTOR_KEYS = ("k", "ke", "zeta", "target", "target_x", "target_y")
 _RANGE_KEYS = {"target_x": 0, "target_y": 1}  # selector keys that take {min, max}: target coordinates
-CHECK_KEYS = ("where", "convergence", "settling_time", "overshoot", "max_force", "energy_monotone")
+CHECK_KEYS = ("where", "claim", "convergence", "settling_time", "speed_settling_time", "speed_peaks", "overshoot",
+              "path_deviation", "final_wrist_angle", "ellipsoid", "max_force", "energy_monotone")
+_BOUNDED = {  # check kind -> (metric, unit, what a bare number bounds)
+    "speed_settling_time": ("speed_settling_time_s", "s", "max"),
+    "speed_peaks": ("speed_peaks", "", "max"),
+    "path_deviation.left": ("path_deviation_left_m", "m", "max"),
+    "path_deviation.right": ("path_deviation_right_m", "m", "max"),
+    "path_deviation.max": ("max_path_deviation_m", "m", "max"),
+    "final_wrist_angle": ("final_wrist_angle_deg", "deg", "max"),
+    "ellipsoid.minor_to_target_deg": ("ellipsoid_minor_to_target_deg", "deg", "max"),
+    "ellipsoid.major_to_shoulder_deg": ("ellipsoid_major_to_shoulder_deg", "deg", "max"),
+    "ellipsoid.axis_ratio": ("ellipsoid_axis_ratio", "", "max"),
+    "ellipsoid.growth_to_peak_speed": ("ellipsoid_growth_to_peak_speed", "", "max"),
+}
+_ELLIPSOID_KEYS = ("minor_to_target_deg", "major_to_shoulder_deg", "axis_ratio", "growth_to_peak_speed")
 
 
 @dataclass(frozen=True)
@@ -77,10 +101,13 @@ def _same(a, b) -> bool:
 class Check:
     """One pass/fail criterion on a single run, from a ``checks`` entry."""
 
-    kind: str  # convergence | settling_time.x | settling_time.y | overshoot | max_force | energy_monotone
+    kind: str  # convergence | settling_time.x | settling_time.y | overshoot | max_force | energy_monotone,
+    #            or one of _BOUNDED: speed_settling_time | speed_peaks | path_deviation.{left,right,max} |
+    #            final_wrist_angle (a {min, max} range)
     limit: Mapping[str, float]
     where: Selector
     source: str  # field path in the file, e.g. "checks[1].settling_time.x"
+    claim: str = ""  # the paper's claim the entry holds (its `claim` field), for the reproduction report
 
     def applies(self, spec: RunSpec) -> bool:
         return self.where.matches(spec)
@@ -93,7 +120,19 @@ class Check:
         saturates); None does not fail the run.
         """
         out = {"check": self.kind, "source": self.source}
-        if self.kind == "convergence":
+        if self.claim:
+            out["claim"] = self.claim
+        if self.kind in _BOUNDED:
+            value = _metric_value(run_metrics, _BOUNDED[self.kind][0])
+            lo, hi = self.limit.get("min", -math.inf), self.limit.get("max", math.inf)
+            # a speed settling time of None is "not settled within t_end": later than any bound inside
+            # the run; any other None is a metric the run could not give (no ellipsoid logged): a fail
+            late = value is None and self.kind == "speed_settling_time" and hi == math.inf
+            passed = late or (value is not None and lo <= value <= hi)
+            out.update(limit=dict(self.limit), value=value, passed=passed, unit=_BOUNDED[self.kind][1])
+            if value is None and not late:
+                out["why"] = "the run has no such metric (an ellipsoid check needs outputs.ellipsoids: true)"
+        elif self.kind == "convergence":
             tol, after = self.limit["tol"], self.limit["after"]
             reached = metrics.convergence_time(result.time, result.x, result.target, tol)
             passed = reached is not None and reached <= after + 1e-12
@@ -128,7 +167,13 @@ class Check:
 
 @dataclass(frozen=True)
 class Comparison:
-    """``metric(less) < factor * metric(than)`` for every target both selectors match."""
+    """``metric(less) < factor * metric(than)`` for every target both selectors match.
+
+    ``less`` selects one run per target, ``than`` one or more: the ``less`` run is compared
+    with each of them, so ``less: {ke: 15}, than: {ke: [5, 10, 20]}`` says "ke = 15 is the
+    smallest of the sweep". A metric that is None ("not settled within t_end") fails on the
+    ``less`` side and passes on the ``than`` side (later than any settling time inside the run).
+    """
 
     metric: str
     less: Selector
@@ -145,14 +190,15 @@ class Comparison:
                 slot[0].append(spec)
             if self.than.matches(spec):
                 slot[1].append(spec)
-        return [(a[0], b[0]) for a, b in by_target.values() if a and b]
+        return [(a[0], other) for a, b in by_target.values() if a for other in b if other is not a[0]]
 
     def evaluate(self, metrics_by_id: Mapping[str, Mapping | None], runs: Sequence[RunSpec]) -> list[dict]:
         out = []
         for a, b in self.pairs(runs):
             va = _metric_value(metrics_by_id.get(a.run_id), self.metric)
             vb = _metric_value(metrics_by_id.get(b.run_id), self.metric)
-            passed = va is not None and vb is not None and va < self.factor * vb
+            ran = metrics_by_id.get(a.run_id) is not None and metrics_by_id.get(b.run_id) is not None
+            passed = ran and va is not None and (vb is None or va < self.factor * vb)
             out.append({
                 "check": f"compare.{self.metric}", "source": self.source,
                 "description": self.description, "target": a.target_name,
@@ -163,11 +209,46 @@ class Comparison:
 
 
 def _metric_value(m: Mapping | None, name: str):
+    """A metric by its comparable name: nested entries (``settling_time_x``, ``path_deviation_left_m``)
+    and |final wrist angle| are read from the metrics dict of :func:`.metrics.reach_metrics`."""
     if m is None:
         return None
-    if name.startswith("settling_time_"):
+    if name in ("settling_time_x", "settling_time_y"):
         return m["settling_time_s"][name[-1]]
-    return m[name]
+    if name in ("path_deviation_left_m", "path_deviation_right_m"):
+        return m["path_deviation_m"][name.split("_")[2]]
+    if name == "final_wrist_angle_abs_deg":
+        value = m.get("final_wrist_angle_deg")
+        return None if value is None else abs(value)
+    if name.startswith("ellipsoid_"):
+        e = m.get("ellipsoid")
+        if e is None:
+            return None
+        key = name[len("ellipsoid_"):]
+        if key == "major_at_peak_speed_Ns_per_m":
+            return e["major_Ns_per_m"]["at_peak_speed"]
+        if key == "growth_to_peak_speed":  # major semi-axis at peak speed over that at the start
+            return e["major_Ns_per_m"]["at_peak_speed"] / e["major_Ns_per_m"]["start"]
+        return e[key]
+    return m.get(name)
+
+
+def _bounds(r: Reader, value, path: str, bare: str, integer: bool = False) -> dict[str, float]:
+    """A limit: a bare number bounds ``bare`` ("max"), a mapping gives {min, max} (either may be left out)."""
+    def num(v, p):
+        if integer:
+            return float(r.integer(v, p, minimum=0))
+        return r.number(v, p)
+
+    if not isinstance(value, dict):
+        return {bare: num(value, path)}
+    value = r.mapping(value, path, ("min", "max"))
+    if not value:
+        r.fail(path, "a number, or a range {min: ..., max: ...}", value)
+    out = {k: num(v, f"{path}.{k}") for k, v in value.items()}
+    if "min" in out and "max" in out and out["min"] > out["max"]:
+        r.fail(f"{path}.max", f"a number >= min = {out['min']:g}", out["max"])
+    return out
 
 
 def read_selector(r: Reader, value, path, targets) -> Selector:
@@ -201,21 +282,40 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
     for ci, entry in enumerate(entries):
         cpath = base or f"checks[{ci}]"
         entry = r.mapping(entry, cpath, CHECK_KEYS)
-        if not set(entry) - {"where"}:
-            r.fail(cpath, f"at least one of the checks {', '.join(CHECK_KEYS[1:])}", entry)
+        if not set(entry) - {"where", "claim"}:
+            r.fail(cpath, f"at least one of the checks {', '.join(CHECK_KEYS[2:])}", entry)
         where = read_selector(r, entry.get("where", {}), f"{cpath}.where", targets)
+        claim = r.string(entry.get("claim", ""), f"{cpath}.claim")
         if not any(where.matches(spec) for spec in runs):
             r.fail(f"{cpath}.where", "", message="expected a selector matching at least one run, matched none "
                                                  "(the check would check nothing)")
         for kind, value in entry.items():
             p = f"{cpath}.{kind}"
-            if kind == "where":
+            if kind in ("where", "claim"):
                 continue
             if kind == "convergence":
                 value = r.mapping(value, p, ("tol", "after"), required=("tol", "after"))
                 limit = {"tol": r.number(value["tol"], f"{p}.tol", positive=True),
                          "after": r.number(value["after"], f"{p}.after", minimum=0)}
-                out.append(Check(kind, limit, where, p))
+                out.append(Check(kind, limit, where, p, claim))
+            elif kind in ("speed_settling_time", "speed_peaks", "final_wrist_angle"):
+                out.append(Check(kind, _bounds(r, value, p, "max", integer=kind == "speed_peaks"), where, p, claim))
+            elif kind == "ellipsoid":
+                value = r.mapping(value, p, _ELLIPSOID_KEYS)
+                if not value:
+                    r.fail(p, f"a limit for one of {', '.join(_ELLIPSOID_KEYS)}", value)
+                for key, limit in value.items():
+                    out.append(Check(f"ellipsoid.{key}", _bounds(r, limit, f"{p}.{key}", "max"), where,
+                                     f"{p}.{key}", claim))
+            elif kind == "path_deviation":
+                if not isinstance(value, dict):
+                    value = {"max": value}
+                value = r.mapping(value, p, ("left", "right", "max"))
+                if not value:
+                    r.fail(p, "a limit for left, right and/or max in metres", value)
+                for side, limit in value.items():
+                    out.append(Check(f"path_deviation.{side}", _bounds(r, limit, f"{p}.{side}", "max"), where,
+                                     f"{p}.{side}", claim))
             elif kind == "settling_time":
                 value = r.mapping(value, p, ("x", "y"))
                 if not value:
@@ -223,14 +323,14 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
                 for axis, limit in value.items():
                     out.append(Check(f"settling_time.{axis}",
                                      {"max": r.number(limit, f"{p}.{axis}", positive=True)}, where,
-                                     f"{p}.{axis}"))
+                                     f"{p}.{axis}", claim))
             elif kind in ("overshoot", "max_force"):
-                out.append(Check(kind, {"max": r.number(value, p, minimum=0)}, where, p))
+                out.append(Check(kind, {"max": r.number(value, p, minimum=0)}, where, p, claim))
             elif kind == "energy_monotone":
                 if not isinstance(value, bool):
                     r.fail(p, "true or false", value)
                 if value:
-                    out.append(Check(kind, {}, where, p))
+                    out.append(Check(kind, {}, where, p, claim))
     return out
 
 
@@ -259,10 +359,13 @@ def read_comparisons(r: Reader, compares, targets, runs) -> list[Comparison]:
             for spec in runs:
                 if sel.matches(spec):
                     counts[spec.target_name] = counts.get(spec.target_name, 0) + 1
-            if not counts or any(c != 1 for c in counts.values()):
+            if side == "less" and (not counts or any(c != 1 for c in counts.values())):
                 r.fail(f"{p}.{side}", "a selector matching exactly one run per target",
                        message=f"expected a selector matching exactly one run per target, "
                                f"matched {counts or 'none'}")
+            if side == "than" and not counts:
+                r.fail(f"{p}.{side}", "a selector matching at least one run per target",
+                       message="expected a selector matching at least one run, matched none")
         if not cmp.pairs(runs):
             r.fail(p, "selectors sharing at least one target", message="the two selectors share no target")
         out.append(cmp)

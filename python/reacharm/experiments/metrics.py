@@ -11,7 +11,9 @@ definitions are those of ``docs/model.md`` (section "Metrics"):
   the paper's "oscillatory" and "settling after 3 s" of Fig. 13 are read off |v|;
 * path deviation: the signed perpendicular distance from the straight line start-target,
   the largest on each side (:func:`path_deviation`); travel past the target along that
-  line is the overshoot (:func:`overshoot`), not deviation.
+  line is the overshoot (:func:`overshoot`), not deviation;
+* for a run that logged the damping ellipsoid's D (Eq. 41), its shape and orientation during
+  the movement (:func:`ellipsoid_metrics`, Section 5).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ __all__ = [
     "energy_monotone",
     "convergence_time",
     "reach_metrics",
+    "ellipsoid_metrics",
     "of_run",
     "SETTLING_FRACTION",
     "SETTLING_MIN_BAND",
@@ -197,7 +200,36 @@ def reach_metrics(time, x, v, F, E, saturated, target, theta=None) -> dict:
     return out
 
 
+def ellipsoid_metrics(time, x, v, D, target, stride: int = 10) -> dict:
+    """Shape and orientation of the damping ellipse (Eq. 41-42) during a reach (Section 5).
+
+    From every ``stride``-th sample: the medians, while the end point moves
+    (:data:`reacharm.analysis.ellipsoid.MOVING_FRACTION`), of the angle of the minor axis to
+    the line to the target, of the major axis to the line to the shoulder, and of the axis
+    ratio major/minor; the major semi-axis (N s/m) at the start, at peak speed and at the end.
+    """
+    from ..analysis import ellipsoid
+
+    idx = np.arange(0, len(time), stride)
+    x = np.asarray(x)[idx]
+    D = np.asarray(D)[idx]
+    ell = {"time": np.asarray(time)[idx], "x": x, "speed": np.linalg.norm(np.asarray(v)[idx], axis=1), "D": D,
+           **ellipsoid.orientation(x, D, target)}
+    s = ellipsoid.summary(ell)
+    return {
+        "minor_to_target_deg": s["moving"]["median_angle_minor_to_target_deg"],
+        "major_to_shoulder_deg": s["moving"]["median_angle_to_shoulder_deg"],
+        "axis_ratio": s["moving"]["median_axis_ratio"],
+        "major_Ns_per_m": s["major_Ns_per_m"],
+        "rule": f"medians over {s['moving']['rule']}, every {stride}th sample",
+    }
+
+
 def of_run(result) -> dict:
-    """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult`."""
-    return reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target,
-                         theta=result.theta)
+    """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult` (with :func:`ellipsoid_metrics`
+    under ``ellipsoid`` when the run logged the FMU's ``D``)."""
+    m = reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target,
+                      theta=result.theta)
+    if "D" in result:
+        m["ellipsoid"] = ellipsoid_metrics(result.time, result.x, result.v, result["D"], result.target)
+    return m
