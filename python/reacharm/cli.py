@@ -1,4 +1,4 @@
-"""Command line: ``reacharm build-fmu | run | stability | report``.
+"""Command line: ``reacharm build-fmu | run | stability | report | reproduce``.
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
 else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
@@ -192,6 +192,18 @@ def _cmd_report(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- reproduce
+def _cmd_reproduce(args) -> int:
+    from .outputs import reproduction
+
+    try:
+        path = reproduction.write_reproduction(args.dir, fmu=args.fmu)
+    except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
+        return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
+    print(path)
+    return 0
+
+
 # ---------------------------------------------------------------------- the parser
 def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", type=Path, default=None,
@@ -259,6 +271,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
     p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("reproduce", help="the paper figure by figure against the results in DIR: "
+                                         "DIR/reproduction.html with its figures in DIR/reproduction/")
+    p.add_argument("dir", type=Path, metavar="DIR",
+                   help="results directory of `reacharm run` (and `reacharm stability`) of the paper's scenarios")
+    p.add_argument("--fmu", type=Path, default=None,
+                   help="plant FMU for Figs. 2, 3 and the arm's geometry (default: MusculoskeletalArm.fmu, built "
+                        "if missing)")
+    p.set_defaults(func=_cmd_reproduce)
     return top
 
 
