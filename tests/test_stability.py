@@ -123,7 +123,7 @@ def test_an_analysis_that_fails_is_reported_and_the_others_go_on(plant_fmu, scen
     monkeypatch.setattr(linear, "find_equilibrium", failing)
     with ArmModel(plant_fmu) as model:
         sc = load(scenario_file, model)
-    entries = api.stability_entries(sc, fmu=plant_fmu)
+    entries = api.stability_entries(sc, fmu=plant_fmu, jobs=1)  # the patch above is in this process
     stability.write_outputs(tmp_path, sc, entries, fmu=plant_fmu)
     bad, good = entries
     assert bad["status"] == "no equilibrium"
@@ -260,6 +260,27 @@ def test_eq38_rate_of_the_feasible_conditions_bounds_the_measured_decay(plant_fm
     assert np.all(V[tail] <= V[i0] * np.exp(-f["gamma_per_s"] * (t[tail] - t[i0])) * (1 + 1e-9))
     measured = feasibility.eq38_rate(r, f["beta"], f["from_s"])["rate_per_s"]
     assert f["gamma_per_s"] < measured
+
+
+def test_feasibility_from_the_logged_outputs_is_the_fmu_evaluation(plant_fmu, continuous_run):
+    """Read from the run's outputs with dp/dt and Jdot along the motion (dT/dtheta = dp/dt - tau,
+    Lagrange), the quantities of Eq. (32)-(35) are those the FMU gives at each state (dT/dtheta
+    as the gradient of Ekin), and so are zeta0, beta and gamma."""
+    with FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+        logged = eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=feasibility.RUN_OUTPUTS)
+    idx = np.arange(150, len(logged.time) - 1, 173)
+    with ModelExchange(plant_fmu, instance_name="logged") as me:
+        pts = feasibility._run_points(me, logged, idx)
+        for n, i in enumerate(idx):
+            exact = feasibility._point(me, np.concatenate([logged.theta[i], logged.omega[i]]), logged.abar[i])
+            for key in ("dT_dtheta", "Jdot", "J", "H", "momentum"):
+                scale = np.abs(exact[key]).max() + 1e-12
+                assert np.abs(pts[key][n] - exact[key]).max() < 1e-9 * scale, (key, i)
+        a = feasibility.evaluate(me, continuous_run)  # logged no W or tau: the FMU evaluates each state
+        b = feasibility.evaluate(me, logged)
+    assert a["source"].startswith("the FMU") and b["source"].startswith("the run")
+    for key in ("zeta0", "beta_max", "beta", "gamma_per_s"):
+        assert b[key] == pytest.approx(a[key], rel=1e-9), (key, a[key], b[key])
 
 
 # ---------------------------------------------------------------------- monitors

@@ -218,40 +218,110 @@ def _plant_of(result: RunResult) -> Path:
     return ArmModel.default().path
 
 
-def stability_entries(scenario: Scenario, *, fmu: Path | None = None, t_end: float | None = None,
-                      stream=None) -> list[dict]:
-    """Run every run of ``scenario`` (python engine, in this process) and analyse it.
+def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | None = None,
+                      engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
+                      fmu_dir: Path | None = None, stream=None):
+    """Run every run of ``scenario`` and analyse it where it ran.
 
     Returns one plain entry per run for :mod:`reacharm.outputs.stability`: the run's
     description, ``status`` / ``error`` (a failed run or a missing equilibrium is reported,
-    not raised) and the analysis. ``t_end`` simulates every run that long instead.
+    not raised) and the analysis. ``t_end`` simulates every run that long instead. The runs
+    and their analyses spread over ``jobs`` worker processes (default: one per core); only
+    the entries travel back. Given a list of scenarios, returns one list of entries each.
+
+    ``fmu`` is the arm FMU to linearise (default: the built one). The trajectories come from
+    ``engine``: by default the fmu engine (the continuous closed loop, three times faster on
+    the long runs this needs), or the python engine when ``fmu`` is given (ClosedLoopReach.fmu
+    is built from the default arm, not from another FMU).
     """
     import sys
 
+    from .analysis import feasibility, lyapunov
+    from .experiments.sweep import Collect
+
+    many = isinstance(scenario, (list, tuple))
+    scenarios = list(scenario) if many else [scenario]
+    stream = stream or sys.stderr
+    horizons = []
+    for s in scenarios:
+        h = s if t_end is None else s.with_simulation(t_end=t_end)
+        horizons.append(dataclasses.replace(h, lyapunov=False, ellipsoids=False, checks=[], comparisons=[]))
+    engine = engine or ("python" if fmu is not None else "fmu")
+    if engine == "fmu" and fmu is not None:
+        raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
+                         f"{fmu}, use the python engine")
+    spec = EngineSpec.resolve(engine, None if engine == "fmu" else fmu, fmu_dir=fmu_dir)
+    finish = _AnalyseWhereRun(str(spec.plant_fmu))
+
+    class Sink(Collect):
+        def finisher(self, index):
+            return finish
+
+        def draws_stick_figures(self, index):
+            return False
+
+    total = sum(len(h.runs) for h in horizons)
+    done = []
+
+    def finished(task, o, seconds):
+        entry = (o.files or {}).get("stability") or _stability_entry(o, None)
+        state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
+        done.append(task)
+        print(f"[{len(done)}/{total}] {task.label}: {state}", file=stream)
+
+    try:
+        with spec.open() as eng, parallel.open_executor(spec, eng, runs=total, jobs=jobs) as executor:
+            results = run_scenarios(horizons, executor, sink=Sink(), engine=spec.kind, fmu=spec.fmu,
+                                    plant_fmu=spec.plant_fmu,
+                                    outputs=tuple(dict.fromkeys(lyapunov.OUTPUTS + feasibility.RUN_OUTPUTS)),
+                                    finished=finished)
+    finally:
+        _close_model_exchanges()
+    out = [[(o.files or {}).get("stability") or _stability_entry(o, None) for o in r.runs] for r in results]
+    return out if many else out[0]
+
+
+_MODEL_EXCHANGES: dict[tuple, object] = {}  # this process's Model Exchange instances, by FMU and overrides
+
+
+def _model_exchange(fmu: str, parameters: Mapping[str, float]):
+    """A Model Exchange instance of ``fmu`` with ``parameters``, kept for the process's next runs."""
     from .engines.modelexchange import ModelExchange
 
-    stream = stream or sys.stderr
-    horizon = scenario if t_end is None else scenario.with_simulation(t_end=t_end)
-    horizon = dataclasses.replace(horizon, lyapunov=False, ellipsoids=False, checks=[], comparisons=[])
-    from .analysis import lyapunov
+    key = (fmu, tuple(sorted(parameters.items())))
+    if key not in _MODEL_EXCHANGES:
+        if not _MODEL_EXCHANGES:  # a worker process closes them when the pool shuts it down
+            import multiprocessing.util
 
-    (result,) = run(horizon, engine="python", jobs=1, fmu=fmu, outputs=lyapunov.OUTPUTS)
-    instances: dict[tuple, ModelExchange] = {}  # one Model Exchange instance per parameter set
-    entries = []
-    try:
-        for i, o in enumerate(result.runs, 1):
-            key = tuple(sorted(o.spec.parameters.items()))
-            if key not in instances:
-                instances[key] = ModelExchange(result.plant_fmu, parameters=dict(o.spec.parameters),
-                                               instance_name=f"stability{len(instances)}")
-            entry = _stability_entry(o, instances[key])
-            state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
-            print(f"[{i}/{len(result.runs)}] {scenario.name}/{o.spec.run_id}: {state}", file=stream)
-            entries.append(entry)
-    finally:
-        for me in instances.values():
-            me.close()
-    return entries
+            multiprocessing.util.Finalize(None, _close_model_exchanges, exitpriority=10)
+        _MODEL_EXCHANGES[key] = ModelExchange(fmu, parameters=dict(parameters),
+                                              instance_name=f"stability{len(_MODEL_EXCHANGES)}")
+    return _MODEL_EXCHANGES[key]
+
+
+def _close_model_exchanges() -> None:
+    while _MODEL_EXCHANGES:
+        _MODEL_EXCHANGES.popitem()[1].close()
+
+
+@dataclasses.dataclass(frozen=True)
+class _AnalyseWhereRun:
+    """:attr:`Task.finish` of :func:`stability_entries`: the run's stability entry, made in the
+    worker that ran it; the samples stay there (E and V travel back thinned, for the plot)."""
+
+    plant_fmu: str
+    series_points: int = 2000
+
+    def __call__(self, o: RunOutcome) -> RunOutcome:
+        import numpy as np
+
+        me = _model_exchange(self.plant_fmu, o.spec.parameters) if o.error is None else None
+        entry = _stability_entry(o, me)
+        series = entry.get("_series")
+        if series is not None:
+            keep = slice(None, None, max(1, -(-len(series["time"]) // self.series_points)))
+            entry["_series"] = {name: np.asarray(v)[keep] for name, v in series.items()}
+        return dataclasses.replace(o, files={"stability": entry}).without_samples(keep_files=True)
 
 
 def _stability_entry(o: RunOutcome, me) -> dict:

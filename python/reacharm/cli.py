@@ -170,8 +170,12 @@ def _cmd_stability(args) -> int:
             if not args.t_end > 0 or steps < 1 or abs(steps * s.dt - args.t_end) > 1e-9 * args.t_end:
                 return _error(f"--t-end {args.t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
     ok = True
-    for scenario in scenarios:
-        entries = api.stability_entries(scenario, fmu=spec.fmu, t_end=args.t_end)
+    try:
+        every = api.stability_entries(scenarios, fmu=args.fmu, engine=args.engine, t_end=args.t_end,
+                                      jobs=args.jobs, fmu_dir=args.fmu_dir)
+    except ValueError as e:
+        return _error(f"--engine {args.engine}: {e}")
+    for scenario, entries in zip(scenarios, every):
         files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
         print(f"== {scenario.name}")
         print(files.format_table(entries))
@@ -278,6 +282,10 @@ def parser() -> argparse.ArgumentParser:
                         "fit the late-time decay of slow runs")
     p.add_argument("--fmu", type=Path, default=None,
                    help="arm FMU to use (default: MusculoskeletalArm.fmu in the FMU directory, built if missing)")
+    p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
+                   help="worker processes that run and analyse the runs (default: one per core; 1: this process)")
+    p.add_argument("--engine", choices=ENGINES, default=None,
+                   help="where the trajectories come from (default: fmu, the closed-loop FMU; python with --fmu)")
     _fmu_dir(p)
     p.set_defaults(func=_cmd_stability)
 

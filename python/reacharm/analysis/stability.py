@@ -193,10 +193,13 @@ def _window_patterns(me, result, window) -> tuple[np.ndarray, np.ndarray, np.nda
     idx = np.flatnonzero((result.time >= t0) & (result.time <= t1))
     if len(idx) > WINDOW_SAMPLES:
         idx = idx[np.unique(np.linspace(0, len(idx) - 1, WINDOW_SAMPLES).round().astype(int))]
-    names = [f"W[{i},{j}]" for i in (1, 2, 3) for j in range(1, 10)]
-    u = np.zeros(len(me.input_names))
-    W = np.array([[me.outputs(np.concatenate([result.theta[i], result.omega[i]]), u, names)[n] for n in names]
-                  for i in idx]).reshape(len(idx), 3, 9)
+    if "W" in result:  # the run logged the moment arms
+        W = np.asarray(result["W"])[idx]
+    else:
+        names = [f"W[{i},{j}]" for i in (1, 2, 3) for j in range(1, 10)]
+        u = np.zeros(len(me.input_names))
+        W = np.array([[me.outputs(np.concatenate([result.theta[i], result.omega[i]]), u, names)[n] for n in names]
+                      for i in idx]).reshape(len(idx), 3, 9)
     return idx, W, linear.sign_pattern(W, result.omega[idx])
 
 

@@ -112,6 +112,14 @@ class ModelExchange:
             cols.append(self._fmu.getDirectionalDerivative(uv, kv, seed))
         return np.array(cols, dtype=float).T.reshape(len(uv), len(kv))
 
+    def rates(self, x, u, unknowns: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """``(dx/dt, d(unknowns)/dt)`` at (x, u) with the inputs held: the state derivatives and
+        one directional derivative of the unknowns along them (fmi2GetDirectionalDerivative)."""
+        dx = self.derivatives(x, u)
+        states = self.state_names
+        d = self._fmu.getDirectionalDerivative(self.vrs(unknowns), self.vrs(states), [float(v) for v in dx])
+        return dx, np.array(d, dtype=float)
+
     def close(self) -> None:
         if self._fmu is not None:
             try:

@@ -48,8 +48,7 @@ def save(fig, path: Path) -> Path:
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())
     plt.close(fig)
-    Image.fromarray(rgba).convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
-        path, optimize=True)
+    Image.fromarray(rgba).convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(path)
     return path
 
 
@@ -67,7 +66,9 @@ def _finish(fig, ax, title: str, legend: bool = True, loc: str = "best"):
     ax.grid(alpha=0.3)
     if legend:
         ax.legend(fontsize=7, loc=loc, framealpha=0.85)
-    fig.tight_layout()
+    # fixed margins (inches): tight_layout measured every label again and took a third of the time
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, bottom=0.55 / h, top=1 - 0.62 / h)
 
 
 # ---------------------------------------------------------------------- Figs. 2, 3: the muscle
