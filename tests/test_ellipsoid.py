@@ -108,6 +108,10 @@ def test_csv_and_demo_plot(runs, tmp_path):
     assert tuple(rows[0]) == results.ELLIPSOID_COLUMNS
     assert len(rows) == len(ell["time"]) + 1
     assert float(rows[-1][6]) == pytest.approx(ell["major"][-1], rel=1e-5)  # 6 significant digits
+    back = results.load_run(path)  # D is stored once per pair and read back whole, symmetric
+    assert back["D"].shape == (len(ell["time"]), 2, 2)
+    np.testing.assert_allclose(back["D"], ell["D"], rtol=1e-5, atol=1e-9)
+    np.testing.assert_array_equal(back["D"][:, 0, 1], back["D"][:, 1, 0])
     png = figures.plot_ellipsoids({f"ke={ke:g}": e for ke, (_, e) in runs.items()}, tmp_path / "demo.png",
                                     targets={f"ke={ke:g}": MIDDLE for ke in runs}, title="middle range")
     assert png.stat().st_size > 10_000

@@ -213,6 +213,14 @@ def test_an_unconverged_run_gets_the_equilibrium_its_trajectory_converges_to(pla
     np.testing.assert_allclose(np.degrees(a.equilibrium.theta), [143.6, 56.5, -153.5], atol=0.1)
 
 
+def test_linearize_takes_any_run_id(plant_fmu):
+    """Grid targets have ids like x-0.250_y0.400; python-control refuses '.' in system names."""
+    r = simulate((-0.25, 0.40), Controller(k=10.0, ke=20.0), fmu=plant_fmu, t_end=4.0,
+                 run_id="x-0.250_y0.400_k10_ke20_zeta0")
+    sys_ = api.linearize(r, fmu=plant_fmu)
+    assert "." not in sys_.name and sys_.nstates == 6
+
+
 # ---------------------------------------------------------------------- Section 3: Eq. (23), (32)-(38)
 @pytest.fixture(scope="module")
 def continuous_run(plant_fmu):

@@ -194,7 +194,7 @@ def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path 
     """
     import numpy as np
 
-    from .analysis import linear
+    from .analysis import linear, stability
     from .engines.modelexchange import ModelExchange
 
     result = _result_of(run)
@@ -208,7 +208,7 @@ def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path 
         else:
             raise ValueError(f"at must be 'equilibrium' or 'end', got {at!r}")
         return linear.linearize_closed_loop(me, result.controller, target, state, rest=rest,
-                                            name=f"closed_loop_{result.run_id}")
+                                            name=stability.system_name("closed_loop", result.run_id))
 
 
 def _plant_of(result: RunResult) -> Path:

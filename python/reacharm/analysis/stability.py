@@ -32,7 +32,7 @@ import numpy as np
 from ..engines.modelexchange import ModelExchange
 from . import feasibility, lyapunov
 
-__all__ = ["METHOD", "StabilityAnalysis", "analyze", "WINDOW_SAMPLES"]
+__all__ = ["METHOD", "StabilityAnalysis", "analyze", "system_name", "WINDOW_SAMPLES"]
 
 METHOD = {
     "plant": "A, B, C, D from fmi2GetDirectionalDerivative (Model Exchange) at the equilibrium; at rest "
@@ -70,7 +70,7 @@ def _pair(z) -> list[float] | None:
     return None if z is None else [float(np.real(z)), float(np.imag(z))]
 
 
-def _system_name(kind: str, label: str) -> str:
+def system_name(kind: str, label: str) -> str:
     """A python-control system name from a run id (which may hold '.', e.g. grid targets)."""
     return f"{kind}_" + "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in label)
 
@@ -242,7 +242,7 @@ def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
     direction = result.omega[idx[-1]] / np.linalg.norm(result.omega[idx[-1]])
     c, target = result.controller, np.asarray(result.target, dtype=float)
     sys_b = linear.linearize_closed_loop(me, c, target, eq.state, rest="one-sided", direction=direction,
-                                         name=_system_name("closed_loop_branch", result.run_id))
+                                         name=system_name("closed_loop_branch", result.run_id))
     modes_b = linear.modes(sys_b, J)
     consistent, mode_pattern = False, None
     slow = _slowest_real(modes_b)
@@ -312,7 +312,7 @@ def analyze(result, fmu=None, *, label: str = "") -> StabilityAnalysis:
             pass
         y, _, _ = linear.operating_point(me, c, target, eq.state)
         J = linear.split_outputs(y)[2]
-        system = linear.linearize_closed_loop(me, c, target, eq.state, name=_system_name("closed_loop", label))
+        system = linear.linearize_closed_loop(me, c, target, eq.state, name=system_name("closed_loop", label))
         modes = linear.modes(system, J)
         decay = linear.nonlinear_decay(result.time, result.x, target)
         branch, branch_sys, branch_modes, decay = _branch(me, result, decay, eq, J)

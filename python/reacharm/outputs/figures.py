@@ -183,7 +183,7 @@ def plot_transients(runs, path: Path, title: str = "", settling: Mapping[str, Ma
             if row == 0:
                 _legend(ax, len(rs))
     fig.suptitle((f"{title}: " if title else "") + "end-point transients\n"
-                 "(red dashed: target; dots: settling time, 2 % band)", fontsize=10)
+                 "(red dashed: target; dots: settling time, band max(2 %, 1 mm))", fontsize=10)
     return save_figure(fig, path)
 
 

@@ -59,11 +59,16 @@ ELLIPSOID_COLUMNS = ("time", "x[1]", "x[2]", "D[1,1]", "D[1,2]", "D[2,2]", "majo
                      "minor_Ns_per_m", "angle_major_deg", "angle_to_shoulder_deg")
 
 NOTES = {
-    "settling_time_s": "last time the coordinate is outside a band of 2 % of its own displacement "
-                       "|x_d - x(0)| around the target (absolute 1 mm band if it moves < 1 mm); "
-                       "null: not settled by t_end",
+    "settling_time_s": "last exit of the coordinate from the band max(2 % of its own displacement "
+                       "|x_d - x(0)|, 1 mm) around the target; null: not settled within t_end (still "
+                       "outside at the last sample, or entering only there)",
+    "speed_settling_time_s": "last time |v| exceeds 2 % of its peak (the same last-exit rule); null: not settled",
+    "speed_peaks": "local maxima of |v| with a prominence of at least 5 % of the peak speed",
     "overshoot_m": "largest travel past the target along the unit vector from the start to the target",
-    "max_path_deviation_m": "largest distance of the end point from the straight segment start-target",
+    "max_path_deviation_m": "largest perpendicular distance of the end point from the straight line "
+                            "start-target, on either side (path_deviation_m gives each side: left is "
+                            "counter-clockwise from the reach direction)",
+    "final_wrist_angle_deg": "wrist angle theta3 at the last sample",
     "max_force_N": "largest muscle force F_i over all muscles and samples",
     "energy_monotone": "E = Ekin + k/2 |x - x_d|^2 (Eq. 19) does not increase over any communication "
                        "step where no unclamped abar component is negative at either end; increases "
@@ -75,7 +80,10 @@ NOTES = {
     "run_files": "runs/<id>.csv.gz: gzip-compressed CSV, time to 1e-9 s, other values to 6 significant "
                  "digits (the integration tolerance is 1e-6 relative)",
     "ellipsoid": "dynamic damping ellipsoid D = (J')^+ W P (A C + C0) W' J^+ (Eq. 41 without its "
-                 "leading minus); axes in N s/m, angle of the major axis from +x",
+                 "leading minus); axes in N s/m, angle of the major axis from +x; in metrics: while the "
+                 "end point moves (|v| >= 10 % of its peak), the medians of the minor axis' angle to the "
+                 "line to the target, of the major axis' angle to the line to the shoulder and of the "
+                 "axis ratio, and the major semi-axis at the start, at peak speed and at the end",
     "timing_fields": "fields that record when or how fast the runs went, not what they gave; every other "
                      "field is the same however the runs were spread over workers (--jobs, --dask)",
 }
@@ -150,8 +158,19 @@ def load_run(path) -> dict[str, np.ndarray]:
         if "[" in c:
             groups.setdefault(c.split("[")[0], []).append(i)
     for name, idx in groups.items():
-        shape = _shape_of([columns[i] for i in idx])
-        out.setdefault(name, data[:, idx].reshape((len(data),) + shape))
+        names = [columns[i] for i in idx]
+        shape = _shape_of(names)
+        if len(idx) == int(np.prod(shape)):
+            out.setdefault(name, data[:, idx].reshape((len(data),) + shape))
+            continue
+        # a symmetric matrix stored once per pair (the ellipsoid file's D[1,1], D[1,2], D[2,2])
+        full = np.full((len(data),) + shape, np.nan)
+        for i, n in zip(idx, names):
+            at = tuple(int(k) - 1 for k in n[n.index("[") + 1:-1].split(","))
+            full[(slice(None),) + at] = data[:, i]
+            if len(at) == 2:
+                full[:, at[1], at[0]] = np.where(np.isnan(full[:, at[1], at[0]]), data[:, i], full[:, at[1], at[0]])
+        out.setdefault(name, full)
     return out
 
 
