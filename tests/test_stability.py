@@ -213,6 +213,21 @@ def test_an_unconverged_run_gets_the_equilibrium_its_trajectory_converges_to(pla
     np.testing.assert_allclose(np.degrees(a.equilibrium.theta), [143.6, 56.5, -153.5], atol=0.1)
 
 
+def test_continuation_on_the_closed_loop_fmu_is_the_python_loop(plant_fmu):
+    """Continuing a run to rest in ClosedLoopReach.fmu (l0 fixed, theta0/omega0 the start) ends
+    where the plant's Model Exchange under the Python controller does."""
+    c = Controller(k=10.0, ke=20.0)
+    r = simulate(MIDDLE, c, fmu=plant_fmu, t_end=1.0)
+    state = np.concatenate([r.theta[-1], r.omega[-1]])
+    with ModelExchange(plant_fmu, instance_name="cont") as me, \
+            FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+        fixed = me.get_by_name([f"l0[{i}]" for i in range(1, 10)])
+        a = linear.continue_to_rest(me, c, np.array(MIDDLE), state)
+        b = linear.continue_on_engine(eng, c, np.array(MIDDLE), state, fixed)
+    assert a["converged"] and b["converged"] and a["time_s"] == b["time_s"]
+    np.testing.assert_allclose(b["state"][:3], a["state"][:3], atol=1e-7)
+
+
 def test_linearize_takes_any_run_id(plant_fmu):
     """Grid targets have ids like x-0.250_y0.400; python-control refuses '.' in system names."""
     r = simulate((-0.25, 0.40), Controller(k=10.0, ke=20.0), fmu=plant_fmu, t_end=4.0,

@@ -299,6 +299,20 @@ def _model_exchange(fmu: str, parameters: Mapping[str, float]):
     return _MODEL_EXCHANGES[key]
 
 
+def _closed_loop_engine(fmu, plant_fmu):
+    """An fmu engine of ``fmu`` kept for the process's next runs (with the Model Exchange instances)."""
+    key = ("engine", str(fmu))
+    if key not in _MODEL_EXCHANGES:
+        if not _MODEL_EXCHANGES:
+            import multiprocessing.util
+
+            multiprocessing.util.Finalize(None, _close_model_exchanges, exitpriority=10)
+        from .engines.fmu_loop import FmuLoopEngine
+
+        _MODEL_EXCHANGES[key] = FmuLoopEngine(Path(fmu), Path(plant_fmu))
+    return _MODEL_EXCHANGES[key]
+
+
 def _close_model_exchanges() -> None:
     while _MODEL_EXCHANGES:
         _MODEL_EXCHANGES.popitem()[1].close()
@@ -316,7 +330,10 @@ class _AnalyseWhereRun:
         import numpy as np
 
         me = _model_exchange(self.plant_fmu, o.spec.parameters) if o.error is None else None
-        entry = _stability_entry(o, me)
+        engine = None
+        if o.result is not None and o.result.engine == "fmu":  # continue on the closed-loop FMU too
+            engine = _closed_loop_engine(o.result.fmu, self.plant_fmu)
+        entry = _stability_entry(o, me, engine)
         series = entry.get("_series")
         if series is not None:
             keep = slice(None, None, max(1, -(-len(series["time"]) // self.series_points)))
@@ -324,7 +341,7 @@ class _AnalyseWhereRun:
         return dataclasses.replace(o, files={"stability": entry}).without_samples(keep_files=True)
 
 
-def _stability_entry(o: RunOutcome, me) -> dict:
+def _stability_entry(o: RunOutcome, me, engine=None) -> dict:
     """One run's entry of ``stability.json``; failures become a status, not an exception."""
     import numpy as np
 
@@ -340,7 +357,7 @@ def _stability_entry(o: RunOutcome, me) -> dict:
     entry["run_end"] = {"time_s": float(r.time[-1]), "theta_rad": r.theta[-1].tolist(),
                         "omega_rad_s": r.omega[-1].tolist(), "error_m": err_end}
     try:
-        entry.update(stability.analyze(r, me, label=o.spec.run_id).describe())
+        entry.update(stability.analyze(r, me, label=o.spec.run_id, engine=engine).describe())
     except linear.EquilibriumError as e:
         entry.update(status="no equilibrium", error=str(e))
     except (np.linalg.LinAlgError, ValueError, FmuError) as e:

@@ -282,6 +282,30 @@ def continue_to_rest(me, controller, target, state, *, omega_tol: float = 1e-9, 
 
 
 
+def continue_on_engine(engine, controller, target, state, parameters, *, omega_tol: float = 1e-9,
+                       chunk: float = 5.0, t_max: float = 600.0, tolerance: float = 1e-10) -> dict:
+    """:func:`continue_to_rest` on an engine of the continuous closed loop (the fmu engine):
+    chunks of ``chunk`` seconds started at the last state (``theta0``, ``omega0`` overrides),
+    integrated in the FMU at ``tolerance``. ``parameters`` must fix every parameter that would
+    otherwise follow ``theta0`` (the rest lengths ``l0``). Same result as :func:`continue_to_rest`
+    (tests/test_stability.py), some ten times faster."""
+    s = np.asarray(state, dtype=float).copy()
+    nq = len(s) // 2
+    t = 0.0
+    while np.linalg.norm(s[nq:]) > omega_tol and t < t_max:
+        start = {**parameters, **{f"theta0[{i + 1}]": float(v) for i, v in enumerate(s[:nq])},
+                 **{f"omega0[{i + 1}]": float(v) for i, v in enumerate(s[nq:])}}
+        try:
+            r = engine.run(target, controller, t_end=chunk, dt=chunk / 10, parameters=start, tolerance=tolerance,
+                           run_id="continuation")
+        except Exception as e:  # SimulationError, FMU errors
+            raise EquilibriumError(f"the closed loop could not be continued from t = {t:g} s: {e}") from None
+        s = np.concatenate([r.theta[-1], r.omega[-1]])
+        t += chunk
+    w = float(np.linalg.norm(s[nq:]))
+    return {"state": s, "time_s": t, "omega_norm": w, "converged": w <= omega_tol}
+
+
 @dataclass(frozen=True)
 class Equilibrium:
     """A rest state of the closed loop: omega = 0 and der(omega) = 0."""

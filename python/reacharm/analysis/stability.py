@@ -267,12 +267,14 @@ def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
     return info, sys_b, modes_b, decay
 
 
-def analyze(result, fmu=None, *, label: str = "") -> StabilityAnalysis:
+def analyze(result, fmu=None, *, label: str = "", engine=None) -> StabilityAnalysis:
     """Equilibrium, modes, branch, decay comparison, Eq. (32)-(38) and monitors of one finished run.
 
     ``fmu`` is the plant FMU (path) or a :class:`ModelExchange` of it with the run's
     parameters; default: the default plant FMU. The run must have logged the Lyapunov
-    monitor's outputs (:data:`reacharm.analysis.lyapunov.OUTPUTS`). Raises
+    monitor's outputs (:data:`reacharm.analysis.lyapunov.OUTPUTS`). ``engine``, an fmu engine
+    of the same arm, continues the run to rest in the FMU (:func:`~.linear.continue_on_engine`)
+    instead of integrating the plant FMU's Model Exchange under the Python controller. Raises
     :class:`reacharm.analysis.linear.EquilibriumError` when the run cannot be continued to
     rest or there is no equilibrium where it comes to rest.
     """
@@ -295,7 +297,12 @@ def analyze(result, fmu=None, *, label: str = "") -> StabilityAnalysis:
         c, target = result.controller, np.asarray(result.target, dtype=float)
         label = label or result.run_id
         end = np.concatenate([result.theta[-1], result.omega[-1]])
-        cont = linear.continue_to_rest(me, c, target, end)
+        if engine is not None:  # the closed-loop FMU continues the run (l0 fixed: it would follow theta0)
+            names = [f"l0[{i}]" for i in range(1, 10)]
+            fixed = {**dict(result.parameters), **me.get_by_name(names)}
+            cont = linear.continue_on_engine(engine, c, target, end, fixed)
+        else:
+            cont = linear.continue_to_rest(me, c, target, end)
         eq = linear.find_equilibrium(me, c, target, cont["state"][:3], label=f"run {label!r}")
         rest = {
             "continued_s": cont["time_s"], "omega_norm_rad_s": cont["omega_norm"], "converged": cont["converged"],

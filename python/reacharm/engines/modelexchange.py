@@ -80,6 +80,11 @@ class ModelExchange:
         names = list(values)
         self._fmu.setReal(self.vrs(names), [float(values[n]) for n in names])
 
+    def get_by_name(self, names) -> dict[str, float]:
+        """Current values of variables (parameters included) by name."""
+        names = list(names)
+        return dict(zip(names, self._fmu.getReal(self.vrs(names))))
+
     def initial_state(self) -> np.ndarray:
         """The state the FMU computed at initialisation (from its parameters)."""
         return self._x0.copy()
