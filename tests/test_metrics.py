@@ -188,3 +188,27 @@ def test_reach_metrics_report_both_sides_and_the_wrist():
     assert m["max_path_deviation_m"] == m["path_deviation_m"]["left"]
     assert m["final_wrist_angle_deg"] == pytest.approx(-30.0)
     assert m["speed_peaks"] == 1 and m["peak_speed_mps"] == 1.0
+
+
+def test_prominent_peaks_are_scipys_find_peaks():
+    """The numpy peak finder behind speed_peaks gives scipy.signal.find_peaks' peaks: noise,
+    plateaus (a flat top counts once, at its middle), integer steps and decaying oscillations."""
+    from scipy.signal import find_peaks
+
+    from reacharm.experiments.metrics import prominent_peaks
+
+    rng = np.random.default_rng(7)
+    for trial in range(1200):
+        n = int(rng.integers(3, 300))
+        kind = trial % 4
+        if kind == 0:
+            x = rng.standard_normal(n)
+        elif kind == 1:
+            x = np.round(rng.standard_normal(n), 1)
+        elif kind == 2:
+            t = np.linspace(0, 3, n)
+            x = np.abs(np.sin(rng.uniform(1, 30) * t)) * np.exp(-t) + 1e-3 * rng.standard_normal(n)
+        else:
+            x = rng.integers(0, 3, n).astype(float)
+        h = rng.uniform(0, 1.5) * max(float(np.ptp(x)), 0.1)
+        np.testing.assert_array_equal(prominent_peaks(x, h), find_peaks(x, prominence=h)[0], err_msg=str(trial))

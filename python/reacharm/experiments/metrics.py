@@ -104,17 +104,77 @@ def speed_settling_time(time, speed, fraction: float = SPEED_SETTLING_FRACTION) 
 
 def speed_peaks(speed, prominence: float = SPEED_PEAK_PROMINENCE) -> int:
     """Number of local maxima of |v| whose prominence is at least ``prominence`` x peak speed."""
-    from scipy.signal import find_peaks
-
     speed = np.asarray(speed, dtype=float)
     peak = float(speed.max())
     if not peak > 0:
         return 0
-    # a maximum at the first or last sample is not a local maximum for find_peaks: pad with 0
-    # (a reach starts at rest; one cut off mid-motion still has its last rise counted)
+    # a maximum at the first or last sample is not a local maximum: pad with 0 (a reach starts
+    # at rest; one cut off mid-motion still has its last rise counted)
     padded = np.concatenate([[0.0], speed, [0.0]])
-    idx, _ = find_peaks(padded, prominence=prominence * peak)
-    return int(len(idx))
+    return int(len(prominent_peaks(padded, prominence * peak)))
+
+
+def prominent_peaks(x, min_prominence: float) -> np.ndarray:
+    """Indices of the local maxima of ``x`` with a topographic prominence of at least
+    ``min_prominence``, as ``scipy.signal.find_peaks(x, prominence=...)`` finds them (a flat
+    top counts once, at its middle sample; tests/test_metrics.py compares the two), without
+    importing scipy.signal, which takes 0.6 s.
+
+    A peak's prominence is its height above the higher of its two bases: the lowest sample
+    between it and the nearest strictly higher sample (or the end) on each side.
+    """
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    if n < 3:
+        return np.array([], dtype=int)
+    # local maxima, plateaus included: a rise, a flat run (possibly empty), a fall
+    d = np.diff(x)
+    nz = np.flatnonzero(d != 0)  # the changes; a peak is a rise followed by a fall among them
+    rise_fall = nz[:-1][(d[nz[:-1]] > 0) & (d[nz[1:]] < 0)]
+    if not len(rise_fall):
+        return np.array([], dtype=int)
+    nxt = nz[np.searchsorted(nz, rise_fall, side="right")]
+    peaks = (rise_fall + 1 + nxt) // 2  # the middle of the flat top [rise + 1, fall]
+    # nearest strictly higher sample on each side (monotonic stacks), then the lowest in between
+    left = np.full(n, -1)
+    stack: list[int] = []
+    for i in range(n):
+        while stack and x[stack[-1]] <= x[i]:
+            stack.pop()
+        left[i] = stack[-1] if stack else -1
+        stack.append(i)
+    right = np.full(n, n)
+    stack = []
+    for i in range(n - 1, -1, -1):
+        while stack and x[stack[-1]] <= x[i]:
+            stack.pop()
+        right[i] = stack[-1] if stack else n
+        stack.append(i)
+    lo = _range_min(x)
+    base_left = lo(left[peaks] + 1, peaks)
+    base_right = lo(peaks, right[peaks] - 1)
+    prom = x[peaks] - np.maximum(base_left, base_right)
+    return peaks[prom >= min_prominence]
+
+
+def _range_min(x):
+    """Minimum of ``x[a..b]`` (inclusive) for arrays of bounds, from a sparse table."""
+    table = [x]
+    while 2 ** len(table) <= len(x):
+        prev, h = table[-1], 2 ** (len(table) - 1)
+        table.append(np.minimum(prev[:-h], prev[h:]))
+
+    def query(a, b):
+        a, b = np.asarray(a), np.asarray(b)
+        k = np.floor(np.log2(b - a + 1)).astype(int)
+        out = np.empty(len(a))
+        for level in np.unique(k):
+            m = k == level
+            t = table[level]
+            out[m] = np.minimum(t[a[m]], t[b[m] - 2 ** level + 1])
+        return out
+
+    return query
 
 
 def overshoot(x, target) -> float:
