@@ -14,6 +14,9 @@ The GUID is ``spec.guid`` - the one the generator compiled into ``model_info.gui
 if that is empty, a hash of the model description and of all sources, available to the
 model as ``FMU_GUID``: rebuilding unchanged inputs gives the same FMU, any change gives a
 new GUID.
+
+About 500 lines in one module on purpose: the XML it writes, the configuration header and
+the consistency check of the compiled binary must agree on every value reference and size.
 """
 
 from __future__ import annotations

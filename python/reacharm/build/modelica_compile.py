@@ -19,6 +19,9 @@ module causalises it:
 The result is turned into dependency-free C by casadi's ``CodeGenerator`` (right-hand side,
 outputs, their dense Jacobian for directional derivatives, and the initial state), plus a
 small glue file implementing ``fmu/src/model_interface.h``.
+
+One module of about 650 lines on purpose: the causalisation steps below share the flattened
+model's symbols and only make sense in this order; split, each part would need all the others.
 """
 
 from __future__ import annotations

@@ -38,6 +38,10 @@ Grid targets are named ``x<x>_y<y>`` (millimetre precision, e.g. ``x-0.250_y0.40
 the FMU (parameter names and defaults come from the plant FMU's modelDescription.xml; only a
 target ring centred on the start evaluates the FMU once, for the start point). Every error
 is a :class:`ScenarioError` naming the file, the field path and what was expected.
+
+About 480 lines in one module on purpose: the loader reads one document top to bottom, and
+every error it raises names the field path it was reading; the checks, the schema helpers and
+the limits live in :mod:`.checks` and :mod:`.schema`.
 """
 
 from __future__ import annotations

@@ -22,6 +22,10 @@ not give the muscle rest lengths l0, the initial posture, the settling criterion
 all-range targets A..H (docs/model.md): numbers can differ for those reasons, which is why
 the claims are read as statements of kind (which ke is fastest, what oscillates) and a time
 "about X s" is reproduced within :data:`TIME_RTOL`.
+
+One module of about 1,000 lines on purpose: it follows the paper, figure after figure, each
+figure's drawing and its claims side by side, so that one figure is checked in one place; the
+table :data:`FIGURES` lists them in the paper's order.
 """
 
 from __future__ import annotations

@@ -22,6 +22,9 @@ A run that fails never costs earlier results: when a scenario has a failed run a
 ``DIR/<scenario>`` already holds results, those stay as they are and the new attempt, with
 its failure report, goes to ``DIR/<scenario>.failed`` instead (replaced by the next failed
 attempt, removed by the next complete one).
+
+About 400 lines in one module on purpose: the file formats, the notes that define them and
+the writer that makes them atomically are read together when a format changes.
 """
 
 from __future__ import annotations
