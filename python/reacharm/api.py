@@ -261,13 +261,13 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | No
             return False
 
     total = sum(len(h.runs) for h in horizons)
-    done = []
+    entries: dict[int, dict] = {}  # by task index
 
     def finished(task, o, seconds):
-        entry = (o.files or {}).get("stability") or _stability_entry(o, None)
+        # a run whose worker died comes back without its entry: it failed, nothing to analyse
+        entry = entries[task.index] = (o.files or {}).get("stability") or _stability_entry(o, None)
         state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
-        done.append(task)
-        print(f"[{len(done)}/{total}] {task.label}: {state}", file=stream)
+        print(f"[{len(entries)}/{total}] {task.label}: {state}", file=stream)
 
     try:
         with spec.open() as eng, parallel.open_executor(spec, eng, runs=total, jobs=jobs) as executor:
@@ -276,46 +276,45 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | No
                                     outputs=tuple(dict.fromkeys(lyapunov.OUTPUTS + feasibility.RUN_OUTPUTS)),
                                     finished=finished)
     finally:
-        _close_model_exchanges()
-    out = [[(o.files or {}).get("stability") or _stability_entry(o, None) for o in r.runs] for r in results]
+        _close_instances()
+    order = iter(sorted(entries))
+    out = [[entries[next(order)] for _ in r.runs] for r in results]
     return out if many else out[0]
 
 
-_MODEL_EXCHANGES: dict[tuple, object] = {}  # this process's Model Exchange instances, by FMU and overrides
+_INSTANCES: dict[tuple, object] = {}  # this process's Model Exchange instances and fmu engines, kept for its next runs
+
+
+def _kept(key: tuple, make):
+    """The instance kept under ``key`` in this process, made by ``make()`` the first time; a
+    worker process closes them all when the pool shuts it down."""
+    if key not in _INSTANCES:
+        if not _INSTANCES:
+            import multiprocessing.util
+
+            multiprocessing.util.Finalize(None, _close_instances, exitpriority=10)
+        _INSTANCES[key] = make()
+    return _INSTANCES[key]
 
 
 def _model_exchange(fmu: str, parameters: Mapping[str, float]):
     """A Model Exchange instance of ``fmu`` with ``parameters``, kept for the process's next runs."""
     from .engines.modelexchange import ModelExchange
 
-    key = (fmu, tuple(sorted(parameters.items())))
-    if key not in _MODEL_EXCHANGES:
-        if not _MODEL_EXCHANGES:  # a worker process closes them when the pool shuts it down
-            import multiprocessing.util
-
-            multiprocessing.util.Finalize(None, _close_model_exchanges, exitpriority=10)
-        _MODEL_EXCHANGES[key] = ModelExchange(fmu, parameters=dict(parameters),
-                                              instance_name=f"stability{len(_MODEL_EXCHANGES)}")
-    return _MODEL_EXCHANGES[key]
+    return _kept(("me", fmu, tuple(sorted(parameters.items()))),
+                 lambda: ModelExchange(fmu, parameters=dict(parameters), instance_name=f"stability{len(_INSTANCES)}"))
 
 
 def _closed_loop_engine(fmu, plant_fmu):
-    """An fmu engine of ``fmu`` kept for the process's next runs (with the Model Exchange instances)."""
-    key = ("engine", str(fmu))
-    if key not in _MODEL_EXCHANGES:
-        if not _MODEL_EXCHANGES:
-            import multiprocessing.util
+    """An fmu engine of ``fmu``, kept for the process's next runs."""
+    from .engines.fmu_loop import FmuLoopEngine
 
-            multiprocessing.util.Finalize(None, _close_model_exchanges, exitpriority=10)
-        from .engines.fmu_loop import FmuLoopEngine
-
-        _MODEL_EXCHANGES[key] = FmuLoopEngine(Path(fmu), Path(plant_fmu))
-    return _MODEL_EXCHANGES[key]
+    return _kept(("engine", str(fmu)), lambda: FmuLoopEngine(Path(fmu), Path(plant_fmu)))
 
 
-def _close_model_exchanges() -> None:
-    while _MODEL_EXCHANGES:
-        _MODEL_EXCHANGES.popitem()[1].close()
+def _close_instances() -> None:
+    while _INSTANCES:
+        _INSTANCES.popitem()[1].close()
 
 
 @dataclasses.dataclass(frozen=True)
