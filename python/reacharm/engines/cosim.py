@@ -89,10 +89,8 @@ class CosimEngine(FmuSession):
 
     def _configure(self, outputs) -> None:
         """Buffers for the logged outputs plus ``outputs`` ((name, shape) pairs) after F."""
-        logged = LOGGED + tuple(o for o in outputs if o[0] not in dict(LOGGED))
-        names, self._layout, start = layout(logged)
-        self._outputs = tuple(outputs)
-        self._n_out = start
+        names = self._lay_out(LOGGED, outputs)
+        start = self._n_out
         n_pre = self._layout[LOGGED[_PRE_INPUT][0]][0].start
         vrs = [self.value_references[n] for n in names]
         self._vr_pre = (ctypes.c_uint * n_pre)(*vrs[:n_pre])
@@ -102,12 +100,6 @@ class CosimEngine(FmuSession):
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
         self._post_buf = (ctypes.c_double * (start - n_pre)).from_buffer(self._out_buf, n_pre * 8)
         self._vr_all = (ctypes.c_uint * start)(*vrs)
-
-    def check_parameters(self, parameters) -> None:
-        """Raise KeyError naming every name that is not a Real parameter of the FMU."""
-        unknown = [n for n in parameters if n not in self.parameter_defaults]
-        if unknown:
-            raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
 
     def _start(self, parameters, tolerance):
         """Bring the FMU to the start of a run: reset, the overrides, initialisation.

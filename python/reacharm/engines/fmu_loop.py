@@ -72,21 +72,13 @@ class FmuLoopEngine(FmuSession):
         self._configure(())
 
     def _configure(self, outputs) -> None:
-        logged = LOGGED + tuple(o for o in outputs if o[0] not in dict(LOGGED))
-        names, self._layout, start = layout(logged)
-        self._outputs = tuple(outputs)
-        self._n_out = start
+        names = self._lay_out(LOGGED, outputs)
+        start = self._n_out
         self._vr_out = (ctypes.c_uint * start)(*[self.value_references[n] for n in names])
         self._out_buf = (ctypes.c_double * start)()
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
 
     # ------------------------------------------------------------------ parameters
-    def check_parameters(self, parameters) -> None:
-        """Raise KeyError naming every name that is not a parameter of the arm."""
-        unknown = [n for n in parameters if n not in self.parameter_defaults]
-        if unknown:
-            raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
-
     def _values(self, parameters, target=None, controller: TaskSpaceController | None = None) -> dict[str, float]:
         """The FMU parameters one run sets: the overrides, the target and the gains (KeyError for a
         bad override); everything else keeps the default fmi2Reset restores, so that parameters

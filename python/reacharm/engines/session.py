@@ -19,7 +19,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 from .errors import FmuError
-from .result import RunResult, scalar_names
+from .result import RunResult, layout, scalar_names
 
 __all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
            "FMICallException", "collecting_callbacks"]
@@ -200,6 +200,21 @@ class FmuSession:
             reason += " (FMU: " + "; ".join(self._messages[-3:]) + ")"
         self._state = "error"
         return SimulationError(run_id, t, reason, partial)
+
+    def check_parameters(self, parameters) -> None:
+        """Raise KeyError naming every name that is not a parameter the engine sets
+        (``self.parameter_defaults``)."""
+        unknown = [n for n in parameters if n not in self.parameter_defaults]
+        if unknown:
+            raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
+
+    def _lay_out(self, logged, outputs) -> list[str]:
+        """Rows of the log: the engine's ``logged`` outputs, then the user's ``outputs`` ((name,
+        shape) pairs) not among them. Sets the layout and row width; returns the scalar names."""
+        known = dict(logged)
+        names, self._layout, self._n_out = layout(tuple(logged) + tuple(o for o in outputs if o[0] not in known))
+        self._outputs = tuple(outputs)
+        return names
 
     def column(self, log: np.ndarray, name: str) -> np.ndarray:
         """The samples of logged variable ``name`` from the rows of ``log`` (one row per sample)."""
