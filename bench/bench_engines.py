@@ -44,7 +44,7 @@ sys.path.insert(0, str(HERE))
 import fair_baseline as fair  # noqa: E402
 import scipy_closed_loop as plain  # noqa: E402
 
-from reacharm import build  # noqa: E402
+from reacharm import compiler  # noqa: E402
 from reacharm.controllers import Controller  # noqa: E402
 from reacharm.engines.cosim import CosimEngine  # noqa: E402
 from reacharm.engines.fmu_loop import FmuLoopEngine  # noqa: E402
@@ -90,8 +90,8 @@ def per_reach(repeat: int, step_by_step: bool) -> dict:
         wall, r = _median(lambda: plain.simulate(MIDDLE, **CASE, mode="zoh", rtol=1e-6, atol=1e-9), 1)
         rows["step-by-step RK45"] = {"wall_s": wall, "path_m": _diff(r["x"], ref)}
     c = Controller(**CASE)
-    with CosimEngine(build.ensure_fmu("MusculoskeletalArm")) as py, \
-            FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), build.ensure_fmu("MusculoskeletalArm")) as fm:
+    with CosimEngine(compiler.ensure_fmu("MusculoskeletalArm")) as py, \
+            FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), compiler.ensure_fmu("MusculoskeletalArm")) as fm:
         for name, engine in (("python engine", py), ("fmu engine", fm)):
             engine.run(MIDDLE, c, t_end=1.0)  # warm: the first run pays for lazy set-up
             wall, r = _median(lambda: engine.run(MIDDLE, c, t_end=5.0, dt=1e-3), repeat)
@@ -144,8 +144,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="also write bench/out/bench_engines.json")
     args = ap.parse_args(argv)
     repeat = 3 if args.quick else 5
-    build.ensure_fmu("MusculoskeletalArm")
-    build.ensure_fmu("ClosedLoopReach")
+    compiler.ensure_fmu("MusculoskeletalArm")
+    compiler.ensure_fmu("ClosedLoopReach")
 
     single = per_reach(repeat, step_by_step=not args.quick)
     rows = single["rows"]

@@ -32,8 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_arm as ref  # noqa: E402
-from reacharm import build, resources  # noqa: E402
-from reacharm.build import modelica_compile  # noqa: E402
+from reacharm import compiler, resources  # noqa: E402
+from reacharm.compiler import modelica_compile  # noqa: E402
 
 T_END, DT = 5.0, 1e-3
 ABAR = np.linspace(5.0, 40.0, 9)  # unequal forces: the arm moves
@@ -84,10 +84,10 @@ int main(int argc, char **argv) {
 def bench_build() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        modelica_compile.flatten(resources.modelica_dir(), build.MODELS["MusculoskeletalArm"].modelica_name)
+        modelica_compile.flatten(resources.modelica_dir(), compiler.MODELS["MusculoskeletalArm"].modelica_name)
         t_flatten = time.perf_counter() - t0
         t0 = time.perf_counter()
-        build.ensure_fmu("MusculoskeletalArm", force=True, build_dir=Path(tmp), log=lambda m: None)
+        compiler.ensure_fmu("MusculoskeletalArm", force=True, build_dir=Path(tmp), log=lambda m: None)
         t_build = time.perf_counter() - t0
     return {"build_s": t_build, "pymoca_flatten_s": t_flatten, "build_over_flatten": t_build / t_flatten}
 
@@ -156,7 +156,7 @@ def derivative_rate(fmu: Path, n: int = 200_000) -> dict:
 
 
 def main() -> int:
-    fmu = build.ensure_fmu()
+    fmu = compiler.ensure_fmu()
     results = {"build": bench_build()}
     wall_fmu, y_fmu = cosim_fmu(fmu)
     wall_np, y_np = cosim_numpy()

@@ -38,7 +38,7 @@ sys.path.insert(0, str(HERE))
 
 import fair_baseline as fair  # noqa: E402
 
-from reacharm import api, build  # noqa: E402
+from reacharm import api, compiler  # noqa: E402
 from reacharm.engines.cosim import CosimEngine  # noqa: E402
 from reacharm.outputs import results as res  # noqa: E402
 
@@ -92,7 +92,7 @@ def result_bytes(scenario) -> dict:
         return len(buf.getvalue())
 
     now = before = 0
-    with CosimEngine(build.ensure_fmu()) as engine:
+    with CosimEngine(compiler.ensure_fmu()) as engine:
         for spec in scenario.runs:
             o = execute(spec, [], engine, ellipsoids=scenario.ellipsoids)
             r = o.result
@@ -115,8 +115,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="repeats of the jobs-1/2 comparison (median)")
     ap.add_argument("--json", action="store_true", help="also write bench/out/bench_job.json")
     args = ap.parse_args(argv)
-    build.ensure_fmu("MusculoskeletalArm")
-    build.ensure_fmu("ClosedLoopReach")
+    compiler.ensure_fmu("MusculoskeletalArm")
+    compiler.ensure_fmu("ClosedLoopReach")
     scenarios = _scenarios()
     method, method_times = fair.fastest_method()
     out: dict = {"fair_method": method, "fair_method_times_s": method_times, "files": {}}
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
                            "results_bytes": _du(job_dir)}
 
         # ---- each paper file: default jobs with figures; -j 1 with and without figures
-        with CosimEngine(build.ensure_fmu()) as engine:
+        with CosimEngine(compiler.ensure_fmu()) as engine:
             for name, s in scenarios.items():
                 f = ROOT / "scenarios" / f"{name}.yaml"
                 wall = _reacharm("run", f, "--out", tmp / "each")

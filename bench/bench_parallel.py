@@ -129,9 +129,9 @@ def main(argv=None) -> int:
         print(json.dumps(run_case(args.case, args.scenario, args.out)))
         return 0
 
-    from reacharm import build
+    from reacharm import compiler
 
-    build.ensure_fmu()
+    compiler.ensure_fmu()
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench-parallel-") as tmp:
         tmp = Path(tmp)

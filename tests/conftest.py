@@ -19,6 +19,6 @@ for path in (ROOT / "python", ROOT / "tests"):
 @pytest.fixture(scope="session")
 def plant_fmu() -> Path:
     """Path of ``fmu/build/MusculoskeletalArm.fmu``, built first if missing or stale."""
-    from reacharm import build
+    from reacharm import compiler
 
-    return build.ensure_fmu()
+    return compiler.ensure_fmu()

@@ -18,7 +18,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from reacharm import build
+from reacharm import compiler
 from reacharm.controllers import Controller
 from reacharm.experiments import metrics
 from reacharm.engines import SimulationError, session
@@ -33,7 +33,7 @@ BIN = Path(sys.executable).parent
 
 @pytest.fixture(scope="module")
 def closed_loop_fmu() -> Path:
-    return build.ensure_fmu("ClosedLoopReach")
+    return compiler.ensure_fmu("ClosedLoopReach")
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from reacharm import build
+from reacharm import compiler
 from reacharm.controllers import TaskSpaceController
 from reacharm.engines.modelexchange import ModelExchange
 from test_fmi_zero_states import test_checkers_accept_it as checkers_accept
@@ -34,7 +34,7 @@ ABAR_RAW = scalar_names("abarRaw", (9,))
 
 @pytest.fixture(scope="module")
 def controller_fmu() -> Path:
-    return build.ensure_fmu("TaskSpaceController")
+    return compiler.ensure_fmu("TaskSpaceController")
 
 
 def test_checkers_accept_it(controller_fmu: Path) -> None:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reacharm import build
+from reacharm import compiler
 from reacharm.controllers import Controller
 from reacharm.engines.fmu_loop import FmuLoopEngine
 
@@ -33,7 +33,7 @@ plain = _module("scipy_closed_loop")
 
 @pytest.fixture(scope="module")
 def fmu_engine(plant_fmu):
-    with FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as engine:
+    with FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as engine:
         yield engine
 
 

@@ -16,7 +16,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 from fmi_layer.pipeline import build_test_fmu, unzip
-from reacharm.build.modelica_compile import ModelicaError, causalise, flatten
+from reacharm.compiler.modelica_compile import ModelicaError, causalise, flatten
 from test_fmi_layer import Host, expect_error
 
 R, S, THETA0, K, M = 0.05, 0.25, 0.5, 100.0, 1.0
@@ -190,7 +190,7 @@ def test_cyclic_bindings_are_refused(tmp_path: Path) -> None:
 def test_model_and_description_must_agree_on_bound_parameters(tmp_path: Path) -> None:
     from dataclasses import replace
 
-    from reacharm.build.fmu_package import FmuBuildError, build_fmu
+    from reacharm.compiler.fmu_package import FmuBuildError, build_fmu
     from test_fmi_layer import toy_spec
 
     spec = toy_spec()  # the toy model has no bound parameters

@@ -18,7 +18,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model
 
 from fmi_layer.pipeline import unzip
-from reacharm.build.fmu_package import build_fmu
+from reacharm.compiler.fmu_package import build_fmu
 from test_fmi_layer import D, F, FMI2_ERROR, K, VR, X0, Host, expect_error, initialize, instantiate, toy_spec
 
 SLOPE = 0.8  # dF/dt of the ramp, N/s

@@ -1,4 +1,4 @@
-"""Tests of the generic FMI 2.0 layer (fmu/src) and the FMU packager (reacharm.build.fmu_package).
+"""Tests of the generic FMI 2.0 layer (fmu/src) and the FMU packager (reacharm.compiler.fmu_package).
 
 Everything runs on the toy damped oscillator in tests/fmi_layer/toy_model.c, whose solution
 and Jacobian are known in closed form, with fmpy as the host.
@@ -25,8 +25,8 @@ from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.validation import validate_fmu
 
-from reacharm.build.fmu_package import FmuBuildError, build_fmu
-from reacharm.build.fmu_spec import FmuSpec, FmuVariable
+from reacharm.compiler.fmu_package import FmuBuildError, build_fmu
+from reacharm.compiler.fmu_spec import FmuSpec, FmuVariable
 
 TOY_MODEL = Path(__file__).resolve().parent / "fmi_layer" / "toy_model.c"
 FMI2_ERROR = 3

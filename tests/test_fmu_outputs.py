@@ -15,7 +15,7 @@ import pytest
 
 import reference_arm as ref
 from test_fmu_model import fmu_parameters, random_points
-from reacharm import build
+from reacharm import compiler
 from reacharm.engines.modelexchange import ModelExchange
 from reacharm.engines.session import read_description
 
@@ -47,7 +47,7 @@ def array(y: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def closed_loop_fmu():
-    return build.ensure_fmu("ClosedLoopReach")
+    return compiler.ensure_fmu("ClosedLoopReach")
 
 
 @pytest.fixture(scope="module", params=["default", "moved"])

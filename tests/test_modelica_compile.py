@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from reacharm.build import modelica_compile as mc
+from reacharm.compiler import modelica_compile as mc
 
 PACKAGE = {
     "package.mo": 'within;\npackage Sig "Signals"\nend Sig;\n',

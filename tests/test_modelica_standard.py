@@ -30,7 +30,7 @@ import pytest
 import rumoca
 from scipy.integrate import solve_ivp
 
-from reacharm import build
+from reacharm import compiler
 from reacharm.engines.modelexchange import ModelExchange
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "fmu_golden.json").read_text())
@@ -42,7 +42,7 @@ ATOL = 1e-13  # floor for values that are 0 up to rounding (moment arms, forces 
 
 @pytest.fixture(scope="module")
 def closed_loop_fmu() -> Path:
-    return build.ensure_fmu("ClosedLoopReach")
+    return compiler.ensure_fmu("ClosedLoopReach")
 
 
 @pytest.fixture(scope="module")

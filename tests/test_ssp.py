@@ -23,7 +23,7 @@ from fmpy.ssp.ssd import read_ssd, read_ssv
 from fmpy.validation import validate_fmu
 
 import reacharm
-from reacharm import build, cli
+from reacharm import compiler, cli
 from reacharm.engines import open_engine
 from reacharm.engines.modelexchange import ModelExchange
 from reacharm.outputs import ssp
@@ -45,7 +45,7 @@ CUSTOM_RUN = "near_k12_ke20-21-22-23-24-25-26-27-28_zeta0.5"
 
 @pytest.fixture(scope="module")
 def controller_fmu() -> Path:
-    return build.ensure_fmu("TaskSpaceController")
+    return compiler.ensure_fmu("TaskSpaceController")
 
 
 @pytest.fixture(scope="module")

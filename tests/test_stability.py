@@ -10,7 +10,7 @@ import pytest
 
 import reference_arm as ref
 from reacharm import api, cli, simulate
-from reacharm import build
+from reacharm import compiler
 from reacharm.analysis import feasibility, linear, lyapunov
 from reacharm.analysis import stability as analysis
 from reacharm.controllers import Controller
@@ -220,7 +220,7 @@ def test_continuation_on_the_closed_loop_fmu_is_the_python_loop(plant_fmu):
     r = simulate(MIDDLE, c, fmu=plant_fmu, t_end=1.0)
     state = np.concatenate([r.theta[-1], r.omega[-1]])
     with ModelExchange(plant_fmu, instance_name="cont") as me, \
-            FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+            FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
         fixed = me.get_by_name([f"l0[{i}]" for i in range(1, 10)])
         a = linear.continue_to_rest(me, c, np.array(MIDDLE), state)
         b = linear.continue_on_engine(eng, c, np.array(MIDDLE), state, fixed)
@@ -240,7 +240,7 @@ def test_linearize_takes_any_run_id(plant_fmu):
 @pytest.fixture(scope="module")
 def continuous_run(plant_fmu):
     """Middle range, ke = 25, zeta = 0 on the continuous closed loop (the fmu engine), 4 s."""
-    with FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+    with FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
         return eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=lyapunov.OUTPUTS)
 
 
@@ -289,7 +289,7 @@ def test_feasibility_from_the_logged_outputs_is_the_fmu_evaluation(plant_fmu, co
     """Read from the run's outputs with dp/dt and Jdot along the motion (dT/dtheta = dp/dt - tau,
     Lagrange), the quantities of Eq. (32)-(35) are those the FMU gives at each state (dT/dtheta
     as the gradient of Ekin), and so are zeta0, beta and gamma."""
-    with FmuLoopEngine(build.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
+    with FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
         logged = eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=feasibility.RUN_OUTPUTS)
     idx = np.arange(150, len(logged.time) - 1, 173)
     with ModelExchange(plant_fmu, instance_name="logged") as me:

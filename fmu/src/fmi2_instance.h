@@ -13,7 +13,7 @@
  *                      derivatives, status
  *     fmi2_state.c     FMU state snapshots and their serialisation
  *     fmi2_jacobian.c  directional derivatives
- * fmu_config.h is written by the packager (reacharm.build.fmu_package) next to modelDescription.xml
+ * fmu_config.h is written by the packager (reacharm.compiler.fmu_package) next to modelDescription.xml
  * and carries the GUID and sizes it wrote there, so that a binary and its
  * modelDescription.xml cannot silently disagree. All mutable data lives in the instance: any
  * number of instances may coexist.

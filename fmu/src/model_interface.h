@@ -11,7 +11,7 @@
  *     [2 NX + NU + NY, ... + NP)   parameters p (causality parameter, variability fixed)
  * The generator writes modelDescription.xml with exactly this layout, ScalarVariable
  * number k (1-based) having value reference k - 1.
- * (The XML itself is written by reacharm.build.fmu_package from the generator's FmuSpec. The
+ * (The XML itself is written by reacharm.compiler.fmu_package from the generator's FmuSpec. The
  * packager also generates "fmu_config.h" with what it wrote there - FMU_GUID, FMU_NX/NU/NY/NP,
  * the start values, the bound parameters - and the layer refuses to instantiate a model_info
  * that differs.)

@@ -11,21 +11,21 @@ API (see :mod:`reacharm.api`)::
     reacharm.save_results([result], "results")                 # files, when you want them
     stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
 
-Layers (each imports only the ones before it): ``build`` (Modelica -> FMU), ``engines``
+Layers (each imports only the ones before it): ``compiler`` (Modelica -> FMU), ``engines``
 (simulation), ``controllers``, ``analysis``, ``experiments`` (scenarios, runs, parallel),
 ``outputs`` (files, figures, report), ``api``, ``cli``.
 """
 
-__version__ = "0.1.0"
+from ._version import __version__
 
-from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,  # noqa: E402
+from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,
                   run, save_results, simulate)
-from .build import BuildError  # noqa: E402
-from .controllers import Controller, TaskSpaceController  # noqa: E402
-from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine  # noqa: E402
-from .experiments.runs import RunOutcome  # noqa: E402
-from .experiments.scenario import RunSpec, Scenario, ScenarioError  # noqa: E402
-from .experiments.sweep import Interrupted, ScenarioResult  # noqa: E402
+from .compiler import BuildError
+from .controllers import Controller, TaskSpaceController
+from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
+from .experiments.runs import RunOutcome
+from .experiments.scenario import RunSpec, Scenario, ScenarioError
+from .experiments.sweep import Interrupted, ScenarioResult
 
 __all__ = [
     "__version__",

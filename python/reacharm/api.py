@@ -19,7 +19,7 @@ import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from .build import MODELS, BuildError, ensure_fmu
+from .compiler import MODELS, BuildError, ensure_fmu
 from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, open_engine
 from .experiments import parallel
@@ -35,7 +35,7 @@ def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_
                cc: str | None = None, modelica_dir: Path | None = None, log=None) -> dict[str, Path]:
     """Build (or reuse, when up to date) the FMUs; returns their paths by model name.
 
-    Raises :class:`reacharm.build.BuildError` saying which input is wrong and why.
+    Raises :class:`reacharm.compiler.BuildError` saying which input is wrong and why.
     """
     names = list(MODELS) if models == "all" else [models] if isinstance(models, str) else list(models)
     return {m: ensure_fmu(m, force=force, build_dir=fmu_dir, cc=cc, modelica_dir=modelica_dir, log=log)

@@ -17,7 +17,7 @@ import threading
 from pathlib import Path
 
 from . import api
-from .build import MODELS, BuildError
+from .compiler import MODELS, BuildError
 from .engines import ENGINES, FmuError
 from .experiments.scenario import ScenarioError
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from . import __version__
+from ._version import __version__
 
 __all__ = ["source_root", "modelica_dir", "fmi_src_dir", "fmi_include_dir", "default_fmu_dir",
            "scenarios_dir", "FMU_DIR_ENV"]

@@ -6,7 +6,7 @@ import hashlib
 import zipfile
 from pathlib import Path
 
-from reacharm.build import fmu_package, modelica_compile
+from reacharm.compiler import fmu_package, modelica_compile
 
 MODELICA_DIR = Path(__file__).resolve().parent
 

@@ -57,7 +57,7 @@ class Engine(Protocol):
 
 
 def _ensure(model: str, fmu_dir: Path | None) -> Path:
-    from ..build import BuildError, ensure_fmu
+    from ..compiler import BuildError, ensure_fmu
 
     try:
         return ensure_fmu(model, build_dir=fmu_dir)

@@ -49,7 +49,7 @@ class ArmModel:
     @classmethod
     def default(cls) -> "ArmModel":
         """The model of the default plant FMU (built first if it is missing or stale)."""
-        from ..build import BuildError, ensure_fmu
+        from ..compiler import BuildError, ensure_fmu
         from .errors import FmuError
 
         try:

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
+from .._version import __version__
 from ..engines import EngineSpec
 from .runs import RunOutcome, Task, run_task
 from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c

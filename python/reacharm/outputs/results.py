@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..analysis import ellipsoid
 from ..engines.result import scalar_names
 from . import jsonio

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..build import ensure_fmu
+from .._version import __version__
+from ..compiler import ensure_fmu
 from ..controllers import N_MUSCLES
 from ..engines.errors import FmuError
 from ..engines.modelexchange import ModelExchange
