@@ -18,42 +18,51 @@ plots: {runs: false}                    # Figs. 24-27 are the paths and speeds o
 # An entry with a `claim` holds a statement of the paper; the reproduction report
 # (`reacharm reproduce`) shows each beside the paper's figure, with its verdict.
 checks:
-  - energy_monotone: true
+  - regression: "energy never increases"
+    energy_monotone: true
   - where: {zeta: 1}
-    claim: "Fig. 24, Conclusion: with the damper every target converges, with little heterogeneity"
-    convergence: {tol: 0.002, after: 4.5}  # slowest: G, within 2 mm from 4.24 s on
-    settling_time: {x: 3.0, y: 4.6}        # worst: 2.64 s (C), 4.24 s (G)
-    overshoot: 0.015                       # worst: D, 13.6 mm (0 without the damper)
-    max_force: 10                          # 9.1 N
+    regression: "Fig. 24 (ours): with the damper every target converges and settles"
+    convergence: {tol: 0.002, after: 4.5}
+    settling_time: {x: 3.0, y: 4.6}
+    overshoot: 0.015
+    max_force: 10
   - where: {zeta: 0}
-    max_force: 36                          # 34.4 N
+    regression: "forces without the damper"
+    max_force: 36
   - where: {zeta: 0, target: [F, G, H]}
-    claim: "Figs. 25, 27: without the damper the reaches in the extension direction (F, G, H) oscillate"
-    speed_peaks: {min: 5}                  # 10, 6, 7 peaks of |v|
+    regression: "Fig. 27 (ours): without the damper F, G, H oscillate"
+    speed_peaks: {min: 5}
   - where: {zeta: 0, target: [G, H]}
-    claim: "Fig. 25: excessive overshoot at F, G, H; ours overshoots at F only, G and H creep instead"
-    overshoot: 0.001                       # 0.0 mm; 19.5 and 12.7 mm short of the target at 6 s
-    speed_settling_time: {min: 6.0}        # still moving at 6 s (not settled within t_end)
+    regression: "Fig. 25 (ours): G and H do not overshoot but creep and are still moving at 6 s"
+    overshoot: 0.001
+    speed_settling_time: {min: 6.0}
   - where: {zeta: 1, target: [F, G, H]}
-    claim: "Figs. 24, 26: with the damper the oscillation of F, G, H is gone"
+    regression: "Fig. 26 (ours): with the damper F, G, H have one speed peak"
+    speed_peaks: 1
+  - where: {zeta: 1, target: [F, G, H]}
+    claim: "Fig. 26: with the damper the oscillation of F, G, H is decreased (to a single speed peak)"
     speed_peaks: 1
 compare:
-  - description: "Figs. 22-25: the damper (ke = 5) needs about a quarter of the muscle force"
+  - claim: "Fig. 26: in particular for F, G, H the oscillation is decreased by the damper"
+    metric: speed_peaks
+    less: {zeta: 1, target: [F, G, H]}
+    than: {zeta: 0, target: [F, G, H]}
+  - description: "Figs. 22-25 (ours, regression): the damper (ke = 5) needs about a quarter of the muscle force"
     metric: max_force_N
     less: {zeta: 1}
     than: {zeta: 0}
     factor: 0.3
-  - description: "Figs. 24-25: the damper reduces the overshoot where the spring alone overshoots (E, F)"
+  - description: "Figs. 24-25 (ours, regression): the damper reduces the overshoot at E and F"
     metric: overshoot_m
     less: {zeta: 1, target: [E, F]}
     than: {zeta: 0, target: [E, F]}
     factor: 0.5
-  - description: "Figs. 24-25: in the extension direction (F, G, H) the spring alone has not converged by 6 s"
+  - description: "Figs. 24-25 (ours, regression): in the extension direction the spring alone has not converged by 6 s"
     metric: final_error_m
     less: {zeta: 1, target: [F, G, H]}
     than: {zeta: 0, target: [F, G, H]}
     factor: 0.1
-  - description: "Figs. 26-27: the damper removes the oscillation of F, G, H (1 speed peak against 6-10)"
+  - description: "Figs. 26-27 (ours, regression): the damper removes the oscillation of F, G, H"
     metric: speed_peaks
     less: {zeta: 1, target: [F, G, H]}
     than: {zeta: 0, target: [F, G, H]}

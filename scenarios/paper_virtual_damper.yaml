@@ -15,37 +15,56 @@ simulation: {t_end: 8.0, dt: 0.001, tolerance: 1.0e-6}
 # An entry with a `claim` holds a statement of the paper; the reproduction report
 # (`reacharm reproduce`) shows each beside the paper's figure, with its verdict.
 checks:
-  - energy_monotone: true
-    max_force: 50                          # ke = 30: 46.8 N
+  - regression: "energy never increases; forces bounded"
+    energy_monotone: true
+    max_force: 50
   - where: {zeta: 1, ke: [5, 10]}
-    convergence: {tol: 0.002, after: 3.5}  # slowest: middle, within 2 mm from 3.07 s on
+    regression: "with the damper, within 2 mm by 3.5 s"
+    convergence: {tol: 0.002, after: 3.5}
   - where: {target: middle, ke: 5, zeta: 1}
-    claim: "Figs. 20-21: with the damper (ke = 5) and without it (ke = 25) the end point converges smoothly"
-    speed_peaks: 1                         # and within 2 mm from 3.07 s on (above)
-  - where: {target: middle, ke: 25, zeta: 0}
-    claim: "Figs. 20-21: with the damper (ke = 5) and without it (ke = 25) the end point converges smoothly"
-    convergence: {tol: 0.002, after: 6.0}  # within 2 mm from 5.80 s on
+    claim: "Fig. 20: with the damper (ke = 5, zeta = 1) the end point converges to the desired point smoothly"
     speed_peaks: 1
+    convergence: {tol: 0.002, after: 7.9}  # "converges": within 2 mm at t_end
+  - where: {target: middle, ke: 25, zeta: 0}
+    claim: "Fig. 21: without it (ke = 25, zeta = 0) the end point converges to the desired point smoothly"
+    speed_peaks: 1
+    convergence: {tol: 0.002, after: 7.9}
+  - where: {target: middle, ke: 25, zeta: 0}
+    regression: "Fig. 21 (ours): within 2 mm by 6 s"
+    convergence: {tol: 0.002, after: 6.0}
   - where: {zeta: 1, target: short}
-    overshoot: 0.006                       # ke = 5: 5.1 mm (44 mm without the damper)
+    regression: "the damper's overshoot on the short range at ke = 5"
+    overshoot: 0.006
   - where: {zeta: 1, ke: [10, 15, 20, 25, 30]}
-    overshoot: 0.001                       # <= 0.1 mm
+    regression: "no overshoot with the damper at ke >= 10"
+    overshoot: 0.001
   - where: {zeta: 1, ke: 10, target: short}
-    settling_time: {x: 1.45}               # 1.29 s
+    regression: "settling with the damper, short range, ke = 10"
+    settling_time: {x: 1.45}
   - where: {zeta: 1, ke: 10, target: middle}
-    settling_time: {x: 2.3, y: 1.55}       # 2.11 s, 1.40 s
+    regression: "settling with the damper, middle range, ke = 10"
+    settling_time: {x: 2.3, y: 1.55}
 compare:
-  - description: "Figs. 22-23: the damper with ke = 5 needs far lower muscle forces (23.5 vs 42.6 N)"
+  - claim: "Figs. 22-23: the output forces with the damper are obviously reduced (by more than a quarter)"
+    metric: max_force_N
+    less: {ke: 5, zeta: 1}
+    than: {ke: 25, zeta: 0}
+    factor: 0.75
+  - claim: "Figs. 20-21: the final orientation of the wrist is more natural with the damper (less bent)"
+    metric: final_wrist_angle_abs_deg
+    less: {ke: 5, zeta: 1}
+    than: {ke: 25, zeta: 0}
+  - description: "Figs. 22-23 (ours, regression): the damper with ke = 5 needs far lower muscle forces"
     metric: max_force_N
     less: {ke: 5, zeta: 1}
     than: {ke: 25, zeta: 0}
     factor: 0.6
-  - description: "Figs. 20-21: the wrist's final orientation is more natural with the damper: less bent (26.5 vs 44.7 deg)"
+  - description: "Figs. 20-21 (ours, regression): the wrist ends less bent with the damper"
     metric: final_wrist_angle_abs_deg
     less: {ke: 5, zeta: 1}
     than: {ke: 25, zeta: 0}
     factor: 0.7
-  - description: "Table 4: the damper with ke = 5 settles x sooner (2.49 vs 3.69 s)"
+  - description: "Table 4 (ours, regression): the damper with ke = 5 settles x sooner"
     metric: settling_time_x
     less: {ke: 5, zeta: 1}
     than: {ke: 25, zeta: 0}

@@ -18,7 +18,7 @@ Layers (each imports only the ones before it): ``compiler`` (Modelica -> FMU), `
 
 from ._version import __version__
 
-from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,
+from .api import (analyze_stability, build_fmus, calibrate, export_ssp, linearize, load_scenario,
                   run, save_results, simulate)
 from .compiler import BuildError
 from .controllers import Controller, TaskSpaceController
@@ -30,7 +30,7 @@ from .experiments.sweep import Interrupted, ScenarioResult
 __all__ = [
     "__version__",
     "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
-    "export_ssp",
+    "export_ssp", "calibrate",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
     "TaskSpaceController", "Controller",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",

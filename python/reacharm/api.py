@@ -28,7 +28,7 @@ from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
 __all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize",
-           "stability_entries", "build_fmus", "check_scenarios", "export_ssp"]
+           "stability_entries", "build_fmus", "check_scenarios", "export_ssp", "calibrate"]
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
@@ -162,6 +162,46 @@ def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None
         with ArmModel(plant) as model:
             scenario = load_scenario(scenario, model=model)
     return ssp.export(scenario, run_id, path, plant_fmu=plant, controller_fmu=controller)
+
+
+def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenarios_dir: Path | None = None,
+              engine: str = "fmu", max_evals: int | None = None, fmu_dir: Path | None = None, progress=None):
+    """Find the parameters the paper leaves open that best reproduce it (``objective="paper"``), or
+    the ke vector of the most human-like middle-range reach (``"humanlike"``); see
+    :mod:`reacharm.experiments.calibration`. Returns the
+    :class:`~reacharm.experiments.calibration.CalibrationResult`; with ``out_dir``, also writes the
+    calibrated scenario files and ``calibration.json`` there (:mod:`reacharm.outputs.calibration`).
+    ``scenarios_dir`` holds the paper's scenario files (default: the shipped ``scenarios/``).
+    """
+    from . import resources
+    from .engines.modelexchange import ModelExchange
+    from .experiments import calibration
+
+    if objective not in ("paper", "humanlike"):
+        raise ValueError(f"objective must be 'paper' or 'humanlike', got {objective!r}")
+    source = Path(scenarios_dir or resources.scenarios_dir() or "scenarios")
+    names = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range") \
+        if objective == "paper" else ("paper_middle_range",)
+    files = {n: source / f"{n}.yaml" for n in names}
+    spec = EngineSpec.resolve(engine, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        loaded = {n: load_scenario(f, model=model) for n, f in files.items()}
+    with spec.open() as eng:
+        if objective == "paper":
+            sweeps = [dataclasses.replace(loaded[n], runs=[r for r in loaded[n].runs if r.zeta == 0])
+                      for n in ("paper_short_range", "paper_middle_range")]
+            with ModelExchange(spec.plant_fmu, instance_name="posture") as me:
+                result = calibration.calibrate(*sweeps, eng, me, max_evals=max_evals or 40, progress=progress)
+        else:
+            base = loaded["paper_middle_range"]
+            run25 = [r for r in base.runs if r.ke == 25 and r.zeta == 0]
+            result = calibration.humanlike_ke(dataclasses.replace(base, runs=run25), eng,
+                                              max_evals=max_evals or 200, progress=progress)
+    if out_dir is not None:
+        from .outputs.calibration import write_calibration
+
+        write_calibration(result, Path(out_dir), files)
+    return result
 
 
 def _result_of(run) -> RunResult:

@@ -142,7 +142,8 @@ def _cmd_run(args) -> int:
         print()
         print("\n".join(notes))
     failed_runs = sum(1 for _, o in rows if o.error)
-    failed = sum(1 for _, o in rows if not o.passed) + sum(1 for c in comparisons if not c["passed"])
+    failed = (sum(1 for _, o in rows if not o.passed)
+              + sum(1 for c in comparisons if not c["passed"] and not c.get("flag_only")))
     ok = all(r.passed for r in results)
     print()
     print(f"{len(rows)} runs, {failed_runs} failed to finish; "
@@ -205,6 +206,32 @@ def _cmd_reproduce(args) -> int:
     except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
         return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
     print(path)
+    return 0
+
+
+# ---------------------------------------------------------------------- calibrate
+def _cmd_calibrate(args) -> int:
+    def progress(n, params, value):
+        shown = ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
+        print(f"[{n}] {shown}: objective {value:.4g}", file=sys.stderr)
+
+    if args.out.exists() and not args.out.is_dir():
+        return _error(f"--out {args.out}: expected a directory, got a file")
+    try:
+        result = api.calibrate(args.objective, out_dir=args.out, engine=args.engine, max_evals=args.max_evals,
+                               fmu_dir=args.fmu_dir, progress=progress)
+    except (FmuError, ScenarioError, ValueError) as e:
+        return _error(e)
+    except OSError as e:
+        return _error(f"--out {args.out}: cannot write there: {e.strerror or e}")
+    print(f"objective {result.objective}: {result.value:.4g} (defaults: {result.default_value:.4g}) after "
+          f"{result.evaluations} evaluations, {result.seconds:.1f} s")
+    for k, v in result.parameters.items():
+        print(f"  {k} = {v:.6g}")
+    width = max(len(k) for k in result.terms)
+    for k in result.terms:
+        print(f"  {k:<{width}}  {result.terms[k]:10.4g}  (defaults {result.default_terms.get(k, float('nan')):.4g})")
+    print(f"files in {args.out}")
     return 0
 
 
@@ -304,6 +331,21 @@ def parser() -> argparse.ArgumentParser:
                    help="plant FMU for Figs. 2, 3 and the arm's geometry (default: MusculoskeletalArm.fmu, built "
                         "if missing)")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("calibrate", help="search the parameters the paper leaves open (start posture, rest-length "
+                                         "scale, settling band) that best reproduce its stated numbers, or the "
+                                         "ke vector of the most human-like reach; writes calibrated scenario files")
+    p.add_argument("--objective", choices=("paper", "humanlike"), default="paper",
+                   help="paper: Figs. 6, 8, 9, 13-15, 17, 18 as stated (default); humanlike: the ke vector whose "
+                        "middle-range reach is closest to minimum jerk")
+    p.add_argument("--out", type=Path, default=Path("scenarios") / "calibrated",
+                   help="directory of the calibrated scenario files and calibration.json (default: "
+                        "scenarios/calibrated; files there are replaced)")
+    p.add_argument("--max-evals", type=_jobs, default=None, metavar="N",
+                   help="evaluations of the objective (default: 40 for paper, 200 for humanlike)")
+    p.add_argument("--engine", choices=ENGINES, default="fmu", help="engine of the runs (default: fmu)")
+    _fmu_dir(p)
+    p.set_defaults(func=_cmd_calibrate)
 
     p = sub.add_parser("export-ssp", help="one run of a scenario as an SSP 1.0 system: plant FMU, controller "
                                           "FMU, their connections and the run's parameters")

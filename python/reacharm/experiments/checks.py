@@ -21,7 +21,7 @@ from .schema import Reader, read_ke, target_ref
 if TYPE_CHECKING:
     from .scenario import RunSpec
 
-__all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "read_selector",
+__all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "counts_toward_pass", "read_selector",
            "read_checks", "read_comparisons"]
 
 COMPARABLE_METRICS = (
@@ -41,11 +41,14 @@ COMPARABLE_METRICS = (
     "ellipsoid_major_at_peak_speed_Ns_per_m",
     "ellipsoid_minor_to_target_deg",
     "ellipsoid_major_to_shoulder_deg",
+    "humanlike_min_jerk_speed_error",
+    "humanlike_path_length_ratio",
+    "humanlike_peak_time_ratio",
 )
 """Metrics a ``compare`` entry may relate; the nested and derived ones are read by :func:`_metric_value`."""
 _SELECTOR_KEYS = ("k", "ke", "zeta", "target", "target_x", "target_y")
 _RANGE_KEYS = {"target_x": 0, "target_y": 1}  # selector keys that take {min, max}: target coordinates
-CHECK_KEYS = ("where", "claim", "convergence", "settling_time", "speed_settling_time", "speed_peaks", "overshoot",
+CHECK_KEYS = ("where", "claim", "regression", "convergence", "settling_time", "speed_settling_time", "speed_peaks", "overshoot",
               "path_deviation", "final_wrist_angle", "ellipsoid", "max_force", "energy_monotone")
 _BOUNDED = {  # check kind -> (metric, unit, what a bare number bounds)
     "speed_settling_time": ("speed_settling_time_s", "s", "max"),
@@ -107,7 +110,14 @@ class Check:
     limit: Mapping[str, float]
     where: Selector
     source: str  # field path in the file, e.g. "checks[1].settling_time.x"
-    claim: str = ""  # the paper's claim the entry holds (its `claim` field), for the reproduction report
+    claim: str = ""  # the paper's claim the entry tests (its `claim` field), for the reproduction report
+    regression: str = ""  # what of our own results the entry holds (its `regression` field)
+
+    @property
+    def flags_only(self) -> bool:
+        """A claim check reports whether the paper's statement holds; it never fails a run (a claim
+        we do not reproduce is a finding, shown by `reacharm reproduce`, not an error)."""
+        return bool(self.claim)
 
     def applies(self, spec: RunSpec) -> bool:
         return self.where.matches(spec)
@@ -122,6 +132,9 @@ class Check:
         out = {"check": self.kind, "source": self.source}
         if self.claim:
             out["claim"] = self.claim
+            out["flag_only"] = True
+        if self.regression:
+            out["regression"] = self.regression
         if self.kind in _BOUNDED:
             value = _metric_value(run_metrics, _BOUNDED[self.kind][0])
             lo, hi = self.limit.get("min", -math.inf), self.limit.get("max", math.inf)
@@ -181,6 +194,7 @@ class Comparison:
     factor: float
     description: str
     source: str
+    claim: str = ""  # the paper's statement the comparison tests: it flags, never fails (see Check.flags_only)
 
     def pairs(self, runs: Sequence[RunSpec]) -> list[tuple[RunSpec, RunSpec]]:
         by_target: dict[str, tuple[list, list]] = {}
@@ -204,8 +218,14 @@ class Comparison:
                 "description": self.description, "target": a.target_name,
                 "less_run": a.run_id, "less_value": va, "than_run": b.run_id, "than_value": vb,
                 "factor": self.factor, "passed": bool(passed),
+                **({"claim": self.claim, "flag_only": True} if self.claim else {}),
             })
         return out
+
+
+def counts_toward_pass(outcome: Mapping) -> bool:
+    """Whether a check or comparison outcome counts toward passing: a claim's does not (it flags)."""
+    return not outcome.get("flag_only", False)
 
 
 def _metric_value(m: Mapping | None, name: str):
@@ -220,6 +240,8 @@ def _metric_value(m: Mapping | None, name: str):
     if name == "final_wrist_angle_abs_deg":
         value = m.get("final_wrist_angle_deg")
         return None if value is None else abs(value)
+    if name.startswith("humanlike_"):
+        return (m.get("humanlike") or {}).get(name[len("humanlike_"):])
     if name.startswith("ellipsoid_"):
         e = m.get("ellipsoid")
         if e is None:
@@ -282,31 +304,35 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
     for ci, entry in enumerate(entries):
         cpath = base or f"checks[{ci}]"
         entry = r.mapping(entry, cpath, CHECK_KEYS)
-        if not set(entry) - {"where", "claim"}:
-            r.fail(cpath, f"at least one of the checks {', '.join(CHECK_KEYS[2:])}", entry)
+        if not set(entry) - {"where", "claim", "regression"}:
+            r.fail(cpath, f"at least one of the checks {', '.join(CHECK_KEYS[3:])}", entry)
+        if "claim" in entry and "regression" in entry:
+            r.fail(f"{cpath}.regression", "", message="expected either a claim (the paper's statement, its limit "
+                   "from the paper) or a regression label (a value of ours), not both")
         where = read_selector(r, entry.get("where", {}), f"{cpath}.where", targets)
         claim = r.string(entry.get("claim", ""), f"{cpath}.claim")
+        label = {"claim": claim, "regression": r.string(entry.get("regression", ""), f"{cpath}.regression")}
         if not any(where.matches(spec) for spec in runs):
             r.fail(f"{cpath}.where", "", message="expected a selector matching at least one run, matched none "
                                                  "(the check would check nothing)")
         for kind, value in entry.items():
             p = f"{cpath}.{kind}"
-            if kind in ("where", "claim"):
+            if kind in ("where", "claim", "regression"):
                 continue
             if kind == "convergence":
                 value = r.mapping(value, p, ("tol", "after"), required=("tol", "after"))
                 limit = {"tol": r.number(value["tol"], f"{p}.tol", positive=True),
                          "after": r.number(value["after"], f"{p}.after", minimum=0)}
-                out.append(Check(kind, limit, where, p, claim))
+                out.append(Check(kind, limit, where, p, **label))
             elif kind in ("speed_settling_time", "speed_peaks", "final_wrist_angle"):
-                out.append(Check(kind, _bounds(r, value, p, "max", integer=kind == "speed_peaks"), where, p, claim))
+                out.append(Check(kind, _bounds(r, value, p, "max", integer=kind == "speed_peaks"), where, p, **label))
             elif kind == "ellipsoid":
                 value = r.mapping(value, p, _ELLIPSOID_KEYS)
                 if not value:
                     r.fail(p, f"a limit for one of {', '.join(_ELLIPSOID_KEYS)}", value)
                 for key, limit in value.items():
                     out.append(Check(f"ellipsoid.{key}", _bounds(r, limit, f"{p}.{key}", "max"), where,
-                                     f"{p}.{key}", claim))
+                                     f"{p}.{key}", **label))
             elif kind == "path_deviation":
                 if not isinstance(value, dict):
                     value = {"max": value}
@@ -315,7 +341,7 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
                     r.fail(p, "a limit for left, right and/or max in metres", value)
                 for side, limit in value.items():
                     out.append(Check(f"path_deviation.{side}", _bounds(r, limit, f"{p}.{side}", "max"), where,
-                                     f"{p}.{side}", claim))
+                                     f"{p}.{side}", **label))
             elif kind == "settling_time":
                 value = r.mapping(value, p, ("x", "y"))
                 if not value:
@@ -323,14 +349,14 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
                 for axis, limit in value.items():
                     out.append(Check(f"settling_time.{axis}",
                                      {"max": r.number(limit, f"{p}.{axis}", positive=True)}, where,
-                                     f"{p}.{axis}", claim))
+                                     f"{p}.{axis}", **label))
             elif kind in ("overshoot", "max_force"):
-                out.append(Check(kind, {"max": r.number(value, p, minimum=0)}, where, p, claim))
+                out.append(Check(kind, {"max": r.number(value, p, minimum=0)}, where, p, **label))
             elif kind == "energy_monotone":
                 if not isinstance(value, bool):
                     r.fail(p, "true or false", value)
                 if value:
-                    out.append(Check(kind, {}, where, p, claim))
+                    out.append(Check(kind, {}, where, p, **label))
     return out
 
 
@@ -340,7 +366,7 @@ def read_comparisons(r: Reader, compares, targets, runs) -> list[Comparison]:
     out = []
     for ci, entry in enumerate(compares):
         p = f"compare[{ci}]"
-        entry = r.mapping(entry, p, ("metric", "less", "than", "factor", "description"),
+        entry = r.mapping(entry, p, ("metric", "less", "than", "factor", "description", "claim"),
                           required=("metric", "less", "than"))
         metric = entry["metric"]
         if metric not in COMPARABLE_METRICS:
@@ -350,8 +376,9 @@ def read_comparisons(r: Reader, compares, targets, runs) -> list[Comparison]:
             less=read_selector(r, entry["less"], f"{p}.less", targets),
             than=read_selector(r, entry["than"], f"{p}.than", targets),
             factor=r.number(entry.get("factor", 1.0), f"{p}.factor", positive=True),
-            description=r.string(entry.get("description", ""), f"{p}.description"),
+            description=r.string(entry.get("description", entry.get("claim", "")), f"{p}.description"),
             source=p,
+            claim=r.string(entry.get("claim", ""), f"{p}.claim"),
         )
         for side in ("less", "than"):
             sel = getattr(cmp, side)

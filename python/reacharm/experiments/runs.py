@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from ..analysis import ellipsoid, lyapunov
 from ..engines import RunResult, SimulationError
-from .checks import Check
+from .checks import Check, counts_toward_pass
 from .scenario import RunSpec, Scenario
 
 __all__ = ["RunOutcome", "Task", "execute", "run_task", "tasks_of", "needed_outputs", "ELLIPSOID_STRIDE",
@@ -62,7 +62,7 @@ class RunOutcome:
 
     @property
     def passed(self) -> bool:
-        return self.error is None and all(c["passed"] is not False for c in self.checks)
+        return self.error is None and all(c["passed"] is not False for c in self.checks if counts_toward_pass(c))
 
     def without_samples(self, *, keep_files: bool = False) -> "RunOutcome":
         """A copy without the arrays along the run (the V summary stays); with ``keep_files``
@@ -90,7 +90,7 @@ def execute(spec: RunSpec, checks: Sequence[Check], engine, *, ellipsoids: bool 
     except SimulationError as e:
         return RunOutcome(spec, None, str(e), outputs=tuple(outputs))
     result.target_name = spec.target_name
-    m = metrics.of_run(result)
+    m = metrics.of_run(result, settling_fraction=spec.settling_fraction)
     mon = lyapunov.along_run(result) if lyapunov_V else None
     ell = ellipsoid.along_run(result, stride=ELLIPSOID_STRIDE) if ellipsoids else None
     return RunOutcome(spec, result, None, m, [c.evaluate(result, m) for c in checks], mon, ell,

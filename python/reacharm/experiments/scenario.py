@@ -58,6 +58,7 @@ import numpy as np
 
 from ..controllers import DEFAULT_KE, N_MUSCLES, TaskSpaceController
 from .checks import Check, Comparison, Selector, read_checks, read_comparisons, read_selector
+from .metrics import SETTLING_FRACTION
 from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, target_ref
 
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
@@ -88,6 +89,7 @@ class RunSpec:
     tolerance: float
     hold: str = "linear"  # the python engine's hold of the controller output between evaluations
     step: float | None = None  # the python engine's controller step (s); None: the hold's default
+    settling_fraction: float = SETTLING_FRACTION  # metrics.settling_fraction: the settling band's fraction
 
     def controller(self) -> TaskSpaceController:
         return TaskSpaceController(k=self.k, ke=self.ke, zeta=self.zeta)
@@ -102,6 +104,8 @@ class RunSpec:
             "parameters": dict(self.parameters),
             "simulation": {"t_end": self.t_end, "dt": self.dt, "tolerance": self.tolerance,
                            "hold": self.hold, "step": self.step},
+            **({"metric_settings": {"settling_fraction": self.settling_fraction}}
+               if self.settling_fraction != SETTLING_FRACTION else {}),
         }
 
 
@@ -160,8 +164,8 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------- the loader
-_TOP = ("name", "description", "model", "controller", "targets", "simulation", "checks", "compare", "outputs",
-        "plots")
+_TOP = ("name", "description", "model", "controller", "targets", "simulation", "metrics", "checks", "compare",
+        "outputs", "plots")
 _PLOTS = ("runs", "ellipsoids")
 _GROUP = ("k", "ke", "zeta", "targets")
 
@@ -243,6 +247,13 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
     hold = sim.get("hold", "linear")
     if hold not in HOLDS:
         r.fail("simulation.hold", f"one of {', '.join(HOLDS)}", hold)
+    settings = r.mapping(doc.get("metrics", {}) or {}, "metrics", ("settling_fraction",))
+    fraction = SETTLING_FRACTION
+    if "settling_fraction" in settings:
+        fraction = r.number(settings["settling_fraction"], "metrics.settling_fraction", positive=True)
+        if not fraction < 0.5:
+            r.fail("metrics.settling_fraction", "a fraction of the displacement > 0 and < 0.5 (default 0.02)",
+                   fraction)
     step = None
     if "step" in sim:
         step = r.number(sim["step"], "simulation.step", positive=True)
@@ -291,7 +302,7 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
             runs.append(RunSpec(
                 scenario=name, run_id=run_id, target_name=tname,
                 target=targets[tname], k=k, ke=ke, zeta=zeta, parameters=dict(overrides),
-                t_end=t_end, dt=dt, tolerance=tolerance, hold=hold, step=step,
+                t_end=t_end, dt=dt, tolerance=tolerance, hold=hold, step=step, settling_fraction=fraction,
             ))
 
     outputs = r.mapping(doc.get("outputs", {}) or {}, "outputs", ("ellipsoids", "lyapunov"))

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from .checks import counts_toward_pass
 from .runs import RunOutcome, Task, tasks_of
 from .scenario import Scenario
 
@@ -41,7 +42,7 @@ class ScenarioResult:
 
     @property
     def passed(self) -> bool:
-        return all(o.passed for o in self.runs) and all(c["passed"] for c in self.comparisons)
+        return all(o.passed for o in self.runs) and all(c["passed"] for c in self.comparisons if counts_toward_pass(c))
 
     @property
     def failed_runs(self) -> list[RunOutcome]:

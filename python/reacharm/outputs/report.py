@@ -55,6 +55,11 @@ def _img(path: Path, base: Path, embed: bool) -> str:
     return f'<img alt="{html.escape(path.name)}" loading="lazy" src="{src}">'
 
 
+def _claim(held: bool) -> str:
+    """A paper claim's comparison: it flags, it does not fail the scenario."""
+    return "claim holds" if held else '<span class="note">claim not held (flag)</span>'
+
+
 def _verdict(passed: bool) -> str:
     return '<span class="pass">pass</span>' if passed else '<span class="fail">FAIL</span>'
 
@@ -83,7 +88,7 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
                      f"<td>{_num(m['max_path_deviation_m'], 1e3, 1)}</td>",
                      f"<td>{_num(m['max_force_N'], 1, 1)}</td>",
                      f"<td>{_num(m['energy_monotone']['value'])}</td>"]
-        failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False]
+        failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False and not ch.get("flag_only")]
         checks = (_verdict(r["passed"]) + (" " + html.escape(", ".join(failed)) if failed else "")
                   + f' <span class="note">({len(r.get("checks", []))})</span>')
         out.append(f'<tr><td class="l">{html.escape(r["id"])}</td><td class="l">{html.escape(r["target_name"])}</td>'
@@ -98,7 +103,7 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
                        f'<td class="l">{html.escape(c["target"])}</td><td class="l">{html.escape(c["less_run"])}</td>'
                        f"<td>{_num(c['less_value'], digits=4)}</td><td>{_num(c['factor'], digits=2)}</td>"
                        f'<td class="l">{html.escape(c["than_run"])}</td><td>{_num(c["than_value"], digits=4)}</td>'
-                       f"<td>{_verdict(c['passed'])}</td></tr>")
+                       f"<td>{_verdict(c['passed']) if not c.get('flag_only') else _claim(c['passed'])}</td></tr>")
         out.append("</table>")
     plots = d / "plots"
     if plots.is_dir():

@@ -45,6 +45,7 @@ from .._version import __version__
 from ..analysis import ellipsoid
 from ..engines.result import scalar_names
 from . import jsonio
+from ..experiments.checks import counts_toward_pass
 from ..experiments.scenario import FAILED_SUFFIX
 from .atomic import clean_stale, staging_dir, swap_in
 
@@ -219,7 +220,7 @@ def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu)
         "notes": NOTES,
         "runs": list(entries),
         "comparisons": list(comparisons),
-        "passed": all(e["passed"] for e in entries) and all(c["passed"] for c in comparisons),
+        "passed": all(e["passed"] for e in entries) and all(c["passed"] for c in comparisons if counts_toward_pass(c)),
     })
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..experiments.checks import counts_toward_pass
+
 __all__ = ["format_rows", "number", "run_table", "comparison_lines"]
 
 
@@ -35,9 +37,12 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
         if m is None:
             lines.append((scen, o.spec.run_id) + ("-",) * 8 + ("FAILED",))
             continue
-        failed = [c["source"] for c in o.checks if c["passed"] is False]
+        failed = [c["source"] for c in o.checks if c["passed"] is False and counts_toward_pass(c)]
         idle = [c["source"] for c in o.checks if c["passed"] is None]
+        flagged = [c["source"] for c in o.checks if c["passed"] is False and not counts_toward_pass(c)]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
+        if flagged:
+            verdict += " (claim not held: " + ",".join(flagged) + ")"
         if idle:
             verdict += " (not applicable: " + ",".join(idle) + ")"
         if not o.checks:
@@ -62,6 +67,7 @@ def comparison_lines(comparisons: Sequence[dict]) -> str:
         lines.append(
             f"{c['scenario']}: {c['metric'] if 'metric' in c else c['check']} [{c['target']}] "
             f"{c['less_run']} = {_short(c['less_value'])} < {c['factor']:g} x {c['than_run']} = "
-            f"{_short(c['than_value'])}: {'pass' if c['passed'] else 'FAIL'}"
+            f"{_short(c['than_value'])}: "
+            f"{'pass' if c['passed'] else 'FAIL' if counts_toward_pass(c) else 'claim not held (flags, does not fail)'}"
         )
     return "\n".join(lines)
