@@ -2,12 +2,15 @@
 
 - ``l0Scale``: the default rest lengths are ``l0Scale`` times each muscle's length at
   ``theta0``, in the plant and in the closed loop (same FMI name in both FMUs).
+- Range of motion ``thetaMin``, ``thetaMax`` and maximum forces ``Fmax`` (data the FMUs
+  carry for the host), and the optional joint limits ``kLimit``, ``dLimit`` (off by default).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from reacharm import compiler
 from reacharm.engines.modelexchange import ModelExchange
@@ -58,3 +61,52 @@ def test_a_rest_length_set_by_the_host_wins_over_the_scale(arm_fmu):
         default = me.get_by_name(["l0[4]"])["l0[4]"]
     assert got["l0[3]"] == 0.15
     assert got["l0[4]"] == pytest.approx(2.0 * default, rel=1e-15)
+
+
+RANGE = [f"{n}[{i}]" for n in ("thetaMin", "thetaMax") for i in (1, 2, 3)]
+FMAX = [f"Fmax[{i}]" for i in range(1, 10)]
+
+
+def test_both_arm_fmus_carry_the_same_range_of_motion_and_forces(plant_fmu, closed_loop_fmu):
+    starts = []
+    for fmu in (plant_fmu, closed_loop_fmu):
+        with ModelExchange(fmu) as me:
+            starts.append({n: float(me.variables[n].start) for n in RANGE + FMAX + ["kLimit", "dLimit"]})
+            theta0 = np.array(list(me.get_by_name([f"theta0[{i}]" for i in (1, 2, 3)]).values()))
+    assert starts[0] == starts[1]
+    s = starts[0]
+    lo, hi = np.array([s[f"thetaMin[{i}]"] for i in (1, 2, 3)]), np.array([s[f"thetaMax[{i}]"] for i in (1, 2, 3)])
+    assert np.all(lo < theta0) and np.all(theta0 < hi)  # the paper's start posture is a human one
+    assert all(s[n] > 0 for n in FMAX) and s["kLimit"] == 0.0 and s["dLimit"] == 0.0
+
+
+MIDDLE_KE5 = {**{f"ke[{i}]": 5.0 for i in range(1, 10)}, "xd[1]": -0.40, "xd[2]": 0.20}
+
+
+def _reach(fmu, parameters, t_end=5.0):
+    """The closed loop's states at 1 ms steps (DOP853, 1e-8) and its last outputs."""
+    with ModelExchange(fmu, parameters=parameters) as me:
+        sol = solve_ivp(lambda t, x: me.derivatives(x, []), (0.0, t_end), me.initial_state(), method="DOP853",
+                        rtol=1e-8, atol=1e-10, t_eval=np.linspace(0.0, t_end, int(t_end * 1000) + 1))
+        assert sol.success, sol.message
+        lo = np.array(list(me.get_by_name(RANGE[:3]).values()))
+        hi = np.array(list(me.get_by_name(RANGE[3:]).values()))
+        last = me.outputs(sol.y[:, -1], [], ["x[1]", "x[2]", "tauLimit[1]", "tauLimit[2]", "tauLimit[3]"])
+    theta = sol.y[:3]
+    excursion = np.maximum(theta - hi[:, None], 0.0) + np.maximum(lo[:, None] - theta, 0.0)
+    return theta, excursion, last
+
+
+def test_joint_limits_push_a_reach_back_into_the_range_of_motion(closed_loop_fmu):
+    """Middle range, ke = 5: the paper's arm bends the wrist to about -153 deg (83 deg past
+    thetaMin[3] = -70 deg); with the optional limits every joint stays within a few degrees
+    of its range and the reach still ends at the target."""
+    theta, excursion, last = _reach(closed_loop_fmu, MIDDLE_KE5)
+    assert np.degrees(theta[2, -1]) < -150.0
+    assert np.degrees(excursion[2].max()) > 80.0
+    assert [last[f"tauLimit[{i}]"] for i in (1, 2, 3)] == [0.0, 0.0, 0.0]  # off by default
+
+    theta, excursion, last = _reach(closed_loop_fmu, {**MIDDLE_KE5, "kLimit": 20.0, "dLimit": 1.0})
+    assert np.degrees(excursion.max()) < 6.0
+    assert -70.0 - 3.0 < np.degrees(theta[2, -1]) < 70.0
+    assert np.hypot(last["x[1]"] + 0.40, last["x[2]"] - 0.20) < 5e-3

@@ -27,7 +27,12 @@ model MusculoskeletalArm "Planar 3-link arm with 6 mono- and 3 bi-articular Hill
   parameter Real c0(min = 0, unit = "N.s/m") = 0.2 "Intrinsic muscle viscosity";
   parameter Real theta0[3](each unit = "rad") = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles (51.357, 56.431, 30 deg: end point (0, 0.60) m)";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
-  final parameter ReachingArm.Data.ArmData data(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, r1 = distanceR1, s1 = distanceS1, r2 = distanceR2, s2 = distanceS2, r3 = distanceR3, s3 = distanceS3, r4 = distanceR4, s4 = distanceS4, w51 = distanceW51, w52 = distanceW52, w61 = distanceW61, w62 = distanceW62, r7 = distanceR7, s7 = distanceS7, r8 = distanceR8, s8 = distanceS8, w91 = distanceW91, w92 = distanceW92) "Arm data (Tables 1 and 2) the components take their parameters from";
+  parameter Real thetaMin[3](each unit = "rad") = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real thetaMax[3](each unit = "rad") = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real Fmax[9](each unit = "N") = {2412.97, 1824.97, 1248.59, 1598.6, 1059.86, 798.52, 128.93, 498.58, 100.68} "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
+  parameter Real kLimit(unit = "N.m/rad") = 0 "Stiffness of the optional joint limits outside [thetaMin, thetaMax] (default 0: no limits, the paper's arm)";
+  parameter Real dLimit(unit = "N.m.s/rad") = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
+  final parameter ReachingArm.Data.ArmData data(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, r1 = distanceR1, s1 = distanceS1, r2 = distanceR2, s2 = distanceS2, r3 = distanceR3, s3 = distanceS3, r4 = distanceR4, s4 = distanceS4, w51 = distanceW51, w52 = distanceW52, w61 = distanceW61, w62 = distanceW62, r7 = distanceR7, s7 = distanceS7, r8 = distanceR8, s8 = distanceS8, w91 = distanceW91, w92 = distanceW92, thetaMin = jointMin, thetaMax = jointMax, Fmax = maxForce) "Arm data (Tables 1 and 2) the components take their parameters from";
 protected
   // Aliases for the modifiers, because of two pymoca 0.12 flattening bugs: a modifier's
   // right-hand side is looked up in the component's own scope when the names clash
@@ -70,6 +75,11 @@ protected
   parameter Real restLength8(unit = "m") = 1*l0[8] "Alias of l0[8]";
   parameter Real restLength9(unit = "m") = 1*l0[9] "Alias of l0[9]";
   parameter Real viscosity(unit = "N.s/m") = c0 "Alias of c0";
+  parameter Real jointMin[3](each unit = "rad") = thetaMin "Alias of thetaMin";
+  parameter Real jointMax[3](each unit = "rad") = thetaMax "Alias of thetaMax";
+  parameter Real maxForce[9](each unit = "N") = Fmax "Alias of Fmax";
+  parameter Real limitStiffness(unit = "N.m/rad") = kLimit "Alias of kLimit";
+  parameter Real limitDamping(unit = "N.m.s/rad") = dLimit "Alias of dLimit";
   Real Wd[3, 9](each unit = "N.s") "W P (A C + C0): column i of W times damping[i]";
   Real K[3, 3](each unit = "N.m.s") "Joint damping matrix W P (A C + C0) W' of Eq. (39)";
   Real G[2, 2](each unit = "m2") "J J'";
@@ -90,6 +100,7 @@ public
   ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities";
   ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces, Eq. (12)";
   ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
+  ReachingArm.Interfaces.RealOutput tauLimit[3](each unit = "N.m") "Joint-limit torques (0 unless kLimit or dLimit > 0 and a joint is outside its range)";
   ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
   ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
   ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
@@ -98,7 +109,7 @@ public
   ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
   ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
   ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
-  ReachingArm.Mechanics.PlanarArm3Link arm(L = data.L, m = data.m, Ic = data.Ic, lg = data.lg, theta0 = initialAngles, omega0 = initialVelocities) "Skeleton: three links, joint states theta and omega";
+  ReachingArm.Mechanics.PlanarArm3Link arm(L = data.L, m = data.m, Ic = data.Ic, lg = data.lg, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = data.thetaMin, thetaMax = data.thetaMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega";
   // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
   // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
   // Side -1 (across the joint) puts l2 and l6 on the +x side of the shoulder, the trunk
@@ -217,6 +228,7 @@ equation
   connect(arm.momentum, momentum);
   connect(arm.joints, joints);
   tau = arm.tau;
+  connect(arm.tauLimit, tauLimit);
   // outputs of the muscles, one per muscle
   p[1] = muscle1.p;
   p[2] = muscle2.p;

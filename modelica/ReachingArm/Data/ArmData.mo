@@ -1,5 +1,5 @@
 within ReachingArm.Data;
-record ArmData "Links (Table 1) and muscle attachment distances (Table 2) of the arm"
+record ArmData "Links (Table 1), muscle attachment distances (Table 2), ranges of motion and maximum muscle forces of the arm"
   parameter Real L[3](each unit = "m") = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
   parameter Real m[3](each unit = "kg") = {1.93, 1.32, 0.35} "Link masses (Table 1)";
   parameter Real Ic[3](each unit = "kg.m2") = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
@@ -22,5 +22,8 @@ record ArmData "Links (Table 1) and muscle attachment distances (Table 2) of the
   parameter Real s8(unit = "m") = 0.250 "Mono-articular muscle l8 (wrist): distance s8 (Table 2, printed as r9, s6)";
   parameter Real w91(unit = "m") = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow (Table 2)";
   parameter Real w92(unit = "m") = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist (Table 2)";
-  annotation(Documentation(info = "<html><p>Defaults: the paper's Tables 1 and 2. Where each distance is measured (which link, which side of the joint) is stated by the muscle paths that use it; see ReachingArm.MusculoskeletalArm.</p></html>"));
+  parameter Real thetaMin[3](each unit = "rad") = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion: -90, 0, -70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real thetaMax[3](each unit = "rad") = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion: 130, 130, 70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real Fmax[9](each unit = "N") = {2412.97, 1824.97, 1248.59, 1598.6, 1059.86, 798.52, 128.93, 498.58, 100.68} "Physiological maximum force of each muscle: the summed maximum isometric forces of the human muscles it stands for (Holzbaur et al. 2005; docs/model.md)";
+  annotation(Documentation(info = "<html><p>Defaults: the paper's Tables 1 and 2; the ranges of motion and maximum forces from Holzbaur, Murray and Delp (2005), mapped to the planar arm as docs/model.md says. Where each distance is measured (which link, which side of the joint) is stated by the muscle paths that use it; see ReachingArm.MusculoskeletalArm.</p></html>"));
 end ArmData;

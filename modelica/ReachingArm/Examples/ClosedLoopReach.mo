@@ -33,6 +33,11 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   parameter Real w91(min = 0, unit = "m") = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
   parameter Real w92(min = 0, unit = "m") = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
+  parameter Real thetaMin[3](each unit = "rad") = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real thetaMax[3](each unit = "rad") = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real Fmax[9](each unit = "N") = {2412.97, 1824.97, 1248.59, 1598.6, 1059.86, 798.52, 128.93, 498.58, 100.68} "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
+  parameter Real kLimit(unit = "N.m/rad") = 0 "Stiffness of the optional joint limits outside [thetaMin, thetaMax] (default 0: no limits, the paper's arm)";
+  parameter Real dLimit(unit = "N.m.s/rad") = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
   ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point";
   ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity";
   output Real theta[3](each unit = "rad") "Joint angles";
@@ -49,6 +54,7 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)";
   ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities";
   ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
+  ReachingArm.Interfaces.RealOutput tauLimit[3](each unit = "N.m") "Joint-limit torques (0 unless kLimit or dLimit > 0 and a joint is outside its range)";
   ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
   ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
   ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint";
@@ -56,7 +62,7 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
   ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
   ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
-  ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities) "Arm and muscles";
+  ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities, thetaMin = plantThetaMin, thetaMax = plantThetaMax, Fmax = plantFmax, kLimit = plantKLimit, dLimit = plantDLimit) "Arm and muscles";
   ReachingArm.Controllers.TaskSpaceController controller(k = springStiffness, ke = internalForceVector, zeta = damperZeta, xd = targetPoint) "Eq. (14) with Eq. (43)";
 protected
   // Aliases with names found nowhere inside the components, the plant's own aliases
@@ -92,6 +98,11 @@ protected
   parameter Real plantS8(unit = "m") = s8 "Alias of s8";
   parameter Real plantW91(unit = "m") = w91 "Alias of w91";
   parameter Real plantW92(unit = "m") = w92 "Alias of w92";
+  parameter Real plantThetaMin[3](each unit = "rad") = thetaMin "Alias of thetaMin";
+  parameter Real plantThetaMax[3](each unit = "rad") = thetaMax "Alias of thetaMax";
+  parameter Real plantFmax[9](each unit = "N") = Fmax "Alias of Fmax";
+  parameter Real plantKLimit(unit = "N.m/rad") = kLimit "Alias of kLimit";
+  parameter Real plantDLimit(unit = "N.m.s/rad") = dLimit "Alias of dLimit";
 equation
   // the loop
   connect(plant.x, controller.x);
@@ -113,6 +124,7 @@ equation
   connect(plant.lm, lm);
   connect(plant.vm, vm);
   connect(plant.tau, tau);
+  connect(plant.tauLimit, tauLimit);
   connect(plant.H, H);
   connect(plant.momentum, momentum);
   connect(plant.joints, joints);

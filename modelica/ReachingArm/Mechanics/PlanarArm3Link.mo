@@ -6,6 +6,10 @@ model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equati
   parameter Real lg[3](each unit = "m") = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
   parameter Real theta0[3](each unit = "rad") = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
+  parameter Real thetaMin[3](each unit = "rad") = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion";
+  parameter Real thetaMax[3](each unit = "rad") = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion";
+  parameter Real kLimit(unit = "N.m/rad") = 0 "Stiffness of the joint limits outside [thetaMin, thetaMax] (0: no limits, the paper's arm)";
+  parameter Real dLimit(unit = "N.m.s/rad") = 0 "Damping of the joint limits outside [thetaMin, thetaMax]";
   ReachingArm.Interfaces.JointFlange shoulder "Shoulder joint (theta1)";
   ReachingArm.Interfaces.JointFlange elbow "Elbow joint (theta2)";
   ReachingArm.Interfaces.JointFlange wrist "Wrist joint (theta3)";
@@ -20,6 +24,8 @@ model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equati
   ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
   ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
   Real tau[3](each unit = "N.m") "Joint torques applied by the muscles";
+  ReachingArm.Interfaces.RealOutput tauLimit[3](each unit = "N.m") "Joint-limit torques: a one-sided spring-damper outside [thetaMin, thetaMax], 0 inside";
+  Real excess[3](each unit = "rad") "How far each joint is outside its range of motion (negative below thetaMin, 0 inside)";
   Real dH2[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta2";
   Real dH3[3, 3](each unit = "kg.m2") "Partial derivative of H with respect to theta3";
   Real dT[3](each unit = "N.m") "Partial derivative of the kinetic energy with respect to theta";
@@ -42,7 +48,12 @@ equation
   der(theta) = omega;
   // d/dt(H omega) - dT/dtheta = tau, with T = 1/2 omega' H omega; this is Eq. (15):
   // Hdot omega - 1/2 d(omega' H omega)/dtheta = (Hdot/2 + S) omega.
-  H*der(omega) + (dH2*omega[2] + dH3*omega[3])*omega - dT = tau;
+  H*der(omega) + (dH2*omega[2] + dH3*omega[3])*omega - dT = tau + tauLimit;
+  for i in 1:3 loop
+    excess[i] = max(theta[i] - thetaMax[i], 0.0) + min(theta[i] - thetaMin[i], 0.0);
+    // the damper acts only outside the range, like the spring
+    tauLimit[i] = if theta[i] > thetaMax[i] or theta[i] < thetaMin[i] then -kLimit*excess[i] - dLimit*omega[i] else 0.0;
+  end for;
   dT[1] = 0;
   dT[2] = 0.5*(dH2[1, 1]*omega[1]^2 + dH2[2, 2]*omega[2]^2 + dH2[3, 3]*omega[3]^2 + 2*(dH2[1, 2]*omega[1]*omega[2] + dH2[1, 3]*omega[1]*omega[3] + dH2[2, 3]*omega[2]*omega[3]));
   dT[3] = 0.5*(dH3[1, 1]*omega[1]^2 + dH3[2, 2]*omega[2]^2 + dH3[3, 3]*omega[3]^2 + 2*(dH3[1, 2]*omega[1]*omega[2] + dH3[1, 3]*omega[1]*omega[3] + dH3[2, 3]*omega[2]*omega[3]));
