@@ -25,10 +25,12 @@ fmu: $(SETUP)
 	$(BIN)/reacharm build-fmu
 
 # The main job: the paper's reaching experiments, their result files, plots, a report and the
-# figure-by-figure reproduction (results/reproduction.html). The stability runs are longer than
+# figure-by-figure reproduction (results/reproduction.html), with the calibrated scenarios
+# (scenarios/calibrated/, made by `reacharm calibrate`) for its second verdict column. The stability runs are longer than
 # the reaches so that one mode is left in the decay the linear analysis is compared with.
 paper: fmu
 	$(BIN)/reacharm run scenarios/paper_*.yaml scenarios/all_range.yaml --out $(OUT)
+	$(BIN)/reacharm run scenarios/calibrated/*.yaml --out $(OUT)/calibrated --no-plots
 	$(BIN)/reacharm stability scenarios/paper_*.yaml --out $(OUT) --t-end 20
 	$(BIN)/reacharm stability scenarios/all_range.yaml --out $(OUT) --t-end 60
 	$(BIN)/reacharm report $(OUT)

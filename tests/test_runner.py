@@ -273,9 +273,12 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     ok, rows, comparisons = run_scenarios(files, tmp_path / "res", plant.path, plots=False)
     failing = [(s, o.spec.run_id, o.error or [c["source"] for c in o.checks if not c["passed"]])
                for s, o in rows if not o.passed]
-    failing += [c for c in comparisons if not c["passed"]]
+    failing += [c for c in comparisons if not c["passed"] and not c.get("flag_only")]
     assert ok and not failing, failing
-    assert len(rows) == 42 and len(comparisons) == 57
+    # the paper's claims that our defaults do not reproduce flag, they do not fail
+    flagged = [c for c in comparisons if not c["passed"] and c.get("flag_only")]
+    assert flagged and all(c.get("claim") for c in flagged)
+    assert len(rows) == 42 and len(comparisons) == 73
     # and they give the numbers of tests/data/reference_metrics.json (see tests/compare_summaries.py)
     import compare_summaries
 

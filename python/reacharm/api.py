@@ -191,7 +191,7 @@ def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenario
             sweeps = [dataclasses.replace(loaded[n], runs=[r for r in loaded[n].runs if r.zeta == 0])
                       for n in ("paper_short_range", "paper_middle_range")]
             with ModelExchange(spec.plant_fmu, instance_name="posture") as me:
-                result = calibration.calibrate(*sweeps, eng, me, max_evals=max_evals or 40, progress=progress)
+                result = calibration.calibrate(*sweeps, eng, me, max_evals=max_evals or 60, progress=progress)
         else:
             base = loaded["paper_middle_range"]
             run25 = [r for r in base.runs if r.ke == 25 and r.zeta == 0]

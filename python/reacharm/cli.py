@@ -342,7 +342,7 @@ def parser() -> argparse.ArgumentParser:
                    help="directory of the calibrated scenario files and calibration.json (default: "
                         "scenarios/calibrated; files there are replaced)")
     p.add_argument("--max-evals", type=_jobs, default=None, metavar="N",
-                   help="evaluations of the objective (default: 40 for paper, 200 for humanlike)")
+                   help="evaluations of the objective (default: 60 for paper, 200 for humanlike)")
     p.add_argument("--engine", choices=ENGINES, default="fmu", help="engine of the runs (default: fmu)")
     _fmu_dir(p)
     p.set_defaults(func=_cmd_calibrate)

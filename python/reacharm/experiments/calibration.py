@@ -33,12 +33,14 @@ from . import metrics
 from .runs import execute
 
 __all__ = ["RANGES", "BANDS", "CalibrationResult", "start_posture", "paper_objective", "calibrate",
-           "humanlike_ke", "PAPER_START"]
+           "humanlike_ke", "met", "PAPER_START"]
 
 PAPER_START = (0.0, 0.60)  # Table 3: the end point's initial position (m)
 RANGES = {"theta3_deg": (10.0, 60.0), "l0Scale": (0.5, 2.0)}
 """The plausible ranges searched: a wrist flexed 10-60 deg at the start; rest lengths half to twice
 the muscle lengths at the start posture."""
+GRID = (5, 5)
+"""The coarse grid over theta3_deg x l0Scale (log-spaced) that the search starts from."""
 BANDS = tuple(np.round(np.linspace(0.01, 0.05, 9), 4))
 """The settling-band fractions tried inside each evaluation (1 % ... 5 % of the displacement)."""
 KES = (5, 10, 15, 20, 25, 30)
@@ -83,6 +85,16 @@ def _rank(times: Mapping[int, float | None], ke: int, t_end: float) -> float:
     t = {k: (t_end if v is None else v) for k, v in times.items()}
     best = min(t.values())
     return (t[ke] - best) / best if best > 0 else 0.0
+
+
+def met(term: str, value: float) -> bool:
+    """Whether an objective term's statement holds: a time "about X s" within 25 % (the reproduction's
+    reading), a ranking or a shape exactly."""
+    if term.endswith(".time"):
+        return value <= 0.25 ** 2
+    if term == "fig13.fast":  # two times, each within 25 % keeps the sum below this
+        return value <= 2 * 0.25 ** 2
+    return value <= 1e-12
 
 
 def _shortest(times: Mapping[int, float | None]) -> float | None:
@@ -132,8 +144,9 @@ class CalibrationResult:
     default_terms: dict[str, float]
     evaluations: int
     seconds: float
-    history: list[tuple[dict[str, float], float]] = field(default_factory=list)
-    optimizer: str = "scipy.optimize.minimize(method='Nelder-Mead') with bounds"
+    history: list[tuple[dict[str, float], float, dict[str, float]]] = field(default_factory=list)
+    """Every evaluation: its parameters, the objective and the terms."""
+    optimizer: str = "a coarse grid, then scipy.optimize.minimize(method='Nelder-Mead') with bounds"
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -155,9 +168,10 @@ def _sweeps(scenarios, overrides: Mapping[str, float], engine, fraction: float):
     return out
 
 
-def calibrate(short, middle, engine, me, *, max_evals: int = 40, start=(30.0, 1.0),
+def calibrate(short, middle, engine, me, *, max_evals: int = 60, start=(30.0, 1.0),
               progress: Callable[[int, dict, float], None] | None = None) -> CalibrationResult:
-    """The paper objective minimised over theta3_deg and l0Scale (settling band on :data:`BANDS`).
+    """The paper objective minimised over theta3_deg and l0Scale (settling band on :data:`BANDS`):
+    the :data:`GRID` first (at most half of ``max_evals``), then Nelder-Mead from its best point.
 
     ``short``, ``middle``: the scenarios of the short- and middle-range ke sweeps (zeta = 0);
     ``engine`` an open engine whose FMU has ``l0Scale``; ``me`` a ModelExchange of the plant
@@ -169,7 +183,7 @@ def calibrate(short, middle, engine, me, *, max_evals: int = 40, start=(30.0, 1.
         raise ValueError(f"{engine.path.name} has no parameter l0Scale (rebuild the FMUs: reacharm build-fmu)")
     t0 = _time.perf_counter()
     sets = ((short, "short", False), (middle, "middle", True))
-    history: list[tuple[dict, float]] = []
+    history: list[tuple[dict, float, dict]] = []
     cache: dict[tuple, tuple[float, dict, dict, dict]] = {}
 
     def overrides_of(theta3_deg: float, scale: float) -> dict[str, float]:
@@ -185,7 +199,7 @@ def calibrate(short, middle, engine, me, *, max_evals: int = 40, start=(30.0, 1.
             terms = paper_objective(s, m, best[1])
             params = {"theta3_deg": float(theta3_deg), "l0Scale": float(scale), "settling_fraction": float(best[1])}
             cache[key] = (best[0], terms, params, over)
-            history.append((params, best[0]))
+            history.append((params, best[0], terms))
             if progress is not None:
                 progress(len(history), params, best[0])
         return cache[key]
@@ -198,12 +212,21 @@ def calibrate(short, middle, engine, me, *, max_evals: int = 40, start=(30.0, 1.
             return 1e6  # a run that fails or a posture out of reach: never the optimum
 
     lo, hi = RANGES["theta3_deg"], RANGES["l0Scale"]
-    res = minimize(f, [start[0], math.log(start[1])], method="Nelder-Mead",
-                   bounds=[lo, (math.log(hi[0]), math.log(hi[1]))],
-                   options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-4, "initial_simplex":
-                            [[start[0], math.log(start[1])], [start[0] + 15.0, math.log(start[1])],
-                             [start[0], math.log(start[1]) + 0.4]]})
-    value, terms, params, over = evaluate(res.x[0], math.exp(res.x[1]))
+    # the objective is piecewise constant in places (a settling time jumps when a coordinate's last
+    # exit from the band changes): a coarse grid over the whole range first, then Nelder-Mead from
+    # the best grid point with the rest of the budget
+    grid = [(start[0], math.log(start[1]))]  # our defaults first
+    grid += [(t, math.log(sc)) for t in np.linspace(*lo, GRID[0]) for sc in np.geomspace(*hi, GRID[1])]
+    values = [f(z) for z in grid[:max(1, max_evals // 2)]]
+    best = np.array(grid[int(np.argmin(values))])
+    step = np.array([(lo[1] - lo[0]) / (GRID[0] - 1), math.log(hi[1] / hi[0]) / (GRID[1] - 1)]) / 2
+    left = max_evals - len(history)
+    if left > 0:
+        res = minimize(f, best, method="Nelder-Mead", bounds=[lo, (math.log(hi[0]), math.log(hi[1]))],
+                       options={"maxfev": left, "xatol": 0.05, "fatol": 1e-4,
+                                "initial_simplex": [best, best + [step[0], 0.0], best + [0.0, step[1]]]})
+        best = res.x
+    value, terms, params, over = min((cache[k] for k in cache), key=lambda c: c[0])
     default = _sweeps(sets, {}, engine, metrics.SETTLING_FRACTION)
     default_terms = paper_objective(*default, metrics.SETTLING_FRACTION)
     return CalibrationResult("paper", params, over, value, terms, float(sum(default_terms.values())), default_terms,
@@ -221,7 +244,7 @@ def humanlike_ke(scenario, engine, *, max_evals: int = 200, bounds=(0.0, 60.0),
 
     t0 = _time.perf_counter()
     base = scenario.runs[0]
-    history: list[tuple[dict, float]] = []
+    history: list[tuple[dict, float, dict]] = []
 
     def evaluate(ke) -> tuple[float, dict]:
         spec = dataclasses.replace(base, ke=tuple(float(v) for v in ke))
@@ -235,9 +258,9 @@ def humanlike_ke(scenario, engine, *, max_evals: int = 200, bounds=(0.0, 60.0),
         return sum(terms.values()), terms
 
     def f(ke):
-        value, _ = evaluate(ke)
+        value, terms = evaluate(ke)
         params = {f"ke[{i + 1}]": float(v) for i, v in enumerate(ke)}
-        history.append((params, value))
+        history.append((params, value, terms))
         if progress is not None:
             progress(len(history), params, value)
         return value
@@ -249,4 +272,5 @@ def humanlike_ke(scenario, engine, *, max_evals: int = 200, bounds=(0.0, 60.0),
     value, terms = evaluate(res.x)
     params = {f"ke[{i + 1}]": float(v) for i, v in enumerate(res.x)}
     return CalibrationResult("humanlike", params, {}, value, terms, default_value, default_terms, len(history),
-                             _time.perf_counter() - t0, history)
+                             _time.perf_counter() - t0, history,
+                             optimizer="scipy.optimize.minimize(method='Nelder-Mead') with bounds")

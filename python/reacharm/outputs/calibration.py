@@ -76,7 +76,7 @@ def write_calibration(result, out_dir: Path, sources: dict[str, Path]) -> list[P
             for key in ("checks", "compare", "plots"):
                 doc.pop(key, None)
             target = out_dir / f"{doc['name']}.yaml"
-        text = _header(result, Path(src).name) + yaml.safe_dump(doc, sort_keys=False, width=110)
+        text = _header(result, Path(src).name) + yaml.safe_dump(doc, sort_keys=False, width=110, default_flow_style=None)
         written.append(replace_file(target, lambda p, t=text: p.write_text(t, encoding="utf-8")))
     record = {"reacharm_version": __version__, "sources": {k: Path(v).name for k, v in sources.items()},
               **result.to_dict()}

@@ -36,6 +36,7 @@ from . import model_figures as mf
 from . import movements as mv
 from . import sweeps as sw
 from .data import PAPER_SCENARIOS, Results, run_id
+from .calibration import calibration_section, load_record
 from .dependence import load_studies
 from .humanlike import humanlike_section
 from .page import render
@@ -197,16 +198,12 @@ def write_reproduction(results_dir, *, fmu=None) -> Path:
         except _UNAVAILABLE as e:
             sec3 = ([Claim("Section 3: stability on the manifold", "-", NOT_MEASURED,
                            f"stability.json unreadable: {e}")], [])
-        run_ids = {}
-        for scenario in PAPER_SCENARIOS:
-            try:
-                run_ids[scenario] = [r["id"] for r in R.summary(scenario)["runs"]]
-            except _UNAVAILABLE:
-                continue
-        studies = load_studies(R.dir, run_ids)
+        studies = load_studies(R.dir)
         problems = list(getattr(R, "problems", []) or []) + [s.problem for s in studies if s.problem]
+        record, source = load_record(R.dir)
         text = render(R, figures, images, sec3, calibrated=_calibrated(R.dir, fmu), studies=studies,
-                      humanlike=humanlike_section(R), problems=[str(p) for p in problems], failed_figures=failed)
+                      humanlike=humanlike_section(R), calibration=calibration_section(record, source),
+                      problems=[str(p) for p in problems], failed_figures=failed)
         return replace_file(R.dir / "reproduction.html", lambda p: p.write_text(text, encoding="utf-8"))
     finally:
         R.close()

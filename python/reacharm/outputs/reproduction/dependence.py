@@ -27,7 +27,7 @@ class StudySamples:
     """The samples of one study: parameter values and the run metrics by run id of each."""
 
     name: str
-    scenario: str  # the paper scenario the study samples (its runs have the same ids)
+    scenario: str  # the study's scenario name
     parameters: dict[str, dict]  # name -> {"min", "max", "base", "scale"}
     samples: list[tuple[dict[str, float], dict[str, dict] | None, str]] = field(default_factory=list)
     problem: str = ""  # why the study could not be read, if it could not
@@ -77,30 +77,34 @@ def _value(text):
     return int(v) if v.is_integer() and "." not in text and "e" not in text.lower() else v
 
 
-def load_studies(results_dir: Path, run_ids_of: Mapping[str, Sequence[str]]) -> list[StudySamples]:
-    """Every study directory in ``results_dir`` whose scenario is one of ``run_ids_of`` (scenario -> run ids)."""
+def _run_ids(columns: Sequence[str], skip: set[str]) -> set[str]:
+    """The run ids of a study table: the prefixes of its ``<run id>.<metric>`` columns."""
+    return {c.partition(".")[0] for c in columns
+            if "." in c and c not in skip and not c.startswith(("compare[", "checks["))}
+
+
+def load_studies(results_dir: Path) -> list[StudySamples]:
+    """Every study in ``results_dir`` (``<study>/study.json`` and ``study.csv`` of ``reacharm study``)."""
     out = []
     for meta in sorted(Path(results_dir).glob("*/study.json")):
         try:
             doc = json.loads(meta.read_text())
-        except (OSError, ValueError) as e:
+            raw = doc.get("parameters", [])
+            params = {p["name"]: dict(p) for p in raw} if isinstance(raw, list) else {k: dict(v) for k, v in raw.items()}
+        except (OSError, ValueError, TypeError, KeyError, AttributeError) as e:
             out.append(StudySamples(meta.parent.name, "", {}, problem=f"{meta}: unreadable ({e})"))
             continue
-        scenario = doc.get("scenario") or doc.get("base_scenario") or ""
-        if scenario not in run_ids_of:
-            continue
-        params = {p["name"]: p for p in doc.get("parameters", [])} if isinstance(doc.get("parameters"), list) \
-            else dict(doc.get("parameters", {}))
-        study = StudySamples(meta.parent.name, scenario, params)
+        study = StudySamples(meta.parent.name, str(doc.get("scenario", "")), params)
         table = meta.parent / "study.csv"
         try:
             with table.open(newline="") as f:
-                for row in csv.DictReader(f):
-                    values = {p: _value(row.get(p, row.get(f"param.{p}"))) for p in params}
-                    status = row.get("status", "ok") or "ok"
-                    M = _unflatten(row, run_ids_of[scenario]) if status == "ok" else None
-                    study.samples.append((values, M, status))
-        except (OSError, csv.Error) as e:
+                reader = csv.DictReader(f)
+                ids = _run_ids(reader.fieldnames or [], set(params))
+                for row in reader:
+                    values = {p: _value(row.get(p)) for p in params}
+                    status = row.get("status") or "ok"
+                    study.samples.append((values, _unflatten(row, ids) if status == "ok" else None, status))
+        except (OSError, csv.Error, UnicodeDecodeError) as e:
             study.problem = f"{table}: unreadable ({e})"
         out.append(study)
     return out
@@ -138,13 +142,14 @@ def region_text(name: str, points: Sequence[tuple[float, bool]], base=None) -> s
     return f"holds for {name} in {' and '.join(parts)} of {tried}{base_text}"
 
 
-def dependence(claim: Claim, scenario: str, studies: Sequence[StudySamples]) -> list[dict]:
-    """For each study of ``scenario`` and each parameter it varies alone: the outcomes of ``claim``."""
+def dependence(claim: Claim, studies: Sequence[StudySamples]) -> list[dict]:
+    """For each study that has the claim's runs and each parameter it varies alone: the outcomes of
+    ``claim`` along that parameter (a study without the runs the claim reads gives none)."""
     if claim.holds is None:
         return []
     rows = []
     for study in studies:
-        if study.scenario != scenario or study.problem:
+        if study.problem:
             continue
         for name, spec in study.parameters.items():
             points = []

@@ -106,7 +106,7 @@ def _claims_table(claims: Sequence[Claim], calibrated: Sequence[Claim] | None) -
 def _dependence_html(claims: Sequence[Claim], studies) -> str:
     rows = []
     for c in claims:
-        for d in dependence(c, c.scenario, studies):
+        for d in dependence(c, studies):
             marks = ", ".join(f"{v:.3g} {'yes' if ok else 'no'}" for v, ok in d["points"])
             rows.append(f"<tr><td>{_e(c.text)}</td><td><code>{_e(d['study'])}</code></td>"
                         f"<td>{_e(d['text'])}</td><td class=\"note\">{_e(marks)}</td></tr>")
@@ -123,7 +123,7 @@ def _deciding(f, studies) -> str:
     for c in f.evaluated:
         if c.verdict != NOT_REPRODUCED:
             continue
-        for d in dependence(c, c.scenario, studies):
+        for d in dependence(c, studies):
             held = [v for v, ok in d["points"] if ok]
             if held:
                 found.append(f"{c.key}: {d['text']}")
@@ -131,7 +131,7 @@ def _deciding(f, studies) -> str:
 
 
 def render(R, figures, images: dict[int, str], section3, *, calibrated=None, studies=(), humanlike="",
-           problems: Sequence[str] = (), failed_figures: dict[int, str] | None = None) -> str:
+           calibration="", problems: Sequence[str] = (), failed_figures: dict[int, str] | None = None) -> str:
     """The HTML page (images linked by their relative paths).
 
     ``calibrated``: (description, figures evaluated on the calibrated results) or None;
@@ -186,6 +186,7 @@ def render(R, figures, images: dict[int, str], section3, *, calibrated=None, stu
                      "motion stays in (or averaged, c = 1.25/b, when it does not keep one sign pattern), the nonlinear "
                      "run's decay rate, and Eq. (33)-(35) with the measured decay of V (Eq. 38).</p>")
         parts.append(stability_table(rows3))
+    parts.append(calibration)
     parts.append(humanlike)
     head = "<th>figure</th><th>verdict</th>" + ("<th>calibrated</th>" if cal_figs else "")
     parts.append(f'<h2 id="verdicts">Closing note: the verdicts</h2><table><tr>{head}<th>our key numbers</th>'
