@@ -70,7 +70,7 @@ def test_the_shipped_calibration_reproduces_its_recorded_objective():
 
 
 def test_a_short_search_returns_its_best_evaluation(tmp_path, capsys):
-    assert cli.main(["calibrate", "--max-evals", "2", "--out", str(tmp_path)]) == 0
+    assert cli.main(["calibrate", "--max-evals", "4", "--out", str(tmp_path)]) == 0
     record = json.loads((tmp_path / "calibration.json").read_text())
     assert record["evaluations"] == len(record["history"]) >= 2
     assert record["value"] == pytest.approx(min(h[1] for h in record["history"]))
