@@ -19,19 +19,21 @@ Layers (each imports only the ones before it): ``compiler`` (Modelica -> FMU), `
 from ._version import __version__
 
 from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,
-                  run, save_results, simulate)
+                  run, save_results, simulate, study)
 from .compiler import BuildError
 from .controllers import Controller, TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
 from .experiments.runs import RunOutcome
 from .experiments.scenario import RunSpec, Scenario, ScenarioError
+from .experiments.studies import StudyInterrupted, StudyResult
 from .experiments.sweep import Interrupted, ScenarioResult
 
 __all__ = [
     "__version__",
-    "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
+    "load_scenario", "run", "study", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
     "export_ssp",
-    "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
+    "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "StudyResult", "Scenario", "RunSpec",
     "TaskSpaceController", "Controller",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",
+    "StudyInterrupted",
 ]

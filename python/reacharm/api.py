@@ -27,7 +27,7 @@ from .experiments.runs import RunOutcome
 from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
-__all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize",
+__all__ = ["load_scenario", "run", "study", "simulate", "save_results", "analyze_stability", "linearize",
            "stability_entries", "build_fmus", "check_scenarios", "export_ssp"]
 
 
@@ -115,6 +115,65 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
                     fmu=spec.fmu, plant_fmu=spec.plant_fmu, parameter_defaults=eng.parameter_defaults,
                     start_point=model.start_point,
                     started=getattr(progress, "started", None), finished=getattr(progress, "finished", None))
+
+
+def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
+          out_dir: Path | None = None, plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
+          fmu_dir: Path | None = None, progress=None):
+    """Run the parameter study of a study file (a path, a dict or a loaded :class:`Scenario` with a
+    ``study`` block); returns a :class:`~reacharm.experiments.studies.StudyResult` in memory.
+
+    ``result.rows`` (one dict per sample), ``result.columns``, ``result.table`` /
+    ``result.to_pandas()`` (a ``pandas.DataFrame``), ``result.indices`` (Morris or Sobol' indices
+    with confidence intervals per analysed response) and ``result.curves`` (grid and
+    one-at-a-time designs). Every run of every sample goes to the executor as one task list
+    (``engine``, ``jobs``, ``dask`` as in :func:`run`). With ``out_dir`` the rows are streamed to
+    ``out_dir/<name>/study.partial.csv`` as the samples complete, then ``study.csv``,
+    ``study.json`` and the figures (unless ``plots=False``) are written
+    (:mod:`reacharm.outputs.study_files`). Ctrl-C raises
+    :class:`~reacharm.experiments.studies.StudyInterrupted`; its ``result`` holds the samples
+    complete so far, which are written to ``out_dir`` too, marked incomplete.
+    """
+    from .experiments import studies
+
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        scenario = source if isinstance(source, Scenario) else load_scenario(source, model=model)
+        if scenario.study is None:
+            raise ScenarioError(scenario.path, "study", "", message="expected a study file: a scenario with a "
+                                "`study:` block (design, parameters, ...)")
+        with spec.open() as eng:
+            check_scenarios([scenario], eng)
+            fmu_parameters = {p.name: p.base * p.to_model for p in scenario.study.parameters if p.kind == "fmu"}
+            try:
+                eng.check_parameters(fmu_parameters)
+            except (KeyError, ValueError) as e:
+                raise ScenarioError(scenario.path, "study.parameters", "",
+                                    message=str(e.args[0] if e.args else e)) from None
+            total = scenario.study.count * len(scenario.runs)
+            if hasattr(progress, "begin"):
+                progress.begin(total)
+            writer = None
+            if out_dir is not None:
+                from .outputs.study_files import StudyWriter
+
+                writer = StudyWriter(out_dir, scenario.name)
+            try:
+                with parallel.open_executor(spec, eng, runs=total, jobs=jobs, dask=dask) as executor:
+                    result = studies.run_study(scenario, executor, on_row=writer.row if writer else None,
+                                               engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu,
+                                               started=getattr(progress, "started", None),
+                                               finished=getattr(progress, "finished", None))
+            except studies.StudyInterrupted as e:
+                if writer is not None:
+                    writer.finish(e.result, plots=False)
+                raise
+            finally:
+                if writer is not None:
+                    writer.close()
+            if writer is not None:
+                writer.finish(result, plots=plots)
+            return result
 
 
 def simulate(target, controller: TaskSpaceController | None = None, *, engine: str = "python",

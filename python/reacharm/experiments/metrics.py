@@ -34,6 +34,7 @@ __all__ = [
     "ellipsoid_metrics",
     "of_run",
     "SETTLING_FRACTION",
+    "band_rule",
     "SETTLING_MIN_BAND",
     "SPEED_SETTLING_FRACTION",
     "SPEED_PEAK_PROMINENCE",
@@ -56,6 +57,11 @@ troughs that separate it from higher ground (its topographic prominence): a bell
 profile has one, every reversal of the motion adds one."""
 
 BAND_RULE = "max(2 % of |x_d - x(0)|, 1 mm)"
+
+
+def band_rule(fraction: float = SETTLING_FRACTION) -> str:
+    """The settling band's rule in words, for a band of ``fraction`` of the displacement."""
+    return BAND_RULE if fraction == SETTLING_FRACTION else f"max({100 * fraction:g} % of |x_d - x(0)|, 1 mm)"
 NOT_SETTLED = "not settled within t_end"
 
 
@@ -73,10 +79,10 @@ def _last_exit(time, outside) -> tuple[float | None, str]:
     return float(time[idx[-1] + 1]), "settled"
 
 
-def settling_time(time, y, y_target) -> dict:
+def settling_time(time, y, y_target, fraction: float = SETTLING_FRACTION) -> dict:
     """Last exit of the coordinate ``y`` from its band around ``y_target``.
 
-    The band is ``max(0.02 |y_target - y(0)|, 1 mm)`` (:data:`SETTLING_FRACTION`,
+    The band is ``max(fraction |y_target - y(0)|, 1 mm)`` (default 2 %, :data:`SETTLING_FRACTION`;
     :data:`SETTLING_MIN_BAND`); the value is the first sample after the last one outside
     the band (a "last exit", not a first entry). Returns ``{"value": s | None, "band_m",
     "band_rule", "status"}``; ``value`` is ``None`` ("not settled within t_end") when ``y``
@@ -84,9 +90,9 @@ def settling_time(time, y, y_target) -> dict:
     """
     time = np.asarray(time, dtype=float)
     y = np.asarray(y, dtype=float)
-    band = max(SETTLING_FRACTION * abs(y_target - y[0]), SETTLING_MIN_BAND)
+    band = max(fraction * abs(y_target - y[0]), SETTLING_MIN_BAND)
     value, status = _last_exit(time, np.abs(y - y_target) > band)
-    return {"value": value, "band_m": float(band), "band_rule": BAND_RULE, "status": status}
+    return {"value": value, "band_m": float(band), "band_rule": band_rule(fraction), "status": status}
 
 
 def speed_settling_time(time, speed, fraction: float = SPEED_SETTLING_FRACTION) -> dict:
@@ -224,19 +230,21 @@ def convergence_time(time, x, target, tol) -> float | None:
     return float(time[outside[-1] + 1])
 
 
-def reach_metrics(time, x, v, F, E, saturated, target, theta=None) -> dict:
+def reach_metrics(time, x, v, F, E, saturated, target, theta=None, *,
+                  settling_fraction: float = SETTLING_FRACTION) -> dict:
     """All summary metrics of one reach (the ``metrics`` block of ``summary.json``).
 
     ``E`` is the closed-loop energy of Eq. (19) at every sample (``RunResult.E``); with the
     joint angles ``theta`` the final wrist angle is reported too (the paper's remark on the
-    wrist's final orientation, Section 6).
+    wrist's final orientation, Section 6). ``settling_fraction``: the settling band's fraction
+    of the displacement (:func:`settling_time`; a parameter studies vary).
     """
     target = np.asarray(target, dtype=float)
     time = np.asarray(time)
     x = np.asarray(x)
     speed = np.linalg.norm(v, axis=1)
-    sx = settling_time(time, x[:, 0], target[0])
-    sy = settling_time(time, x[:, 1], target[1])
+    sx = settling_time(time, x[:, 0], target[0], settling_fraction)
+    sy = settling_time(time, x[:, 1], target[1], settling_fraction)
     sv = speed_settling_time(time, speed)
     dev = path_deviation(x, target)
     out = {
@@ -285,11 +293,11 @@ def ellipsoid_metrics(time, x, v, D, target, stride: int = 10) -> dict:
     }
 
 
-def of_run(result) -> dict:
+def of_run(result, *, settling_fraction: float = SETTLING_FRACTION) -> dict:
     """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult` (with :func:`ellipsoid_metrics`
     under ``ellipsoid`` when the run logged the FMU's ``D``)."""
     m = reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target,
-                      theta=result.theta)
+                      theta=result.theta, settling_fraction=settling_fraction)
     if "D" in result:
         m["ellipsoid"] = ellipsoid_metrics(result.time, result.x, result.v, result["D"], result.target)
     return m

@@ -58,6 +58,7 @@ import numpy as np
 
 from ..controllers import DEFAULT_KE, N_MUSCLES, TaskSpaceController
 from .checks import Check, Comparison, Selector, read_checks, read_comparisons, read_selector
+from .design import Study, read_study
 from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, target_ref
 
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
@@ -134,6 +135,7 @@ class Scenario:
     grid: TargetGrid | None = None  # targets.grid, if the scenario has one
     notes: list[str] = field(default_factory=list)  # how ambiguous fields were read
     plots: Mapping[str, Selector | bool] = field(default_factory=dict)  # plots.runs / plots.ellipsoids
+    study: Study | None = None  # the `study:` block of a study file (reacharm.experiments.design)
 
     def plotted(self, kind: str, spec: RunSpec) -> bool:
         """Whether run ``spec`` gets the figure ``kind`` (``runs``: its stick figure and forces;
@@ -161,7 +163,7 @@ class Scenario:
 
 # ---------------------------------------------------------------------- the loader
 _TOP = ("name", "description", "model", "controller", "targets", "simulation", "checks", "compare", "outputs",
-        "plots")
+        "plots", "study")
 _PLOTS = ("runs", "ellipsoids")
 _GROUP = ("k", "ke", "zeta", "targets")
 
@@ -307,10 +309,11 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
     if isinstance(plots.get("ellipsoids"), Selector) and not ellipsoids:
         r.fail("plots.ellipsoids", "", message="selects ellipsoid panels, but the runs compute no ellipsoids "
                "(set outputs: {ellipsoids: true})")
+    study = read_study(r, doc["study"], model, overrides, runs) if "study" in doc else None
     return Scenario(path=path, name=name, description=description, parameters=overrides,
                     targets=targets, runs=runs, checks=checks, comparisons=comparisons,
                     t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
-                    grid=grid, notes=notes, plots=plots)
+                    grid=grid, notes=notes, plots=plots, study=study)
 
 
 def _plots(r: Reader, doc, targets, runs) -> dict[str, Selector | bool]:

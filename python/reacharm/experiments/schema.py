@@ -35,6 +35,7 @@ LIMITS = {
     "targets": 10_000,           # targets of one scenario (ring n, grid points)
     "grid_lines": 1_000,         # grid lines per axis
     "samples": 1_000_000,        # samples of one run (t_end / dt): about 0.6 GB logged
+    "study_runs": 100_000,       # runs of one parameter study: its samples x the scenario's runs
 }
 """What a scenario may ask for; anything larger is refused before it is expanded."""
 

@@ -1,0 +1,337 @@
+"""Parameter studies: a scenario run once per sample of a design, one table row per sample.
+
+Each sample is the study file's scenario with the sample's values substituted (FMU
+parameters, gains, metric settings: :mod:`.design`); every run of the scenario runs for every
+sample, and the scenario's checks and comparisons are evaluated per sample on the runs of the
+scenario as written (a varied gain does not change which checks apply). Every run of every
+sample goes to the executor as one task list (:func:`run_study`); each run's samples are
+dropped where it ran, so a study holds only rows.
+
+A row (:func:`sample_row`) holds, by column:
+
+    sample                          the sample's index in the design
+    <parameter>                     its value, in the study file's units (theta0 in degrees)
+    status                          ok, or failed: the reasons of the runs that failed
+    passed                          every check and comparison of the sample passes
+    <run id>.<metric>[.<key>]       every metric of every run; nested entries joined with '.'
+                                    (short_k10_ke20_zeta0.settling_time_s.x); text fields are left out
+    <run id>.<check source>.passed  each check of each run it applies to, and .value: the checked value
+    <compare source>.passed         each comparison over all its pairs, and per pair
+    <compare source>.<less run>.<than run>.passed | .less_value | .than_value
+
+The run ids are those of the scenario as written, whatever a sample's gains. Empty cells are
+values the run does not have ("not settled within t_end", a failed run). A failed run makes
+its sample's status ``failed: ...``; it never stops the study.
+
+The analysis (:func:`analyse`) computes Morris (mu, mu*, sigma, mu* confidence) and Sobol'
+(S1, ST with confidence intervals) indices with SALib's analysers for each response of the
+``analyse`` list, and for grid and one-at-a-time designs the response curves
+(:func:`curves`): each parameter varied through the base point, every analysed response and
+every value a check or a comparison bounds, with its limit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import metrics
+from .checks import Check, _metric_value
+from .design import CENSORED_METRICS, Design, Study, points
+from .runs import RunOutcome
+from .scenario import Scenario
+from .sweep import Interrupted, run_scenarios
+
+__all__ = ["StudyResult", "StudyInterrupted", "run_study", "sample_scenarios", "sample_row", "analyse", "curves",
+           "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
+
+FIXED_COLUMNS = ("sample", "status", "passed")
+CONFIDENCE = 0.95  # confidence level of the indices' intervals (SALib's bootstrap)
+RESAMPLES = 100  # bootstrap resamples of the confidence intervals
+
+
+# ---------------------------------------------------------------------- the result
+@dataclass
+class StudyResult:
+    """A study's rows in sample order, its columns, sensitivity indices and response curves."""
+
+    scenario: Scenario
+    design: Design
+    rows: list[dict]
+    columns: list[str]
+    indices: dict = field(default_factory=dict)  # response -> {"method", "parameters": {name: {...}}} or why not
+    curves: list[dict] = field(default_factory=list)
+    complete: bool = True
+    engine: str = "python"
+    fmu: str | None = None
+    written_to: object = None
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def study(self) -> Study:
+        return self.scenario.study
+
+    @property
+    def failed(self) -> list[dict]:
+        return [row for row in self.rows if row["status"] != "ok"]
+
+    def to_pandas(self):
+        """The rows as a ``pandas.DataFrame``, one row per sample, columns in :attr:`columns` order."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows, columns=self.columns)
+
+    @property
+    def table(self):
+        return self.to_pandas()
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during a study: ``result`` holds the samples complete so far."""
+
+    def __init__(self, result: StudyResult):
+        super().__init__()
+        self.result = result
+
+
+# ---------------------------------------------------------------------- samples and their runs
+def sample_scenarios(scenario: Scenario, design: Design) -> list[Scenario]:
+    """One scenario per sample: the runs with the sample's FMU parameters and gains, no checks
+    (they are evaluated where each run ran, by :class:`_Finish`) and no V monitor."""
+    out = []
+    for i, values in enumerate(design.values):
+        fmu = {p.name: float(v) * p.to_model for p, v in zip(scenario.study.parameters, values) if p.kind == "fmu"}
+        gains = {p.name: float(v) for p, v in zip(scenario.study.parameters, values) if p.kind == "gain"}
+        label = f"{scenario.name}[{i}]"
+        runs = [dataclasses.replace(spec, scenario=label, parameters={**spec.parameters, **fmu}, **gains)
+                for spec in scenario.runs]
+        out.append(dataclasses.replace(scenario, name=label, runs=runs, checks=[], comparisons=[], lyapunov=False,
+                                       parameters={**scenario.parameters, **fmu}))
+    return out
+
+
+@dataclass(frozen=True)
+class _Finish:
+    """Where a run ran: its metrics with the sample's metric settings, the checks of the scenario
+    as written, then the samples dropped (only the numbers travel back)."""
+
+    checks: Mapping[str, tuple[Check, ...]]  # by run id
+    settling_fraction: float | None = None  # None: the default, the metrics the run already has
+
+    def __call__(self, o: RunOutcome) -> RunOutcome:
+        if o.result is not None:
+            m = o.metrics
+            if self.settling_fraction is not None:
+                m = metrics.of_run(o.result, settling_fraction=self.settling_fraction)
+            o = dataclasses.replace(o, metrics=m, checks=[c.evaluate(o.result, m) for c in self.checks[o.run_id]])
+        return o.without_samples()
+
+
+class _Rows:
+    """The sink of :func:`run_scenarios` for a study: one row per completed sample."""
+
+    def __init__(self, scenario: Scenario, design: Design, on_row: Callable[[int, dict], None] | None):
+        study = scenario.study
+        self.scenario = scenario
+        self.design = design
+        self.on_row = on_row
+        self.rows: dict[int, dict] = {}
+        self.responses: dict[int, dict] = {}
+        checks = {spec.run_id: tuple(scenario.checks_for(spec)) for spec in scenario.runs}
+        j = study.names.index("settling_fraction") if "settling_fraction" in study.names else None
+        self.finishers = [_Finish(checks, None if j is None else float(design.values[i, j]))
+                          for i in range(len(design))]
+
+    def finisher(self, index):
+        return self.finishers[index]
+
+    def add(self, index, task, outcome):
+        return outcome
+
+    def commit(self, index, result):
+        row, responses = sample_row(index, self.design.values[index], result.runs, self.scenario)
+        self.rows[index] = row
+        self.responses[index] = responses
+        if self.on_row is not None:
+            self.on_row(index, row)
+
+    def discard(self):
+        pass
+
+
+def run_study(scenario: Scenario, executor, *, on_row: Callable[[int, dict], None] | None = None,
+              engine: str = "python", fmu=None, plant_fmu=None, started=None, finished=None) -> StudyResult:
+    """Run every sample of ``scenario.study`` on ``executor``; rows in sample order, indices, curves.
+
+    ``on_row(index, row)`` is told of each sample as it completes (to stream it to a file);
+    ``started`` / ``finished`` of each run (progress). Ctrl-C raises :class:`StudyInterrupted`
+    with the samples complete so far (no indices: an incomplete design has none).
+    """
+    design = points(scenario.study)
+    sink = _Rows(scenario, design, on_row)
+    try:
+        run_scenarios(sample_scenarios(scenario, design), executor, sink=sink, engine=engine, fmu=fmu,
+                      plant_fmu=plant_fmu, started=started, finished=finished)
+    except Interrupted:
+        raise StudyInterrupted(_result(scenario, design, sink, engine, fmu, complete=False)) from None
+    return _result(scenario, design, sink, engine, fmu, complete=True)
+
+
+def _result(scenario, design, sink: _Rows, engine, fmu, *, complete: bool) -> StudyResult:
+    order = sorted(sink.rows)
+    rows = [sink.rows[i] for i in order]
+    columns = list(dict.fromkeys(["sample", *scenario.study.names, "status", "passed"]
+                                 + [c for row in rows for c in row]))
+    result = StudyResult(scenario, design, rows, columns, complete=complete, engine=engine,
+                         fmu=str(fmu) if fmu else None)
+    if complete:
+        responses = [sink.responses[i] for i in order]
+        result.indices = analyse(scenario.study, design, responses)
+        result.curves = curves(scenario, design, rows, responses)
+    return result
+
+
+# ---------------------------------------------------------------------- one row
+def _flatten(prefix: str, value, out: dict) -> None:
+    if isinstance(value, Mapping):
+        for key, v in value.items():
+            _flatten(f"{prefix}.{key}", v, out)
+    elif not isinstance(value, str):
+        out[prefix] = value
+
+
+def sample_row(index: int, values, outcomes: Sequence[RunOutcome], scenario: Scenario) -> tuple[dict, dict]:
+    """The table row of one sample, and its analysed responses: ``"<run id>.<metric>"`` -> (value,
+    censored); a settling time that is "not settled within t_end" counts as t_end, censored."""
+    study = scenario.study
+    row = {"sample": index, **{p.name: float(v) for p, v in zip(study.parameters, values)}}
+    errors = [o.error for o in outcomes if o.error is not None]
+    row["status"] = "ok" if not errors else "failed: " + "; ".join(errors)
+    passed = not errors
+    by_id = {o.run_id: o for o in outcomes}
+    for o in outcomes:
+        if o.metrics is not None:
+            _flatten(o.run_id, o.metrics, row)
+        for c in o.checks:
+            row[f"{o.run_id}.{c['source']}.passed"] = c["passed"]
+            row[f"{o.run_id}.{c['source']}.value"] = c.get("value")
+            passed = passed and c["passed"] is not False
+    mets = {o.run_id: o.metrics for o in outcomes}
+    for cmp in scenario.comparisons:
+        pairs = cmp.evaluate(mets, scenario.runs)
+        row[f"{cmp.source}.passed"] = all(e["passed"] for e in pairs)
+        passed = passed and row[f"{cmp.source}.passed"]
+        for e in pairs:
+            key = f"{cmp.source}.{e['less_run']}.{e['than_run']}"
+            row[f"{key}.passed"], row[f"{key}.less_value"], row[f"{key}.than_value"] = (
+                e["passed"], e["less_value"], e["than_value"])
+    row["passed"] = passed
+    responses = {}
+    for run_id, metric in study.responses:
+        o = by_id[run_id]
+        v = _metric_value(o.metrics, metric)
+        censored = v is None and o.metrics is not None and metric in CENSORED_METRICS
+        responses[f"{run_id}.{metric}"] = (o.spec.t_end if censored else v, censored)  # not settled: t_end
+    return row, responses
+
+
+# ---------------------------------------------------------------------- the analysis
+def analyse(study: Study, design: Design, responses: Sequence[Mapping]) -> dict:
+    """Sensitivity indices of each analysed response (Morris or Sobol' designs), with SALib."""
+    if study.design not in ("morris", "sobol"):
+        return {}
+    out = {}
+    problem = study.problem()
+    for name in (f"{r}.{m}" for r, m in study.responses):
+        y = [resp[name][0] for resp in responses]
+        missing = sum(v is None for v in y)
+        if missing:
+            out[name] = {"method": study.design, "not_computed": f"{missing} of {len(y)} samples have no value "
+                                                                 "(a failed run)"}
+            continue
+        y = np.asarray(y, dtype=float)
+        censored = sum(resp[name][1] for resp in responses)
+        if np.ptp(y) == 0:
+            out[name] = {"method": study.design, "not_computed": f"the response is the same in every sample "
+                                                                 f"({y[0]:g}): there is no variance to apportion"}
+            continue
+        entry = {"method": study.design, "confidence_level": CONFIDENCE, "resamples": RESAMPLES,
+                 "mean": float(y.mean()), "std": float(y.std()), "censored_at_t_end": censored}
+        if study.design == "morris":
+            from SALib.analyze import morris
+
+            si = morris.analyze(problem, design.unit, y, num_resamples=RESAMPLES, conf_level=CONFIDENCE,
+                                num_levels=study.levels, seed=study.seed + 1)
+            keys = ("mu", "mu_star", "sigma", "mu_star_conf")
+        else:
+            from SALib.analyze import sobol
+
+            # SALib seeds its bootstrap only with a non-zero seed: seed + 1 keeps seed 0 reproducible too
+            si = sobol.analyze(problem, y, calc_second_order=False, num_resamples=RESAMPLES, conf_level=CONFIDENCE,
+                               seed=study.seed + 1)
+            keys = ("S1", "S1_conf", "ST", "ST_conf")
+        entry["parameters"] = {p: {k: float(si[k][j]) for k in keys} for j, p in enumerate(study.names)}
+        out[name] = entry
+    return out
+
+
+def curves(scenario: Scenario, design: Design, rows: Sequence[dict], responses: Sequence[Mapping]) -> list[dict]:
+    """Grid and one-at-a-time designs: for each parameter, the samples where every other parameter
+    is at the base point (the grid point nearest it), and along them every analysed response and
+    every value a check or comparison bounds, with the limit where the claim holds."""
+    study = scenario.study
+    if study.design not in ("grid", "oat"):
+        return []
+    values = design.values
+    anchor = np.array([min(p.line() if study.design == "grid" else [p.base], key=lambda v: abs(v - p.base))
+                       for p in study.parameters])
+    out = []
+    for j, p in enumerate(study.parameters):
+        others = [k for k in range(len(study.parameters)) if k != j]
+        on = [i for i in range(len(values)) if all(math.isclose(values[i, k], anchor[k], rel_tol=1e-12,
+                                                                abs_tol=1e-15) for k in others)]
+        on.sort(key=lambda i: values[i, j])
+        x = [float(values[i, j]) for i in on]
+        lines = []
+        for name in (f"{r}.{m}" for r, m in study.responses):
+            lines.append({"response": name, "kind": "analysed", "values": [responses[i][name][0] for i in on],
+                          "censored": [responses[i][name][1] for i in on]})
+        for check in scenario.checks:
+            lo, hi = check.limit.get("min"), check.limit.get("max")
+            if check.kind == "convergence":
+                hi = check.limit["after"]
+            if check.kind == "energy_monotone":
+                continue
+            for spec in scenario.runs:
+                if check.applies(spec):
+                    key = f"{spec.run_id}.{check.source}"
+                    lines.append({"response": f"{key}.value", "kind": "check", "source": check.source,
+                                  "claim": check.claim, "run": spec.run_id, "min": lo, "max": hi,
+                                  "values": [rows[i].get(f"{key}.value") for i in on],
+                                  "passed": [rows[i].get(f"{key}.passed") for i in on]})
+        for cmp in scenario.comparisons:
+            pairs = cmp.pairs(scenario.runs)
+            for less in dict.fromkeys(a.run_id for a, _ in pairs):
+                thans = [b.run_id for a, b in pairs if a.run_id == less]
+                keys = [f"{cmp.source}.{less}.{b}" for b in thans]
+                threshold = []
+                for i in on:
+                    vb = [rows[i].get(f"{k}.than_value") for k in keys]
+                    vb = [v for v in vb if v is not None]
+                    threshold.append(cmp.factor * min(vb) if vb else None)
+                lines.append({"response": f"{cmp.source}.{less}", "kind": "comparison", "source": cmp.source,
+                              "claim": cmp.description, "run": less, "metric": cmp.metric, "than": thans,
+                              "factor": cmp.factor,
+                              "values": [rows[i].get(f"{keys[0]}.less_value") for i in on],
+                              "threshold": threshold,
+                              "passed": [rows[i].get(f"{cmp.source}.passed") for i in on]})
+        out.append({"parameter": p.name, "unit": p.unit, "x": x, "samples": on,
+                    "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines})
+    return out
