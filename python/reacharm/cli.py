@@ -1,4 +1,4 @@
-"""Command line: ``reacharm build-fmu | run | stability | report | reproduce | export-ssp``.
+"""Command line: ``reacharm build-fmu | run | study | stability | report | reproduce | export-ssp``.
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
 else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
@@ -150,6 +150,65 @@ def _cmd_run(args) -> int:
     return 0 if ok else 1
 
 
+# ---------------------------------------------------------------------- study
+def _terminated(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt was raised by SIGTERM (anywhere in its chain of contexts)."""
+    while exc is not None:
+        if isinstance(exc, Terminated):
+            return True
+        exc = exc.__context__
+    return False
+
+
+def _cmd_study(args) -> int:
+    from .experiments import parallel
+    from .experiments.studies import StudyInterrupted
+    from .outputs.progress import Progress
+    from .outputs.tables import study_lines
+
+    if args.dask is not None:
+        if args.dask != "local" and args.jobs is not None:
+            return _error("--jobs sets the workers of --dask local; a cluster at a scheduler address has its own")
+        try:
+            parallel.require_dask()
+        except parallel.DaskError as e:
+            return _error(e)
+    try:
+        from .engines import ArmModel, EngineSpec
+
+        spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
+        with ArmModel(spec.plant_fmu) as model:
+            studies = [api.load_scenario(p, model=model) for p in args.studies]
+        for s in studies:
+            if s.study is None:
+                raise ScenarioError(s.path, "study", "", message="expected a study file: a scenario with a "
+                                    "`study:` block (design, parameters, ...)")
+    except (FmuError, ScenarioError) as e:
+        return _error(e)
+    problem = _writable_dir(args.out)
+    if problem:
+        return _error(problem)
+    failed = 0
+    for scenario in studies:
+        try:
+            result = api.study(scenario, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
+                               dask=args.dask, out_dir=args.out, plots=not args.no_plots, progress=Progress())
+        except (FmuError, ScenarioError, parallel.DaskError) as e:
+            return _error(e)
+        except OSError as e:
+            return _error(f"cannot write the study into {args.out}: {e}")
+        except StudyInterrupted as e:
+            terminated = _terminated(e)
+            print(f"{'terminated' if terminated else 'interrupted'}: {scenario.name}: {len(e.result.rows)} of "
+                  f"{scenario.study.count} samples complete, kept in {e.result.written_to} (study.json: "
+                  f"complete false)", file=sys.stderr)
+            return 143 if terminated else 130
+        print(study_lines(result))
+        print()
+        failed += len(result.failed)
+    return 1 if failed else 0
+
+
 # ---------------------------------------------------------------------- stability
 def _cmd_stability(args) -> int:
     from .engines import ArmModel, EngineSpec
@@ -272,6 +331,23 @@ def parser() -> argparse.ArgumentParser:
                    help="send the runs to the Dask cluster at SCHEDULER (e.g. tcp://host:8786), or 'local' "
                         "for a LocalCluster on this machine; needs pip install 'reacharm[dask]'")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("study", help="parameter studies: run a study file's scenario for every sample of its "
+                                     "design; DIR/<name>/study.csv, study.json (indices, curves), plots/")
+    p.add_argument("studies", nargs="+", type=Path, metavar="FILE", help="study file(s): a scenario with a study: block")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--engine", choices=ENGINES, default="python",
+                   help="python: the plant FMU under the Python controller block (default); fmu: the closed-loop FMU")
+    p.add_argument("--fmu", type=Path, default=None, help="FMU of the engine (default: built in the FMU directory)")
+    p.add_argument("--plant-fmu", type=Path, default=None, help="with --engine fmu: the plant FMU")
+    _fmu_dir(p)
+    p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
+                   help="run the runs in N local worker processes (default: one per core; 1: in this process); "
+                        "with --dask local, the number of Dask workers")
+    p.add_argument("--dask", metavar="SCHEDULER", default=None,
+                   help="send the runs to the Dask cluster at SCHEDULER, or 'local' for a LocalCluster")
+    p.set_defaults(func=_cmd_study)
 
     p = sub.add_parser("stability", help="equilibria, closed-loop eigenvalues and stability on the "
                                          "self-motion manifold of every run of scenario files")

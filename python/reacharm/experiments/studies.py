@@ -47,6 +47,7 @@ from .scenario import Scenario
 from .sweep import Interrupted, run_scenarios
 
 __all__ = ["StudyResult", "StudyInterrupted", "run_study", "sample_scenarios", "sample_row", "analyse", "curves",
+           "claims_passing",
            "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
 
 FIXED_COLUMNS = ("sample", "status", "passed")
@@ -198,6 +199,18 @@ def _result(scenario, design, sink: _Rows, engine, fmu, *, complete: bool) -> St
     return result
 
 
+def claims_passing(result: StudyResult) -> dict[str, int]:
+    """Per check and comparison (by source): the samples in which it passes, for every run it applies to."""
+    out = {}
+    for c in result.scenario.checks:
+        keys = [f"{spec.run_id}.{c.source}.passed" for spec in result.scenario.runs if c.applies(spec)]
+        out[c.source] = sum(all(row.get(k) is not False for k in keys) and any(row.get(k) for k in keys)
+                            for row in result.rows)
+    for c in result.scenario.comparisons:
+        out[c.source] = sum(bool(row.get(f"{c.source}.passed")) for row in result.rows)
+    return out
+
+
 # ---------------------------------------------------------------------- one row
 def _flatten(prefix: str, value, out: dict) -> None:
     if isinstance(value, Mapping):
@@ -259,8 +272,9 @@ def analyse(study: Study, design: Design, responses: Sequence[Mapping]) -> dict:
         y = np.asarray(y, dtype=float)
         censored = sum(resp[name][1] for resp in responses)
         if np.ptp(y) == 0:
-            out[name] = {"method": study.design, "not_computed": f"the response is the same in every sample "
-                                                                 f"({y[0]:g}): there is no variance to apportion"}
+            why = f" ({censored} not settled, counted as t_end)" if censored else ""
+            out[name] = {"method": study.design, "not_computed": f"the response is the same in every sample, "
+                                                                 f"{y[0]:g}{why}: no variance to apportion"}
             continue
         entry = {"method": study.design, "confidence_level": CONFIDENCE, "resamples": RESAMPLES,
                  "mean": float(y.mean()), "std": float(y.std()), "censored_at_t_end": censored}

@@ -55,6 +55,10 @@ def _img(path: Path, base: Path, embed: bool) -> str:
     return f'<img alt="{html.escape(path.name)}" loading="lazy" src="{src}">'
 
 
+def _href(path: Path, base: Path) -> str:
+    return "/".join(quote(part) for part in Path(os.path.relpath(path, base)).parts)
+
+
 def _verdict(passed: bool) -> str:
     return '<span class="pass">pass</span>' if passed else '<span class="fail">FAIL</span>'
 
@@ -118,6 +122,53 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
     return "\n".join(out)
 
 
+def _study_html(d: Path, s: dict, base: Path, embed: bool) -> str:
+    """The section of one parameter study (``DIR/<name>/study.json``): its design and parameters,
+    how many samples pass each check and comparison, its indices and its figures."""
+    name = html.escape(s["study"])
+    done = f"{s['samples_done']} of {s['count']} samples" if not s["complete"] else f"{s['samples_done']} samples"
+    out = [f'<h2 id="study-{name}">study {name}</h2>', f"<p>{html.escape(s.get('description', ''))}</p>",
+           f'<p class="note">file {html.escape(s.get("file", ""))}, written {html.escape(s.get("created", ""))}, '
+           f'{html.escape(s["design"])} design, seed {s["seed"]}, {done} x {s["runs_per_sample"]} runs '
+           f'({html.escape(s["engine"])} engine), {s["samples_failed"]} failed'
+           + ("" if s["complete"] else ', <span class="fail">incomplete (interrupted)</span>')
+           + f'; table: <a href="{_href(d / s["csv"], base)}">{html.escape(d.name)}/{s["csv"]}</a></p>']
+    out.append("<table><tr><th>parameter</th><th>kind</th><th>min</th><th>max</th><th>scale</th><th>base</th>"
+               "<th>unit</th></tr>")
+    for p in s["parameters"]:
+        out.append(f'<tr><td class="l">{html.escape(p["name"])}</td><td class="l">{p["kind"]}</td>'
+                   f'<td>{p["min"]:g}</td><td>{p["max"]:g}</td><td class="l">{p["scale"]}</td><td>{p["base"]:g}</td>'
+                   f'<td class="l">{html.escape(p["unit"])}</td></tr>')
+    out.append("</table>")
+    claims = []
+    for c in s["checks"]:
+        claims.append((c["source"], c["claim"] or c["kind"]))
+    for c in s["comparisons"]:
+        claims.append((c["source"], c["description"] or f"{c['metric']} comparison"))
+    passing = s.get("claims_passing", {})
+    if claims:
+        out.append("<table><tr><th>check</th><th>claim</th><th>samples passing</th></tr>")
+        out += [f'<tr><td class="l">{html.escape(src)}</td><td class="l">{html.escape(text)}</td>'
+                f'<td>{passing.get(src, 0)} of {s["samples_done"]}</td></tr>' for src, text in claims]
+        out.append("</table>")
+    for response, e in s["indices"].items():
+        if "parameters" not in e:
+            out.append(f'<p class="note">{html.escape(response)}: no indices: {html.escape(e["not_computed"])}</p>')
+            continue
+        keys = ("mu_star", "mu_star_conf", "sigma", "mu") if e["method"] == "morris" else ("S1", "S1_conf", "ST",
+                                                                                          "ST_conf")
+        rank = "mu_star" if e["method"] == "morris" else "ST"
+        out.append(f"<table><tr><th>{html.escape(response)}</th>" + "".join(f"<th>{k}</th>" for k in keys) + "</tr>")
+        for p, v in sorted(e["parameters"].items(), key=lambda kv: -kv[1][rank]):
+            out.append(f'<tr><td class="l">{html.escape(p)}</td>' + "".join(f"<td>{v[k]:.4g}</td>" for k in keys)
+                       + "</tr>")
+        out.append("</table>")
+    plots = d / "plots"
+    if plots.is_dir():
+        out += [_img(f, base, embed) for f in sorted(plots.glob("study_*.png"))]
+    return "\n".join(out)
+
+
 def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) -> str:
     """The HTML text of the report of every ``*/summary.json`` under ``results_dir``.
 
@@ -136,14 +187,25 @@ def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) 
             found.append((summary.parent, json.loads(summary.read_text())))
         except json.JSONDecodeError as e:
             raise ValueError(f"{summary}: not valid JSON ({e})") from None
-    if not found:
-        raise FileNotFoundError(f"{results_dir}: no */summary.json (run `reacharm run` first)")
+    studies = []
+    for path in sorted(results_dir.glob("*/study.json")):
+        if not path.parent.name.startswith("."):
+            try:
+                studies.append((path.parent, json.loads(path.read_text())))
+            except json.JSONDecodeError as e:
+                raise ValueError(f"{path}: not valid JSON ({e})") from None
+    if not found and not studies:
+        raise FileNotFoundError(f"{results_dir}: no */summary.json or */study.json (run `reacharm run` or "
+                                "`reacharm study` first)")
     toc = "".join(f'<li><a href="#{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</a> '
                   f'{_verdict(s.get("passed", False))}</li>' for _, s in found)
-    body = "\n".join(_scenario_html(d, s, base, embed) for d, s in found)
+    toc += "".join(f'<li><a href="#study-{html.escape(s["study"])}">study {html.escape(s["study"])}</a></li>'
+                   for _, s in studies)
+    body = "\n".join([_scenario_html(d, s, base, embed) for d, s in found]
+                     + [_study_html(d, s, base, embed) for d, s in studies])
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>reacharm report</title>"
             f"<style>{_CSS}</style></head><body>\n<h1>reacharm results: {html.escape(str(results_dir))}</h1>\n"
-            f"<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', ''))}</p>\n"
+            f"<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', '') if found else '')}</p>\n"
             f"{body}\n</body></html>\n")
 
 

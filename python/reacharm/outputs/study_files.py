@@ -23,7 +23,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .._version import __version__
-from ..experiments.studies import StudyResult
+from ..experiments.studies import StudyResult, claims_passing
 from . import jsonio
 from .atomic import clean_stale, write_atomically
 
@@ -163,6 +163,7 @@ def summary(result: StudyResult) -> dict:
         "comparisons": [{"source": c.source, "metric": c.metric, "less": c.less.describe(),
                          "than": c.than.describe(), "factor": c.factor, "description": c.description}
                         for c in s.comparisons],
+        "claims_passing": claims_passing(result),
         "indices": result.indices,
         "curves": result.curves,
         "csv": STUDY_CSV,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["format_rows", "number", "run_table", "comparison_lines"]
+__all__ = ["format_rows", "number", "run_table", "comparison_lines", "study_lines"]
 
 
 def format_rows(head: Sequence[str], rows: Sequence[Sequence]) -> str:
@@ -65,3 +65,44 @@ def comparison_lines(comparisons: Sequence[dict]) -> str:
             f"{_short(c['than_value'])}: {'pass' if c['passed'] else 'FAIL'}"
         )
     return "\n".join(lines)
+
+
+def study_lines(result) -> str:
+    """What ``reacharm study`` prints for a :class:`~reacharm.experiments.studies.StudyResult`: the
+    samples, how many pass each check and comparison, and the sensitivity indices."""
+    study, rows = result.study, result.rows
+    ok = sum(r["status"] == "ok" for r in rows)
+    head = (f"== {result.name}: {study.design}, {len(rows)} samples x {len(result.scenario.runs)} runs "
+            f"({result.engine} engine): {ok} ok, {len(rows) - ok} failed")
+    if result.scenario.checks or result.scenario.comparisons:
+        head += f"; {sum(r['passed'] for r in rows)} pass every check and comparison"
+    out = [head]
+    from ..experiments.studies import claims_passing
+
+    passing = claims_passing(result)
+    claims = [(c.source, c.claim or c.kind, f"{passing[c.source]} of {len(rows)}") for c in result.scenario.checks]
+    claims += [(c.source, c.description or f"{c.metric} comparison", f"{passing[c.source]} of {len(rows)}")
+               for c in result.scenario.comparisons]
+    if claims:
+        out += ["", format_rows(("check", "claim", "samples passing"), claims)]
+    lines, missing = [], []
+    for response, e in result.indices.items():
+        if "parameters" not in e:
+            missing.append(f"{response}: no indices: {e['not_computed']}")
+            continue
+        if e["method"] == "morris":
+            ranked = sorted(e["parameters"].items(), key=lambda kv: -kv[1]["mu_star"])
+            lines += [(response, p, f"{v['mu_star']:.4g} +- {v['mu_star_conf']:.2g}", f"{v['sigma']:.4g}")
+                      for p, v in ranked]
+        else:
+            ranked = sorted(e["parameters"].items(), key=lambda kv: -kv[1]["ST"])
+            lines += [(response, p, f"{v['S1']:.3f} +- {v['S1_conf']:.3f}", f"{v['ST']:.3f} +- {v['ST_conf']:.3f}")
+                      for p, v in ranked]
+    if lines:
+        head = (("response", "parameter", "mu* +- conf", "sigma") if study.design == "morris"
+                else ("response", "parameter", "S1 +- conf", "ST +- conf"))
+        out += ["", format_rows(head, lines)]
+    out += missing
+    if result.written_to is not None:
+        out += ["", f"results in {result.written_to} (study.csv, study.json, plots/)"]
+    return "\n".join(out)
