@@ -17,7 +17,7 @@ import reacharm
 from reacharm import cli
 from reacharm.engines import SimulationError
 from reacharm.engines.fmu_loop import FmuLoopEngine
-from reacharm.experiments import runs
+from reacharm.experiments import runs, studies
 from reacharm.experiments.scenario import ScenarioError
 
 BASE = """
@@ -58,6 +58,8 @@ def sobol(tmp):
 
 def test_a_setting_that_does_not_enter_the_response_has_sobol_indices_of_zero(sobol):
     assert len(sobol.rows) == 8 * (3 + 2)  # Saltelli: N (D + 2)
+    # the 8 samples that differ from the base matrix only in the band fraction share its runs
+    assert len(studies.plan(sobol.scenario).tasks) == 8 * (3 + 1)
     idx = sobol.indices["short_k10_ke20_zeta0.max_force_N"]["parameters"]
     # the band fraction changes settling times only: f(A_B) = f(A) exactly, both estimators vanish
     assert idx["settling_fraction"]["S1"] == 0 and idx["settling_fraction"]["ST"] == 0

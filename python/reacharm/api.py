@@ -150,7 +150,8 @@ def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | N
             except (KeyError, ValueError) as e:
                 raise ScenarioError(scenario.path, "study.parameters", "",
                                     message=str(e.args[0] if e.args else e)) from None
-            total = scenario.study.count * len(scenario.runs)
+            work = studies.plan(scenario)
+            total = len(work.tasks)
             if hasattr(progress, "begin"):
                 progress.begin(total)
             writer = None
@@ -160,8 +161,8 @@ def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | N
                 writer = StudyWriter(out_dir, scenario.name)
             try:
                 with parallel.open_executor(spec, eng, runs=total, jobs=jobs, dask=dask) as executor:
-                    result = studies.run_study(scenario, executor, on_row=writer.row if writer else None,
-                                               engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu,
+                    result = studies.run_study(work, executor, on_row=writer.row if writer else None,
+                                               engine=spec.kind, fmu=spec.fmu,
                                                started=getattr(progress, "started", None),
                                                finished=getattr(progress, "finished", None))
             except studies.StudyInterrupted as e:

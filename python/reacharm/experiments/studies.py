@@ -4,8 +4,9 @@ Each sample is the study file's scenario with the sample's values substituted (F
 parameters, gains, metric settings: :mod:`.design`); every run of the scenario runs for every
 sample, and the scenario's checks and comparisons are evaluated per sample on the runs of the
 scenario as written (a varied gain does not change which checks apply). Every run of every
-sample goes to the executor as one task list (:func:`run_study`); each run's samples are
-dropped where it ran, so a study holds only rows.
+sample goes to the executor as one task list (:func:`plan`, :func:`run_study`); samples that
+differ only in metric settings share their runs (the metrics are computed once per setting
+where the run ran). Each run's samples are dropped where it ran, so a study holds only rows.
 
 A row (:func:`sample_row`) holds, by column:
 
@@ -42,11 +43,11 @@ import numpy as np
 from . import metrics
 from .checks import Check, _metric_value
 from .design import CENSORED_METRICS, Design, Study, points
-from .runs import RunOutcome
-from .scenario import Scenario
-from .sweep import Interrupted, run_scenarios
+from .runs import RunOutcome, Task
+from .scenario import RunSpec, Scenario
 
-__all__ = ["StudyResult", "StudyInterrupted", "run_study", "sample_scenarios", "sample_row", "analyse", "curves",
+__all__ = ["StudyResult", "StudyInterrupted", "StudyPlan", "plan", "run_study", "sample_runs", "sample_row", "analyse",
+           "curves",
            "claims_passing",
            "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
 
@@ -103,99 +104,126 @@ class StudyInterrupted(KeyboardInterrupt):
 
 
 # ---------------------------------------------------------------------- samples and their runs
-def sample_scenarios(scenario: Scenario, design: Design) -> list[Scenario]:
-    """One scenario per sample: the runs with the sample's FMU parameters and gains, no checks
-    (they are evaluated where each run ran, by :class:`_Finish`) and no V monitor."""
+def sample_runs(scenario: Scenario, design: Design) -> list[list[RunSpec]]:
+    """The runs of each sample: the scenario's runs with the sample's FMU parameters and gains."""
+    study = scenario.study
     out = []
     for i, values in enumerate(design.values):
-        fmu = {p.name: float(v) * p.to_model for p, v in zip(scenario.study.parameters, values) if p.kind == "fmu"}
-        gains = {p.name: float(v) for p, v in zip(scenario.study.parameters, values) if p.kind == "gain"}
-        label = f"{scenario.name}[{i}]"
-        runs = [dataclasses.replace(spec, scenario=label, parameters={**spec.parameters, **fmu}, **gains)
-                for spec in scenario.runs]
-        out.append(dataclasses.replace(scenario, name=label, runs=runs, checks=[], comparisons=[], lyapunov=False,
-                                       parameters={**scenario.parameters, **fmu}))
+        fmu = {p.name: float(v) * p.to_model for p, v in zip(study.parameters, values) if p.kind == "fmu"}
+        gains = {p.name: float(v) for p, v in zip(study.parameters, values) if p.kind == "gain"}
+        out.append([dataclasses.replace(spec, scenario=f"{scenario.name}[{i}]",
+                                        parameters={**spec.parameters, **fmu}, **gains) for spec in scenario.runs])
     return out
+
+
+def _key(spec: RunSpec) -> tuple:
+    """What a run simulates: samples that differ only in metric settings share their runs."""
+    return tuple(getattr(spec, f.name) for f in dataclasses.fields(spec) if f.name not in ("scenario", "parameters")
+                 ) + (tuple(sorted(spec.parameters.items())),)
 
 
 @dataclass(frozen=True)
 class _Finish:
-    """Where a run ran: its metrics with the sample's metric settings, the checks of the scenario
-    as written, then the samples dropped (only the numbers travel back)."""
+    """Where a run ran: its metrics and the checks of the scenario as written, for each settling
+    fraction of the samples that share the run (None: the default, the metrics the run has), in
+    ``files["study"]``; then the samples are dropped (only the numbers travel back)."""
 
     checks: Mapping[str, tuple[Check, ...]]  # by run id
-    settling_fraction: float | None = None  # None: the default, the metrics the run already has
+    fractions: tuple[float | None, ...]
 
     def __call__(self, o: RunOutcome) -> RunOutcome:
+        variants = {}
         if o.result is not None:
-            m = o.metrics
-            if self.settling_fraction is not None:
-                m = metrics.of_run(o.result, settling_fraction=self.settling_fraction)
-            o = dataclasses.replace(o, metrics=m, checks=[c.evaluate(o.result, m) for c in self.checks[o.run_id]])
-        return o.without_samples()
+            for f in self.fractions:
+                m = o.metrics if f is None else metrics.of_run(o.result, settling_fraction=f)
+                variants[f] = {"metrics": m, "checks": [c.evaluate(o.result, m) for c in self.checks[o.run_id]]}
+        return dataclasses.replace(o.without_samples(), files={"study": variants})
 
 
-class _Rows:
-    """The sink of :func:`run_scenarios` for a study: one row per completed sample."""
+@dataclass
+class StudyPlan:
+    """A study ready to run: its design, and the distinct runs of all its samples as one task list."""
 
-    def __init__(self, scenario: Scenario, design: Design, on_row: Callable[[int, dict], None] | None):
-        study = scenario.study
-        self.scenario = scenario
-        self.design = design
-        self.on_row = on_row
-        self.rows: dict[int, dict] = {}
-        self.responses: dict[int, dict] = {}
-        checks = {spec.run_id: tuple(scenario.checks_for(spec)) for spec in scenario.runs}
-        j = study.names.index("settling_fraction") if "settling_fraction" in study.names else None
-        self.finishers = [_Finish(checks, None if j is None else float(design.values[i, j]))
-                          for i in range(len(design))]
-
-    def finisher(self, index):
-        return self.finishers[index]
-
-    def add(self, index, task, outcome):
-        return outcome
-
-    def commit(self, index, result):
-        row, responses = sample_row(index, self.design.values[index], result.runs, self.scenario)
-        self.rows[index] = row
-        self.responses[index] = responses
-        if self.on_row is not None:
-            self.on_row(index, row)
-
-    def discard(self):
-        pass
+    scenario: Scenario
+    design: Design
+    tasks: list[Task]
+    uses: list[list[tuple[int, int]]]  # per task: (sample, position among the scenario's runs)
+    fractions: list[float | None]  # per sample: its settling fraction (None: the default)
 
 
-def run_study(scenario: Scenario, executor, *, on_row: Callable[[int, dict], None] | None = None,
-              engine: str = "python", fmu=None, plant_fmu=None, started=None, finished=None) -> StudyResult:
-    """Run every sample of ``scenario.study`` on ``executor``; rows in sample order, indices, curves.
-
-    ``on_row(index, row)`` is told of each sample as it completes (to stream it to a file);
-    ``started`` / ``finished`` of each run (progress). Ctrl-C raises :class:`StudyInterrupted`
-    with the samples complete so far (no indices: an incomplete design has none).
-    """
+def plan(scenario: Scenario) -> StudyPlan:
+    """The design of ``scenario.study`` and the task list of its runs (each distinct run once)."""
     design = points(scenario.study)
-    sink = _Rows(scenario, design, on_row)
+    names = scenario.study.names
+    j = names.index("settling_fraction") if "settling_fraction" in names else None
+    fractions = [None if j is None else float(design.values[i, j]) for i in range(len(design))]
+    checks = {spec.run_id: tuple(scenario.checks_for(spec)) for spec in scenario.runs}
+    index: dict[tuple, int] = {}
+    specs: list[RunSpec] = []
+    uses: list[list[tuple[int, int]]] = []
+    for i, sample in enumerate(sample_runs(scenario, design)):
+        for pos, spec in enumerate(sample):
+            t = index.setdefault(_key(spec), len(specs))
+            if t == len(specs):
+                specs.append(spec)
+                uses.append([])
+            uses[t].append((i, pos))
+    tasks = [Task(t, spec, (), lyapunov_V=False, ellipsoids=scenario.ellipsoids,
+                  finish=_Finish(checks, tuple(dict.fromkeys(fractions[i] for i, _ in uses[t]))))
+             for t, spec in enumerate(specs)]
+    return StudyPlan(scenario, design, tasks, uses, fractions)
+
+
+def run_study(study: StudyPlan, executor, *, on_row: Callable[[int, dict], None] | None = None,
+              engine: str = "python", fmu=None, started=None, finished=None) -> StudyResult:
+    """Run every task of ``study`` on ``executor``; rows in sample order, indices, curves.
+
+    A sample's row is made as soon as its last run is in; ``on_row(index, row)`` is told of it
+    (to stream it to a file). ``started`` / ``finished`` are told of each run (progress).
+    Ctrl-C raises :class:`StudyInterrupted` with the samples complete so far (no indices: an
+    incomplete design has none).
+    """
+    scenario, design = study.scenario, study.design
+    n = len(scenario.runs)
+    waiting: dict[int, list] = {}  # sample -> its outcomes so far
+    rows: dict[int, dict] = {}
+    responses: dict[int, dict] = {}
+    stream = None
     try:
-        run_scenarios(sample_scenarios(scenario, design), executor, sink=sink, engine=engine, fmu=fmu,
-                      plant_fmu=plant_fmu, started=started, finished=finished)
-    except Interrupted:
-        raise StudyInterrupted(_result(scenario, design, sink, engine, fmu, complete=False)) from None
-    return _result(scenario, design, sink, engine, fmu, complete=True)
+        stream = executor.run(study.tasks, started=started)
+        for task, o, seconds in stream:
+            if finished is not None:
+                finished(task, o, seconds)
+            variants = (o.files or {}).get("study", {})
+            for i, pos in study.uses[task.index]:
+                mine = o if o.error is not None else dataclasses.replace(
+                    o, files=None, **variants[study.fractions[i]])
+                slot = waiting.setdefault(i, [None] * n)
+                slot[pos] = mine
+                if all(x is not None for x in slot):
+                    rows[i], responses[i] = sample_row(i, design.values[i], waiting.pop(i), scenario)
+                    if on_row is not None:
+                        on_row(i, rows[i])
+    except KeyboardInterrupt:
+        raise StudyInterrupted(_result(scenario, design, rows, responses, engine, fmu)) from None
+    finally:
+        if stream is not None:
+            stream.close()  # a pool stops its workers here when the loop did not finish
+    return _result(scenario, design, rows, responses, engine, fmu)
 
 
-def _result(scenario, design, sink: _Rows, engine, fmu, *, complete: bool) -> StudyResult:
-    order = sorted(sink.rows)
-    rows = [sink.rows[i] for i in order]
+def _result(scenario, design, rows: dict, responses: dict, engine, fmu) -> StudyResult:
+    order = sorted(rows)
+    complete = len(order) == len(design)
+    table = [rows[i] for i in order]
     columns = list(dict.fromkeys(["sample", *scenario.study.names, "status", "passed"]
-                                 + [c for row in rows for c in row]))
-    result = StudyResult(scenario, design, rows, columns, complete=complete, engine=engine,
+                                 + [c for row in table for c in row]))
+    result = StudyResult(scenario, design, table, columns, complete=complete, engine=engine,
                          fmu=str(fmu) if fmu else None)
     if complete:
-        responses = [sink.responses[i] for i in order]
-        result.indices = analyse(scenario.study, design, responses)
-        result.curves = curves(scenario, design, rows, responses)
+        answers = [responses[i] for i in order]
+        result.indices = analyse(scenario.study, design, answers)
+        result.curves = curves(scenario, design, table, answers)
     return result
 
 
