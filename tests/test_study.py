@@ -134,6 +134,7 @@ def test_a_failed_sample_is_a_row_with_its_reason(tmp, monkeypatch):
     monkeypatch.setattr(FmuLoopEngine, "run", flaky)
     result = reacharm.study(study_file(tmp, OAT, "oat", t_end=0.3, ke="[20, 25]"), engine="fmu", jobs=1,
                             out_dir=tmp / "out")
+    assert result.study.count == len(result.rows) == 3  # the base point c0 = 0.2 is one of the three
     rows = {row["c0"]: row for row in result.rows}
     assert sorted(rows) == [0.15, 0.2, 0.25] and [r["sample"] for r in result.rows] == [0, 1, 2]
     bad = rows[0.25]
@@ -155,7 +156,9 @@ def test_a_failed_sample_is_a_row_with_its_reason(tmp, monkeypatch):
     assert (tmp / "out" / "oat" / "plots" / "study_curve_c0.png").is_file()
 
 
-def test_an_interrupted_study_keeps_its_completed_samples(tmp, monkeypatch, capsys):
+@pytest.mark.parametrize("signal, code, word", [(KeyboardInterrupt, 130, "interrupted"),
+                                                 (cli.Terminated, 143, "terminated")], ids=["ctrl-c", "sigterm"])
+def test_an_interrupted_study_keeps_its_completed_samples(tmp, monkeypatch, capsys, signal, code, word):
     path = study_file(tmp, SCREENING.format(design="lhs", samples=6).replace("analyse: [max_force_N]", ""),
                       "stopped", t_end=0.3)
     real, calls = runs.execute, []
@@ -163,14 +166,13 @@ def test_an_interrupted_study_keeps_its_completed_samples(tmp, monkeypatch, caps
     def stop_at_the_fourth(*a, **k):
         calls.append(1)
         if len(calls) == 4:
-            raise KeyboardInterrupt
+            raise signal
         return real(*a, **k)
 
     monkeypatch.setattr(runs, "execute", stop_at_the_fourth)
-    out = tmp / "out"
-    code = cli.main(["study", str(path), "--engine", "fmu", "--jobs", "1", "--out", str(out)])
-    assert code == 130
-    assert "interrupted: stopped: 3 of 6 samples complete" in capsys.readouterr().err
+    out = tmp / word
+    assert cli.main(["study", str(path), "--engine", "fmu", "--jobs", "1", "--out", str(out)]) == code
+    assert f"{word}: stopped: 3 of 6 samples complete" in capsys.readouterr().err
     table = pd.read_csv(out / "stopped" / "study.csv")
     assert list(table["sample"]) == [0, 1, 2] and (table["status"] == "ok").all()
     summary = json.loads((out / "stopped" / "study.json").read_text())

@@ -272,12 +272,13 @@ def _parameter(r: Reader, name: str, spec, design: str, model, overrides, runs) 
 
 
 def sample_count(design: str, parameters: Sequence[Parameter], samples: int | None) -> int:
-    """How many samples a design makes (one-at-a-time: an upper bound, the base point is shared)."""
+    """How many samples a design makes (one-at-a-time: the base point once, then each parameter's
+    points other than its base)."""
     d = len(parameters)
     if design == "grid":
         return math.prod(p.n for p in parameters)
     if design == "oat":
-        return 1 + sum(p.n for p in parameters)
+        return 1 + sum(sum(not _same(v, p.base) for v in p.line()) for p in parameters)
     if design == "sobol":
         return samples * (d + 2)
     if design == "morris":
@@ -298,7 +299,7 @@ def points(study: Study) -> Design:
         rows = [base]
         for j, p in enumerate(params):
             for v in p.line():
-                if not math.isclose(v, p.base, rel_tol=1e-12, abs_tol=1e-15):
+                if not _same(v, p.base):
                     row = base.copy()
                     row[j] = v
                     rows.append(row)
@@ -321,6 +322,10 @@ def points(study: Study) -> Design:
         unit = morris.sample(problem, study.samples, num_levels=study.levels, seed=study.seed)
     values = np.column_stack([p.from_unit(unit[:, j]) for j, p in enumerate(params)])
     return Design(values, np.asarray(unit, dtype=float))
+
+
+def _same(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)
 
 
 def _design(params: Sequence[Parameter], values: np.ndarray) -> Design:
