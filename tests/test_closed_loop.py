@@ -317,8 +317,9 @@ def test_python_engine_follows_the_continuous_loop_in_every_shipped_scenario(pla
     339-run workspace sweep on a few ke: tests/test_parallel.py runs the whole sweep)."""
     import reacharm
 
+    # the studies (study_*.yaml) run in tests/test_study.py
     files = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml")
-                   if p.name != "workspace_sweep.yaml")
+                   if p.name != "workspace_sweep.yaml" and not p.name.startswith("study_"))
     python = reacharm.run(files, engine="python", fmu=plant_fmu, ellipsoids=False)
     fmu = reacharm.run(files, engine="fmu", fmu=closed_loop_fmu, plant_fmu=plant_fmu, ellipsoids=False)
     worst = {}

@@ -267,9 +267,10 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     """The limits in scenarios/*.yaml hold for the current model (they were set from it)."""
     from pathlib import Path
 
-    # the 339-run workspace sweep runs on two workers in tests/test_parallel.py
+    # the 339-run workspace sweep runs on two workers in tests/test_parallel.py, the studies
+    # (study_*.yaml) in tests/test_study.py
     files = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml")
-                   if p.name != "workspace_sweep.yaml")
+                   if p.name != "workspace_sweep.yaml" and not p.name.startswith("study_"))
     ok, rows, comparisons = run_scenarios(files, tmp_path / "res", plant.path, plots=False)
     failing = [(s, o.spec.run_id, o.error or [c["source"] for c in o.checks if not c["passed"]])
                for s, o in rows if not o.passed]

@@ -322,7 +322,7 @@ def test_shipped_scenarios_are_valid():
                                        "paper_virtual_damper.yaml", "all_range.yaml", "quick.yaml"}
     for f in files:
         s = load(f, MODEL)
-        assert s.runs and s.checks, f"{f.name} has no runs or no checks"
+        assert s.runs and (s.checks or s.study and s.comparisons), f"{f.name} has no runs or no checks"
         assert s.name == f.stem
 
 

@@ -234,3 +234,19 @@ def test_the_command_end_to_end(tmp, capsys):
     not_a_study.write_text(textwrap.dedent(BASE.format(name="plain", t_end=0.3, ke=20)))
     assert cli.main(["study", str(not_a_study), "--out", str(out)]) == 2
     assert "plain.yaml: study: expected a study file" in capsys.readouterr().err
+
+
+def test_the_shipped_study_gives_the_verdicts_its_readme_states(tmp):
+    """scenarios/README.md: Fig. 8's "fastest x at ke = 30" holds for bands of 3 to 4.5 % of the
+    displacement, Fig. 9's "fastest y at ke = 20" from 2 % on (the fmu engine: the continuous loop)."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "study_settling.yaml"
+    result = reacharm.study(path, engine="fmu", jobs=2)
+    assert len(studies.plan(result.scenario).tasks) == 6  # 9 bands, one simulation per ke
+    table = result.table.set_index("settling_fraction")
+    holds = lambda source: [round(f, 3) for f, ok in table[f"{source}.passed"].items() if ok]  # noqa: E731
+    assert holds("compare[0]") == [0.03, 0.035, 0.04, 0.045]
+    assert holds("compare[1]") == [0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05]
+    ke30 = table["short_k10_ke30_zeta0.settling_time_s.x"]
+    assert ke30[0.02] == pytest.approx(2.97, abs=0.01) and ke30[0.03] == pytest.approx(0.94, abs=0.01)
