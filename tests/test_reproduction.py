@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import reference_arm as ra
 from reacharm import api, cli
@@ -42,6 +43,13 @@ def results(tmp_path_factory, plant_fmu):
     rc = cli.main(["stability", str(ROOT / "scenarios" / "paper_short_range.yaml"), "--out", str(out),
                    "--t-end", "20", "--fmu", str(plant_fmu)])
     assert rc == 0
+    # a study of the settling band alone: its samples share the six runs of the sweep
+    doc = yaml.safe_load((ROOT / "scenarios" / "study_short_range.yaml").read_text())
+    doc["study"]["parameters"].pop("l0Scale")
+    path = out / "study_band.yaml"
+    doc["name"] = "study_band"
+    path.write_text(yaml.safe_dump(doc))
+    assert cli.main(["study", str(path), "--out", str(out), "--engine", "fmu", "--jobs", "2"]) in (0, 1)
     return out
 
 
@@ -61,7 +69,8 @@ def test_every_paper_figure_has_a_section_with_its_figure_and_verdict(results, p
         verdicts = re.findall(r'<span class="\w+">([a-z ]+)</span>', section)
         assert verdicts[0] == EXPECTED[n], n
         # every claim row: the claim, our numbers, a verdict
-        rows = re.findall(r"<tr><td>(.*?)</td><td>(.*?)</td><td>(.*?)</td>", section)
+        claims = section[:section.index("</table>")]  # the claims table comes first
+        rows = re.findall(r"<tr><td>(.*?)</td><td>(.*?)</td><td>(.*?)</td>", claims)
         assert rows and all(num and re.search(r"reproduced|comparable|testable", v) for _, num, v in rows)
         if EXPECTED[n] != "not comparable":
             assert all(re.search(r"\d", num) for _, num, _ in rows), n
@@ -134,6 +143,31 @@ def test_figs_2_and_3_are_the_fmus_force_law(plant_fmu):
             assert fv["F"][i, j] == pytest.approx(F[0], rel=1e-4)
             assert fv["p"][j] == pytest.approx(p[0], rel=1e-4)
     np.testing.assert_allclose(sat["F"], [0.0, 0.0, 0.0, 3.0, 12.0], atol=1e-12)
+
+
+def test_the_dependence_on_the_band_agrees_with_the_study_table(results, page):
+    """Where Fig. 8's "fastest at ke = 30" holds along the settling band, as the page says it, is what
+    the study's table gives when read directly."""
+    import csv
+
+    with (results / "study_band" / "study.csv").open() as f:
+        rows = list(csv.DictReader(f))
+
+    def fastest(row):
+        t = {ke: row[f"short_k10_ke{ke}_zeta0.settling_time_s.x"] for ke in (5, 10, 15, 20, 25, 30)}
+        t = {ke: float(v) for ke, v in t.items() if v}
+        return min(t, key=t.get)
+
+    held = sorted(float(r["settling_fraction"]) for r in rows if fastest(r) == 30)
+    fig8 = html.unescape(page[page.index('<h2 id="fig8">'):page.index('<h2 id="fig9">')])
+    line = next(l for l in fig8.split("<tr>") if "study_band" in l and "is at ke = 30" in l)
+    if held:
+        assert "holds for settling_fraction" in line and f"{held[0]:.3g}" in line
+    else:
+        assert "holds nowhere" in line
+    for r in rows:
+        v = float(r["settling_fraction"])
+        assert f"{v:.3g} {'yes' if fastest(r) == 30 else 'no'}" in line
 
 
 def test_results_of_a_shorter_run_give_a_page_not_a_crash(tmp_path, plant_fmu):

@@ -29,6 +29,14 @@ TERMS = {  # objective term -> the paper's statement it measures
 }
 
 
+def _shown(path: Path) -> str:
+    """The path relative to the working directory where it lies below it (no machine paths on a page)."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return path.name
+
+
 def load_record(results_dir: Path) -> tuple[dict | None, str]:
     """The calibration record beside the calibrated results (``DIR/calibrated/calibration.json``), else the
     shipped one (``scenarios/calibrated/calibration.json``); (None, why) when there is none or it is damaged."""
@@ -42,10 +50,10 @@ def load_record(results_dir: Path) -> tuple[dict | None, str]:
         try:
             record = json.loads(path.read_text())
             if record.get("objective") != "paper" or not isinstance(record.get("history"), list):
-                return None, f"{path}: not a calibration record of the paper objective"
-            return record, str(path)
+                return None, f"{_shown(path)}: not a calibration record of the paper objective"
+            return record, _shown(path)
         except (OSError, ValueError) as e:
-            return None, f"{path}: unreadable ({e})"
+            return None, f"{_shown(path)}: unreadable ({e})"
     return None, "no calibration record"
 
 

@@ -130,16 +130,16 @@ def region_text(name: str, points: Sequence[tuple[float, bool]], base=None) -> s
     if not points:
         return f"{name}: no completed sample"
     lo, hi = points[0][0], points[-1][0]
-    tried = f"{name} = {lo:.3g} ... {hi:.3g} ({len(points)} values)"
+    tried = f"{name} = {lo:.3g} ... {hi:.3g}, {len(points)} values tried"
     held = [v for v, ok in points if ok]
     at_base = next((ok for v, ok in points if base is not None and _close(v, base)), None)
-    base_text = "" if at_base is None else f"; at the default {base:.3g} it {'holds' if at_base else 'does not'}"
+    base_text = "" if at_base is None else f"; at our default {base:.3g} it {'holds' if at_base else 'does not'}"
     if not held:
         return f"holds nowhere in {tried}{base_text}"
     if len(held) == len(points):
         return f"holds everywhere in {tried}"
-    parts = [f"{a:.3g}" if a == b else f"{a:.3g} ... {b:.3g}" for a, b in _segments(points)]
-    return f"holds for {name} in {' and '.join(parts)} of {tried}{base_text}"
+    parts = [f"at {a:.3g}" if a == b else f"from {a:.3g} to {b:.3g}" for a, b in _segments(points)]
+    return f"holds for {name} {' and '.join(parts)} ({tried}){base_text}"
 
 
 def dependence(claim: Claim, studies: Sequence[StudySamples]) -> list[dict]:
