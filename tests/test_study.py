@@ -248,5 +248,8 @@ def test_the_shipped_study_gives_the_verdicts_its_readme_states(tmp):
     holds = lambda source: [round(f, 3) for f, ok in table[f"{source}.passed"].items() if ok]  # noqa: E731
     assert holds("compare[0]") == [0.03, 0.035, 0.04, 0.045]
     assert holds("compare[1]") == [0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05]
+    (curve,) = result.curves  # and the same read as intervals along the parameter, for the pages
+    assert curve["claims"]["compare[0]"]["holds"] == [[0.03, pytest.approx(0.045)]]
+    assert curve["claims"]["compare[1]"]["holds"] == [[0.02, 0.05]]
     ke30 = table["short_k10_ke30_zeta0.settling_time_s.x"]
     assert ke30[0.02] == pytest.approx(2.97, abs=0.01) and ke30[0.03] == pytest.approx(0.94, abs=0.01)

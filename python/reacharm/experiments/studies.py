@@ -28,7 +28,8 @@ The analysis (:func:`analyse`) computes Morris (mu, mu*, sigma, mu* confidence) 
 (S1, ST with confidence intervals) indices with SALib's analysers for each response of the
 ``analyse`` list, and for grid and one-at-a-time designs the response curves
 (:func:`curves`): each parameter varied through the base point, every analysed response and
-every value a check or a comparison bounds, with its limit.
+every value a check or a comparison bounds, with its limit, and the intervals of the parameter
+in which each check and comparison holds (``claims``).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from .scenario import RunSpec, Scenario
 
 __all__ = ["StudyResult", "StudyInterrupted", "StudyPlan", "plan", "run_study", "sample_runs", "sample_row", "analyse",
            "curves",
-           "claims_passing",
+           "claims_passing", "claim_holds",
            "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
 
 FIXED_COLUMNS = ("sample", "status", "passed")
@@ -227,15 +228,35 @@ def _result(scenario, design, rows: dict, responses: dict, engine, fmu) -> Study
     return result
 
 
-def claims_passing(result: StudyResult) -> dict[str, int]:
-    """Per check and comparison (by source): the samples in which it passes, for every run it applies to."""
+def claim_holds(scenario: Scenario, row: Mapping) -> dict[str, bool]:
+    """Per check and comparison (by source), whether it holds in the sample of ``row``: a check
+    in every run it applies to (a check that does not apply to what a run did does not fail it)."""
     out = {}
-    for c in result.scenario.checks:
-        keys = [f"{spec.run_id}.{c.source}.passed" for spec in result.scenario.runs if c.applies(spec)]
-        out[c.source] = sum(all(row.get(k) is not False for k in keys) and any(row.get(k) for k in keys)
-                            for row in result.rows)
-    for c in result.scenario.comparisons:
-        out[c.source] = sum(bool(row.get(f"{c.source}.passed")) for row in result.rows)
+    for c in scenario.checks:
+        keys = [f"{spec.run_id}.{c.source}.passed" for spec in scenario.runs if c.applies(spec)]
+        out[c.source] = all(row.get(k) is not False for k in keys) and any(row.get(k) for k in keys)
+    for c in scenario.comparisons:
+        out[c.source] = bool(row.get(f"{c.source}.passed"))
+    return out
+
+
+def claims_passing(result: StudyResult) -> dict[str, int]:
+    """Per check and comparison (by source): the samples in which it holds (:func:`claim_holds`)."""
+    counts = {c.source: 0 for c in (*result.scenario.checks, *result.scenario.comparisons)}
+    for row in result.rows:
+        for source, ok in claim_holds(result.scenario, row).items():
+            counts[source] += ok
+    return counts
+
+
+def _intervals(x: Sequence[float], ok: Sequence[bool]) -> list[list[float]]:
+    """The runs of consecutive points where ``ok`` holds, as [first x, last x]."""
+    out: list[list[float]] = []
+    for i, (xi, good) in enumerate(zip(x, ok)):
+        if good and i > 0 and ok[i - 1]:
+            out[-1][1] = xi
+        elif good:
+            out.append([xi, xi])
     return out
 
 
@@ -374,6 +395,11 @@ def curves(scenario: Scenario, design: Design, rows: Sequence[dict], responses: 
                               "values": [rows[i].get(f"{keys[0]}.less_value") for i in on],
                               "threshold": threshold,
                               "passed": [rows[i].get(f"{cmp.source}.passed") for i in on]})
+        holds = [claim_holds(scenario, rows[i]) for i in on]
+        claims = {c.source: {"passed": [h[c.source] for h in holds],
+                             "holds": _intervals(x, [h[c.source] for h in holds])}
+                  for c in (*scenario.checks, *scenario.comparisons)}
         out.append({"parameter": p.name, "unit": p.unit, "x": x, "samples": on,
-                    "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines})
+                    "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines,
+                    "claims": claims})
     return out

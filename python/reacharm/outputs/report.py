@@ -17,6 +17,7 @@ from urllib.parse import quote
 
 from ..experiments.scenario import FAILED_SUFFIX
 from .atomic import replace_file
+from .tables import where_holds
 
 __all__ = ["write_report", "render"]
 
@@ -147,9 +148,13 @@ def _study_html(d: Path, s: dict, base: Path, embed: bool) -> str:
         claims.append((c["source"], c["description"] or f"{c['metric']} comparison"))
     passing = s.get("claims_passing", {})
     if claims:
-        out.append("<table><tr><th>check</th><th>claim</th><th>samples passing</th></tr>")
+        curves = s.get("curves", [])
+        out.append("<table><tr><th>check</th><th>claim</th><th>samples passing</th>"
+                   + "".join(f"<th>holds for {html.escape(c['parameter'])}</th>" for c in curves) + "</tr>")
         out += [f'<tr><td class="l">{html.escape(src)}</td><td class="l">{html.escape(text)}</td>'
-                f'<td>{passing.get(src, 0)} of {s["samples_done"]}</td></tr>' for src, text in claims]
+                f'<td>{passing.get(src, 0)} of {s["samples_done"]}</td>'
+                + "".join(f'<td class="l">{where_holds(c["claims"][src]["holds"])}</td>' for c in curves)
+                + "</tr>" for src, text in claims]
         out.append("</table>")
     for response, e in s["indices"].items():
         if "parameters" not in e:

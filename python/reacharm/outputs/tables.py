@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["format_rows", "number", "run_table", "comparison_lines", "study_lines"]
+__all__ = ["format_rows", "number", "run_table", "comparison_lines", "study_lines", "where_holds"]
 
 
 def format_rows(head: Sequence[str], rows: Sequence[Sequence]) -> str:
@@ -67,6 +67,11 @@ def comparison_lines(comparisons: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
+def where_holds(intervals) -> str:
+    """Intervals of a parameter in words: "0.03 to 0.045", "0.02, 0.04 to 0.05", or "nowhere"."""
+    return ", ".join(f"{lo:g}" if lo == hi else f"{lo:g} to {hi:g}" for lo, hi in intervals) or "nowhere"
+
+
 def study_lines(result) -> str:
     """What ``reacharm study`` prints for a :class:`~reacharm.experiments.studies.StudyResult`: the
     samples, how many pass each check and comparison, and the sensitivity indices."""
@@ -103,6 +108,11 @@ def study_lines(result) -> str:
                 else ("response", "parameter", "S1 +- conf", "ST +- conf"))
         out += ["", format_rows(head, lines)]
     out += missing
+    regions = [f"{source} holds for {curve['parameter']} {where_holds(c['holds'])} (tried {curve['x'][0]:g} to "
+               f"{curve['x'][-1]:g}" + "".join(f", {k} = {v:g}" for k, v in curve["fixed"].items()) + ")"
+               for curve in result.curves for source, c in curve["claims"].items()]
+    if regions:
+        out += [""] + regions
     if result.written_to is not None:
         out += ["", f"results in {result.written_to} (study.csv, study.json, plots/)"]
     return "\n".join(out)
