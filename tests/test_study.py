@@ -253,3 +253,35 @@ def test_the_shipped_study_gives_the_verdicts_its_readme_states(tmp):
     assert curve["claims"]["compare[1]"]["holds"] == [[0.02, 0.05]]
     ke30 = table["short_k10_ke30_zeta0.settling_time_s.x"]
     assert ke30[0.02] == pytest.approx(2.97, abs=0.01) and ke30[0.03] == pytest.approx(0.94, abs=0.01)
+
+
+GRID = """
+compare:
+  - {metric: settling_time_y, less: {ke: 20}, than: {ke: 25}}
+study:
+  design: grid
+  parameters:
+    settling_fraction: {min: 0.01, max: 0.05, n: 3}
+    c0: {min: 0.15, max: 0.25, n: 2}
+"""
+
+
+def test_a_grid_over_two_parameters_maps_where_each_claim_holds(tmp, monkeypatch):
+    real = FmuLoopEngine.run
+
+    def flaky(self, target, controller, **kw):
+        if kw["parameters"]["c0"] > 0.24:
+            raise SimulationError(kw["run_id"], 0.125, "synthetic divergence")
+        return real(self, target, controller, **kw)
+
+    monkeypatch.setattr(FmuLoopEngine, "run", flaky)
+    result = reacharm.study(study_file(tmp, GRID, "grid", t_end=2.0, ke="[20, 25]"), engine="fmu", jobs=1)
+    assert len(result.rows) == 6 and len(studies.plan(result.scenario).tasks) == 4  # 2 c0 x 2 ke
+    region = result.region
+    assert (region["x"], region["y"]) == ("settling_fraction", "c0") and region["y_values"] == [0.15, 0.25]
+    holds = region["holds"]["compare[0]"]
+    for row in result.rows:
+        i, j = region["x_values"].index(row["settling_fraction"]), region["y_values"].index(row["c0"])
+        assert holds[i][j] == (row["compare[0].passed"] if row["status"] == "ok" else None)
+    # with the 1 % band ke = 20 settles y later than ke = 25; from 3 % on sooner (see study_settling.yaml)
+    assert [line[0] for line in holds] == [False, True, True] and [line[1] for line in holds] == [None] * 3

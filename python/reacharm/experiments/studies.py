@@ -29,7 +29,8 @@ The analysis (:func:`analyse`) computes Morris (mu, mu*, sigma, mu* confidence) 
 ``analyse`` list, and for grid and one-at-a-time designs the response curves
 (:func:`curves`): each parameter varied through the base point, every analysed response and
 every value a check or a comparison bounds, with its limit, and the intervals of the parameter
-in which each check and comparison holds (``claims``).
+in which each check and comparison holds (``claims``); for a grid over two parameters, where
+each claim holds on the grid (:func:`region`).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from .scenario import RunSpec, Scenario
 
 __all__ = ["StudyResult", "StudyInterrupted", "StudyPlan", "plan", "run_study", "sample_runs", "sample_row", "analyse",
            "curves",
-           "claims_passing", "claim_holds",
+           "claims_passing", "claim_holds", "region",
            "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
 
 FIXED_COLUMNS = ("sample", "status", "passed")
@@ -68,6 +69,7 @@ class StudyResult:
     columns: list[str]
     indices: dict = field(default_factory=dict)  # response -> {"method", "parameters": {name: {...}}} or why not
     curves: list[dict] = field(default_factory=list)
+    region: dict | None = None  # a grid over two parameters: where each claim holds (:func:`region`)
     complete: bool = True
     engine: str = "python"
     fmu: str | None = None
@@ -225,6 +227,7 @@ def _result(scenario, design, rows: dict, responses: dict, engine, fmu) -> Study
         answers = [responses[i] for i in order]
         result.indices = analyse(scenario.study, design, answers)
         result.curves = curves(scenario, design, table, answers)
+        result.region = region(scenario, design, table)
     return result
 
 
@@ -403,3 +406,23 @@ def curves(scenario: Scenario, design: Design, rows: Sequence[dict], responses: 
                     "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines,
                     "claims": claims})
     return out
+
+
+def region(scenario: Scenario, design: Design, rows: Sequence[dict]) -> dict | None:
+    """A grid over two parameters: whether each check and comparison holds at every grid point
+    (``holds[source][i][j]``: the i-th value of the first parameter, the j-th of the second;
+    None where the sample failed). None for other designs."""
+    study = scenario.study
+    if study.design != "grid" or len(study.parameters) != 2:
+        return None
+    a, b = study.parameters
+    shape = (a.n, b.n)  # points() enumerates the grid in this order (meshgrid, indexing="ij")
+    sources = [c.source for c in (*scenario.checks, *scenario.comparisons)]
+    holds = {src: np.full(shape, None, dtype=object) for src in sources}
+    for i, row in enumerate(rows):
+        if row["status"] == "ok":
+            for src, ok in claim_holds(scenario, row).items():
+                holds[src][np.unravel_index(i, shape)] = ok
+    return {"x": a.name, "y": b.name, "x_scale": a.scale, "y_scale": b.scale,
+            "x_values": [float(v) for v in a.line()],
+            "y_values": [float(v) for v in b.line()], "holds": {src: h.tolist() for src, h in holds.items()}}

@@ -10,7 +10,7 @@ import numpy as np
 
 from .figures import plt, save_figure
 
-__all__ = ["draw", "plot_morris", "plot_sobol", "plot_curve", "curve_file"]
+__all__ = ["draw", "plot_morris", "plot_sobol", "plot_curve", "plot_region", "curve_file"]
 
 _COLS = 3
 
@@ -127,10 +127,44 @@ def plot_curve(curve: dict, path: Path, title: str = "") -> Path | None:
     return save_figure(fig, path)
 
 
+def plot_region(region: dict | None, path: Path, title: str = "") -> Path | None:
+    """A grid over two parameters: one panel per check or comparison, green where it holds, red
+    where it does not, grey where the sample failed."""
+    if not region or not region["holds"]:
+        return None
+    from matplotlib.colors import ListedColormap
+
+    fig, axes = _panels(len(region["holds"]))
+    x, y = np.asarray(region["x_values"]), np.asarray(region["y_values"])
+    for ax, (source, holds) in zip(axes, region["holds"].items()):
+        grid = np.array([[np.nan if v is None else float(v) for v in line] for line in holds])
+        ax.pcolormesh(_edges(x, region["x_scale"]), _edges(y, region["y_scale"]), grid.T, cmap=ListedColormap(["#d9534f", "#5cb85c"]), vmin=0, vmax=1,
+                      edgecolors="white", linewidth=0.5)
+        ax.set_facecolor("0.8")  # failed samples (NaN) are not drawn
+        ax.set_xscale(region["x_scale"])
+        ax.set_yscale(region["y_scale"])
+        ax.set_xlabel(region["x"])
+        ax.set_ylabel(region["y"])
+        ax.set_title(f"{source}: holds (green) / not (red)", fontsize=8)
+    fig.suptitle(title or "where each claim holds", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def _edges(c: np.ndarray, scale: str) -> np.ndarray:
+    """Cell edges around grid values: half-way between neighbours, half a spacing past the ends
+    (in log10 of the values on a log scale)."""
+    u = np.log10(c) if scale == "log" else c
+    mid = (u[1:] + u[:-1]) / 2
+    e = np.concatenate([[u[0] - (mid[0] - u[0])], mid, [u[-1] + (u[-1] - mid[-1])]])
+    return np.power(10.0, e) if scale == "log" else e
+
+
 def draw(result, plots: Path) -> list[Path]:
     """Every figure of a complete study into ``plots``; returns the files written."""
     out = [plot_morris(result.indices, plots / "study_morris.png", f"{result.name}: Morris screening"),
            plot_sobol(result.indices, plots / "study_sobol.png")]
     for curve in result.curves:
         out.append(plot_curve(curve, plots / curve_file(curve["parameter"])))
+    out.append(plot_region(result.region, plots / "study_region.png", f"{result.name}: where each claim holds"))
     return [p for p in out if p is not None]

@@ -2,7 +2,8 @@
 
     DIR/<study name>/study.csv     one row per sample (reacharm.experiments.studies), in sample order
     DIR/<study name>/study.json    the problem, the sensitivity indices, the response curves, provenance
-    DIR/<study name>/plots/        study_morris.png, study_sobol.png, study_curve_<parameter>.png
+    DIR/<study name>/plots/        study_morris.png, study_sobol.png, study_curve_<parameter>.png,
+                                   study_region.png (a grid over two parameters)
 
 While a study runs, each sample's row is appended to ``DIR/<study name>/study.partial.csv`` as
 soon as the sample completes (in completion order; ``pandas.read_csv`` reads it at any time,
@@ -49,6 +50,8 @@ NOTES = {
               "the bootstrap confidence interval)",
     "sobol": "SALib.analyze.sobol (Saltelli's scheme, first and total order): S1, ST and their *_conf "
              "half-widths of the bootstrap confidence interval",
+    "region": "a grid over two parameters: holds[source][i][j] says whether the check or comparison holds with the "
+              "i-th value of x and the j-th of y (null: the sample failed)",
     "curves": "grid and one-at-a-time designs: per parameter, the samples with every other parameter at the "
               "base point (on a grid: the grid point nearest it), each analysed response and each value a "
               "check or comparison bounds, with its limit (a comparison's: factor x the smallest value of the "
@@ -166,6 +169,7 @@ def summary(result: StudyResult) -> dict:
         "claims_passing": claims_passing(result),
         "indices": result.indices,
         "curves": result.curves,
+        "region": result.region,
         "csv": STUDY_CSV,
         "columns": len(result.columns),
         "notes": NOTES,
