@@ -49,11 +49,8 @@ from .runs import RunOutcome, Task
 from .scenario import RunSpec, Scenario
 
 __all__ = ["StudyResult", "StudyInterrupted", "StudyPlan", "plan", "run_study", "sample_runs", "sample_row", "analyse",
-           "curves",
-           "claims_passing", "claim_holds", "region",
-           "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
+           "curves", "region", "claims_passing", "claim_holds", "CONFIDENCE", "RESAMPLES"]
 
-FIXED_COLUMNS = ("sample", "status", "passed")
 CONFIDENCE = 0.95  # confidence level of the indices' intervals (SALib's bootstrap)
 RESAMPLES = 100  # bootstrap resamples of the confidence intervals
 
