@@ -57,12 +57,12 @@ troughs that separate it from higher ground (its topographic prominence): a bell
 profile has one, every reversal of the motion adds one."""
 
 BAND_RULE = "max(2 % of |x_d - x(0)|, 1 mm)"
+NOT_SETTLED = "not settled within t_end"
 
 
 def band_rule(fraction: float = SETTLING_FRACTION) -> str:
     """The settling band's rule in words, for a band of ``fraction`` of the displacement."""
     return BAND_RULE if fraction == SETTLING_FRACTION else f"max({100 * fraction:g} % of |x_d - x(0)|, 1 mm)"
-NOT_SETTLED = "not settled within t_end"
 
 
 def _last_exit(time, outside) -> tuple[float | None, str]:
