@@ -104,9 +104,8 @@ def test_a_seed_reproduces_the_table_exactly(tmp):
     # Latin hypercube in log10(c0): one sample in each quarter of [-1, log10(0.4)]
     edges = np.linspace(-1, np.log10(0.4), 5)
     assert sorted(np.searchsorted(edges, np.log10(c0)) - 1) == [0, 1, 2, 3]
-    # theta0 is in degrees in the table, radians in the FMU: the start point moves with the wrist
-    x0 = a.table["short_k10_ke20_zeta0.final_error_m"]
-    assert x0.nunique() == 4
+    # theta0[3] is in degrees in the table (one sample in each 5 deg stratum of 20..40)
+    assert sorted((a.table["theta0[3]"] - 20) // 5) == [0, 1, 2, 3]
 
 
 OAT = """
