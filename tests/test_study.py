@@ -106,6 +106,9 @@ def test_a_seed_reproduces_the_table_exactly(tmp):
     assert sorted(np.searchsorted(edges, np.log10(c0)) - 1) == [0, 1, 2, 3]
     # theta0[3] is in degrees in the table (one sample in each 5 deg stratum of 20..40)
     assert sorted((a.table["theta0[3]"] - 20) // 5) == [0, 1, 2, 3]
+    # ... and in radians in the FMU
+    first = studies.sample_runs(a.scenario, a.design)[0][0]
+    assert first.parameters["theta0[3]"] == pytest.approx(np.radians(a.table["theta0[3]"][0]), rel=1e-15)
 
 
 OAT = """
