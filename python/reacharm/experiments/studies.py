@@ -28,7 +28,9 @@ The analysis (:func:`analyse`) computes Morris (mu, mu*, sigma, mu* confidence) 
 (S1, ST with confidence intervals) indices with SALib's analysers for each response of the
 ``analyse`` list, and for grid and one-at-a-time designs the response curves
 (:func:`curves`): each parameter varied through the base point, every analysed response and
-every value a check or a comparison bounds, with its limit.
+every value a check or a comparison bounds, with its limit, and the intervals of the parameter
+in which each check and comparison holds (``claims``); for a grid over two parameters, where
+each claim holds on the grid (:func:`region`).
 """
 
 from __future__ import annotations
@@ -47,11 +49,8 @@ from .runs import RunOutcome, Task
 from .scenario import RunSpec, Scenario
 
 __all__ = ["StudyResult", "StudyInterrupted", "StudyPlan", "plan", "run_study", "sample_runs", "sample_row", "analyse",
-           "curves",
-           "claims_passing",
-           "FIXED_COLUMNS", "CONFIDENCE", "RESAMPLES"]
+           "curves", "region", "claims_passing", "claim_holds", "CONFIDENCE", "RESAMPLES"]
 
-FIXED_COLUMNS = ("sample", "status", "passed")
 CONFIDENCE = 0.95  # confidence level of the indices' intervals (SALib's bootstrap)
 RESAMPLES = 100  # bootstrap resamples of the confidence intervals
 
@@ -67,6 +66,7 @@ class StudyResult:
     columns: list[str]
     indices: dict = field(default_factory=dict)  # response -> {"method", "parameters": {name: {...}}} or why not
     curves: list[dict] = field(default_factory=list)
+    region: dict | None = None  # a grid over two parameters: where each claim holds (:func:`region`)
     complete: bool = True
     engine: str = "python"
     fmu: str | None = None
@@ -224,18 +224,39 @@ def _result(scenario, design, rows: dict, responses: dict, engine, fmu) -> Study
         answers = [responses[i] for i in order]
         result.indices = analyse(scenario.study, design, answers)
         result.curves = curves(scenario, design, table, answers)
+        result.region = region(scenario, design, table)
     return result
 
 
-def claims_passing(result: StudyResult) -> dict[str, int]:
-    """Per check and comparison (by source): the samples in which it passes, for every run it applies to."""
+def claim_holds(scenario: Scenario, row: Mapping) -> dict[str, bool]:
+    """Per check and comparison (by source), whether it holds in the sample of ``row``: a check
+    in every run it applies to (a check that does not apply to what a run did does not fail it)."""
     out = {}
-    for c in result.scenario.checks:
-        keys = [f"{spec.run_id}.{c.source}.passed" for spec in result.scenario.runs if c.applies(spec)]
-        out[c.source] = sum(all(row.get(k) is not False for k in keys) and any(row.get(k) for k in keys)
-                            for row in result.rows)
-    for c in result.scenario.comparisons:
-        out[c.source] = sum(bool(row.get(f"{c.source}.passed")) for row in result.rows)
+    for c in scenario.checks:
+        keys = [f"{spec.run_id}.{c.source}.passed" for spec in scenario.runs if c.applies(spec)]
+        out[c.source] = all(row.get(k) is not False for k in keys) and any(row.get(k) for k in keys)
+    for c in scenario.comparisons:
+        out[c.source] = bool(row.get(f"{c.source}.passed"))
+    return out
+
+
+def claims_passing(result: StudyResult) -> dict[str, int]:
+    """Per check and comparison (by source): the samples in which it holds (:func:`claim_holds`)."""
+    counts = {c.source: 0 for c in (*result.scenario.checks, *result.scenario.comparisons)}
+    for row in result.rows:
+        for source, ok in claim_holds(result.scenario, row).items():
+            counts[source] += ok
+    return counts
+
+
+def _intervals(x: Sequence[float], ok: Sequence[bool]) -> list[list[float]]:
+    """The runs of consecutive points where ``ok`` holds, as [first x, last x]."""
+    out: list[list[float]] = []
+    for i, (xi, good) in enumerate(zip(x, ok)):
+        if good and i > 0 and ok[i - 1]:
+            out[-1][1] = xi
+        elif good:
+            out.append([xi, xi])
     return out
 
 
@@ -374,6 +395,31 @@ def curves(scenario: Scenario, design: Design, rows: Sequence[dict], responses: 
                               "values": [rows[i].get(f"{keys[0]}.less_value") for i in on],
                               "threshold": threshold,
                               "passed": [rows[i].get(f"{cmp.source}.passed") for i in on]})
+        holds = [claim_holds(scenario, rows[i]) for i in on]
+        claims = {c.source: {"passed": [h[c.source] for h in holds],
+                             "holds": _intervals(x, [h[c.source] for h in holds])}
+                  for c in (*scenario.checks, *scenario.comparisons)}
         out.append({"parameter": p.name, "unit": p.unit, "x": x, "samples": on,
-                    "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines})
+                    "fixed": {study.parameters[k].name: float(anchor[k]) for k in others}, "lines": lines,
+                    "claims": claims})
     return out
+
+
+def region(scenario: Scenario, design: Design, rows: Sequence[dict]) -> dict | None:
+    """A grid over two parameters: whether each check and comparison holds at every grid point
+    (``holds[source][i][j]``: the i-th value of the first parameter, the j-th of the second;
+    None where the sample failed). None for other designs."""
+    study = scenario.study
+    if study.design != "grid" or len(study.parameters) != 2:
+        return None
+    a, b = study.parameters
+    shape = (a.n, b.n)  # points() enumerates the grid in this order (meshgrid, indexing="ij")
+    sources = [c.source for c in (*scenario.checks, *scenario.comparisons)]
+    holds = {src: np.full(shape, None, dtype=object) for src in sources}
+    for i, row in enumerate(rows):
+        if row["status"] == "ok":
+            for src, ok in claim_holds(scenario, row).items():
+                holds[src][np.unravel_index(i, shape)] = ok
+    return {"x": a.name, "y": b.name, "x_scale": a.scale, "y_scale": b.scale,
+            "x_values": [float(v) for v in a.line()],
+            "y_values": [float(v) for v in b.line()], "holds": {src: h.tolist() for src, h in holds.items()}}
