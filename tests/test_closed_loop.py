@@ -21,7 +21,7 @@ from fmpy.validation import validate_fmu
 from reacharm import compiler
 from reacharm.controllers import Controller
 from reacharm.experiments import metrics
-from reacharm.engines import SimulationError, session
+from reacharm.engines import SimulationError, session, verify
 from reacharm.engines.cosim import CosimEngine
 from reacharm.engines.fmu_loop import FmuLoopEngine
 from reacharm.engines.modelexchange import ModelExchange
@@ -284,8 +284,8 @@ def test_failed_run_names_run_and_reason_and_the_engine_recovers(fmu_engine):
 
 def test_extracted_once_and_reset_between_runs(closed_loop_fmu, plant_fmu, monkeypatch):
     calls = []
-    real = session.extract  # the FMU life cycle is session.FmuSession's
-    monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
+    real = session.load_ready  # the FMU life cycle is session.FmuSession's
+    monkeypatch.setattr(session, "load_ready", lambda *a, **k: calls.append(a) or real(*a, **k))
     c = Controller(k=10.0, ke=15.0)
     with FmuLoopEngine(closed_loop_fmu, plant_fmu) as engine:
         first = engine.run(SHORT, c, t_end=0.3)
@@ -293,7 +293,7 @@ def test_extracted_once_and_reset_between_runs(closed_loop_fmu, plant_fmu, monke
         again = engine.run(SHORT, c, t_end=0.3)
         unzipped = engine._unzipdir
     assert len(calls) == 1
-    assert not unzipped.exists()
+    assert unzipped.parent == verify.cache_root()  # kept for the next process with this FMU
     np.testing.assert_array_equal(first.x, again.x)
     np.testing.assert_array_equal(first.F, again.F)
 

@@ -62,6 +62,23 @@ def _writable_dir(path: Path) -> str | None:
     return None
 
 
+def _os_error(e: OSError) -> str:
+    """``file: reason`` of a failed write (the file it failed on, when the error names one)."""
+    return f"{e.filename}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
+
+
+def _check_fmus(spec) -> None:
+    """Each FMU of ``spec`` against its role, and its binary loaded once where a crash cannot
+    take this process down (:func:`reacharm.engines.roles.ready_for`): before any run."""
+    from .engines.roles import ready_for
+
+    if spec.kind == "fmu":
+        ready_for(spec.fmu, "closed loop", "--fmu")
+        ready_for(spec.plant_fmu, "plant", "--plant-fmu")
+    else:
+        ready_for(spec.fmu, "plant", "--fmu")
+
+
 # ---------------------------------------------------------------------- build-fmu
 def _cmd_build(args) -> int:
     models = list(MODELS) if args.model == "all" else [args.model]
@@ -103,6 +120,7 @@ def _cmd_run(args) -> int:
         from .engines import ArmModel, EngineSpec
 
         spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
+        _check_fmus(spec)
         with ArmModel(spec.plant_fmu) as model:
             scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
     except (FmuError, ScenarioError) as e:
@@ -118,7 +136,7 @@ def _cmd_run(args) -> int:
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
     except OSError as e:  # writing the results (disk full, permissions changed meanwhile)
-        return _error(f"cannot write the results into {args.out}: {e}")
+        return _error(f"cannot write the results into {args.out}: {_os_error(e)}")
     except Interrupted as e:
         kept = ", ".join(r.name for r in e.complete) or "none"
         terminated = isinstance(e.__context__, Terminated)
@@ -157,6 +175,9 @@ def _cmd_stability(args) -> int:
 
     try:
         spec = EngineSpec.resolve("python", args.fmu, fmu_dir=args.fmu_dir)
+        _check_fmus(spec)
+        if (args.engine or ("python" if args.fmu else "fmu")) == "fmu":
+            _check_fmus(EngineSpec.resolve("fmu", plant_fmu=spec.plant_fmu, fmu_dir=args.fmu_dir))
         with ArmModel(spec.plant_fmu) as model:
             scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
             defaults = model.parameter_defaults
@@ -176,7 +197,10 @@ def _cmd_stability(args) -> int:
     except ValueError as e:
         return _error(f"--engine {args.engine}: {e}")
     for scenario, entries in zip(scenarios, every):
-        files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
+        try:
+            files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
+        except OSError as e:
+            return _error(f"cannot write the stability results into {args.out}: {_os_error(e)}")
         print(f"== {scenario.name}")
         print(files.format_table(entries))
         print(f"results in {Path(args.out) / scenario.name}")
@@ -212,6 +236,8 @@ def _cmd_reproduce(args) -> int:
 def _cmd_export_ssp(args) -> int:
     if args.out.is_dir():
         return _error(f"--out {args.out}: expected the path of the .ssp file to write, got a directory")
+    if args.out.exists() and not args.force:
+        return _error(f"--out {args.out}: the file exists; give --force to replace it")
     try:
         path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir)
     except (FmuError, ScenarioError, BuildError) as e:
@@ -310,7 +336,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
     p.add_argument("--run", required=True, metavar="RUN_ID", help="id of the run to export (as `reacharm run` "
                                                                   "lists them, e.g. middle_k10_ke25_zeta0)")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp", help="the .ssp archive to write")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp",
+                   help="the .ssp archive to write (an existing file is refused unless --force)")
+    p.add_argument("--force", action="store_true", help="replace FILE.ssp if it exists (atomically: "
+                                                        "the old file stays if the export fails)")
     _fmu_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
     return top

@@ -6,6 +6,6 @@ code), :mod:`.fmu_spec` (the plain description handed from one step to the next)
 :mod:`.fmu_package` (modelDescription.xml, compilation with the generic FMI layer, zip).
 """
 
-from .pipeline import MODELS, BuildError, ModelConfig, ensure_fmu, fmu_path
+from .pipeline import MODELS, BuildError, ModelConfig, ensure_fmu, file_hash, fmu_path, recorded_fmu_hash
 
-__all__ = ["MODELS", "BuildError", "ModelConfig", "ensure_fmu", "fmu_path"]
+__all__ = ["MODELS", "BuildError", "ModelConfig", "ensure_fmu", "file_hash", "fmu_path", "recorded_fmu_hash"]

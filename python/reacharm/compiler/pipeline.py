@@ -5,14 +5,16 @@ and C code, :mod:`.fmu_package` compiles it with the generic FMI layer and zips
 ``<fmu dir>/<Model>.fmu``. The sources and the default FMU directory come from
 :mod:`reacharm.resources` (a source checkout: ``modelica/``, ``fmu/src``, ``fmu/build``; an
 installed wheel: packaged data and the user cache). A stamp file next to the FMU holds the
-hash of every input (Modelica files, FMI layer, generator code, tool versions); when it
-matches, the build is skipped.
+hash of every input (Modelica files, FMI layer, generator code, tool versions) and the
+SHA-256 of the FMU file built from them; when both match, the build is skipped, and an FMU
+that no longer matches its stamp (damaged, replaced) is rebuilt.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,7 +22,7 @@ from pathlib import Path
 
 from .. import resources
 
-__all__ = ["BuildError", "ModelConfig", "MODELS", "fmu_path", "ensure_fmu"]
+__all__ = ["BuildError", "ModelConfig", "MODELS", "fmu_path", "ensure_fmu", "recorded_fmu_hash", "file_hash"]
 
 
 class BuildError(Exception):
@@ -82,6 +84,41 @@ def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | 
     return h.hexdigest()
 
 
+def file_hash(path: Path) -> str:
+    """SHA-256 of a file (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _read_stamp(stamp: Path) -> dict:
+    """The stamp's ``inputs`` fingerprint and ``fmu_sha256``; {} for a missing or older stamp."""
+    try:
+        doc = json.loads(stamp.read_text())
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def recorded_fmu_hash(fmu: Path) -> str | None:
+    """The SHA-256 the build stamp beside ``fmu`` records for it (None: no stamp of ours)."""
+    value = _read_stamp(Path(fmu).with_suffix(".stamp")).get("fmu_sha256")
+    return value if isinstance(value, str) else None
+
+
+def _write_stamp(stamp: Path, fingerprint: str, fmu: Path) -> None:
+    """Through a temporary file and a rename: a stamp is complete or the previous one."""
+    tmp = stamp.with_name(f".{stamp.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(json.dumps({"inputs": fingerprint, "fmu_sha256": file_hash(fmu)}) + "\n")
+        os.replace(tmp, stamp)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise BuildError(f"cannot write {stamp}: {exc.strerror}") from None
+
+
 def ensure_fmu(
     model: str = "MusculoskeletalArm",
     *,
@@ -110,8 +147,12 @@ def ensure_fmu(
     out = fmu_path(model, build_dir)
     stamp = build_dir / f"{model}.stamp"
     fingerprint = _fingerprint(model, config, modelica_dir, cc)
-    if not force and out.is_file() and stamp.is_file() and stamp.read_text().strip() == fingerprint:
-        return out
+    recorded = _read_stamp(stamp)
+    if not force and out.is_file() and recorded.get("inputs") == fingerprint:
+        if file_hash(out) == recorded.get("fmu_sha256"):
+            return out
+        log(f"reacharm: {_shown(out)} does not match the hash in its build stamp {stamp.name} "
+            "(damaged or replaced since it was built): rebuilding it")
 
     t0 = time.perf_counter()
     log(f"reacharm: building {_shown(out)} from {config.modelica_name}")
@@ -128,10 +169,7 @@ def ensure_fmu(
         raise BuildError(str(exc)) from None
     except OSError as exc:  # an unwritable or full build directory
         raise BuildError(f"cannot build {model}.fmu in {build_dir}: {exc}") from None
-    try:
-        stamp.write_text(fingerprint + "\n")
-    except OSError as exc:
-        raise BuildError(f"cannot write {stamp}: {exc.strerror}") from None
+    _write_stamp(stamp, fingerprint, out)
     log(
         f"reacharm: {out.name}: {causal.n_blocks} equation blocks (largest {causal.largest_block}), "
         f"{spec.nx} states, {spec.nu} inputs, {spec.ny} outputs, {spec.np} parameters, "

@@ -9,15 +9,14 @@ its Jacobians straight from the FMU's C code.
 from __future__ import annotations
 
 import ctypes
-import shutil
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 from fmpy.fmi2 import FMU2Model
 
 from .errors import FmuError
 from .session import FMICallException, collecting_callbacks, read_description
+from .verify import load_ready
 
 __all__ = ["ModelExchange"]
 
@@ -41,7 +40,7 @@ class ModelExchange:
         self.output_names = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.parameter_names = [v.name for v in self.md.modelVariables if v.causality == "parameter"]
         self.nx = len(self.state_names)
-        self._unzip = extract(str(self.path))
+        self._unzip = str(load_ready(self.path, self.md))  # shared: never deleted here
         self._fmu = FMU2Model(
             guid=self.md.guid,
             unzipDirectory=self._unzip,
@@ -133,7 +132,6 @@ class ModelExchange:
                 pass
             self._fmu.freeInstance()
             self._fmu = None
-            shutil.rmtree(self._unzip, ignore_errors=True)
 
     def __enter__(self):
         return self

@@ -1,25 +1,25 @@
 """One FMU instance's life cycle and what both co-simulation engines share.
 
-:class:`FmuSession` extracts and instantiates a Co-Simulation FMU once and resets it between
-runs; :func:`read_description`, :func:`real_parameters` and :func:`array_variables` read
+:class:`FmuSession` instantiates a Co-Simulation FMU once (from the verified, unpacked copy
+of :mod:`.verify`) and resets it between runs; :func:`read_description`, :func:`real_parameters` and :func:`array_variables` read
 what an engine needs from modelDescription.xml without instantiating anything.
 """
 
 from __future__ import annotations
 
 import re
-import shutil
 import time as _time
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 from .errors import FmuError
 from .result import RunResult, layout, scalar_names
+from .verify import load_ready
 
 __all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
            "FMICallException", "collecting_callbacks"]
@@ -123,13 +123,12 @@ class FmuSession:
         missing = [n for n in needed if n not in self.value_references]
         if missing:
             raise FmuError(f"{self.path}: the FMU lacks the variables {', '.join(missing)}")
-        self._unzipdir = Path(extract(str(self.path)))
+        self._unzipdir = load_ready(self.path, md)  # shared with other processes: never deleted here
         self._slave: FMU2Slave | None = None
         self._state = "closed"
         try:
             self._instantiate()
         except Exception as e:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
             raise FmuError(f"{self.path}: cannot load or instantiate the FMU: {e}") from None
 
     def _instantiate(self):
@@ -177,9 +176,8 @@ class FmuSession:
         self._state = "running"
 
     def close(self):
-        """Free the FMU instance and delete the extracted files."""
+        """Free the FMU instance (the unpacked files stay in the cache of :mod:`.verify`)."""
         self._free()
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def __enter__(self):
         return self
