@@ -37,6 +37,16 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _terminated(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is SIGTERM's, also when a layer below caught it and raised
+    its own (the sweep's :class:`~reacharm.experiments.sweep.Interrupted`)."""
+    while exc is not None:
+        if isinstance(exc, Terminated):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def _install_signal_handlers() -> dict:
     """Ctrl-C and SIGTERM stop the command cleanly, even when SIGINT was ignored at start
     (a background job of a non-interactive shell starts with SIGINT ignored); returns the
@@ -64,7 +74,9 @@ def _writable_dir(path: Path) -> str | None:
 
 def _os_error(e: OSError) -> str:
     """``file: reason`` of a failed write (the file it failed on, when the error names one)."""
-    return f"{e.filename}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
+    from .outputs.atomic import final_path
+
+    return f"{final_path(e.filename)}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
 
 
 def _check_fmus(spec) -> None:
@@ -139,7 +151,7 @@ def _cmd_run(args) -> int:
         return _error(f"cannot write the results into {args.out}: {_os_error(e)}")
     except Interrupted as e:
         kept = ", ".join(r.name for r in e.complete) or "none"
-        terminated = isinstance(e.__context__, Terminated)
+        terminated = _terminated(e)
         text = (f"{'terminated' if terminated else 'interrupted'}: results kept in {args.out} for "
                 f"{len(e.complete)} complete scenario(s): {kept}")
         if e.dropped:
@@ -355,8 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt as e:
-        print(f"reacharm: {'terminated' if isinstance(e, Terminated) else 'interrupted'}", file=sys.stderr)
-        return 143 if isinstance(e, Terminated) else 130
+        print(f"reacharm: {'terminated' if _terminated(e) else 'interrupted'}", file=sys.stderr)
+        return 143 if _terminated(e) else 130
     finally:  # a caller in the same process (tests, notebooks) gets its own handlers back
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -3,8 +3,9 @@
 :func:`write_atomically` (and :func:`staging_dir` + :func:`swap_in`) fill a fresh hidden
 directory next to the destination and swap it in when it is complete: on Linux in one
 step, ``renameat2(RENAME_EXCHANGE)``, so the destination never stops existing; elsewhere (or
-on a file system without it) by two renames. :func:`replace_file` does the same for one
-file. An interrupted or failed write leaves the previous results as they were. Staging
+on a file system without it) by two renames. :func:`replace_file` (and :func:`write_bytes`)
+does the same for one file, so that even inside a staging directory that is kept (a failed
+attempt) a file is complete or absent. An interrupted or failed write leaves the previous results as they were. Staging
 directories carry the writer's process id; :func:`clean_stale` removes those whose writer
 is gone (killed with SIGKILL, say), never another live writer's.
 """
@@ -20,9 +21,10 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange"]
+__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange", "write_bytes", "final_path"]
 
 _STAGING = re.compile(r"^\..+\.(?:tmp|old)-(\d+)-[^/]+$")
+_NAMED_STAGING = re.compile(r"^\.(.+)\.tmp-\d+-[^/]+$")
 _RENAME_EXCHANGE = 2  # linux/fs.h
 
 
@@ -38,6 +40,13 @@ def staging_dir(dest: Path) -> Path:
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     return Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-{os.getpid()}-", dir=dest.parent))
+
+
+def final_path(path) -> str:
+    """Where a file being written inside a staging directory ends up (for messages):
+    ``res/.quick.tmp-12-ab/runs/a.csv.gz`` -> ``res/quick/runs/a.csv.gz``."""
+    parts = Path(path).parts
+    return str(Path(*[m.group(1) if (m := _NAMED_STAGING.match(p)) else p for p in parts])) if parts else str(path)
 
 
 def _alive(pid: int) -> bool:
@@ -145,7 +154,17 @@ def replace_file(dest: Path, write: Callable[[Path], object]) -> Path:
         write(Path(tmp))
         os.chmod(tmp, 0o666 & ~umask())  # mkstemp makes it private; results are not
         os.replace(tmp, dest)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        if e.filename is None or e.filename == tmp:  # name the file being written, not its temporary name
+            raise OSError(e.errno, e.strerror, str(dest)) from None
+        raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return dest
+
+
+def write_bytes(dest: Path, data: bytes) -> Path:
+    """``dest`` holds ``data`` entirely, or is as it was (:func:`replace_file`)."""
+    return replace_file(dest, lambda p: p.write_bytes(data))

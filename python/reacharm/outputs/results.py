@@ -46,7 +46,7 @@ from ..analysis import ellipsoid
 from ..engines.result import scalar_names
 from . import jsonio
 from ..experiments.scenario import FAILED_SUFFIX
-from .atomic import clean_stale, staging_dir, swap_in
+from .atomic import clean_stale, staging_dir, swap_in, write_bytes
 
 __all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",
            "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance",
@@ -143,9 +143,7 @@ def ellipsoid_rows(ell: dict[str, np.ndarray]) -> np.ndarray:
 
 def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
     """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path`` (gzip CSV)."""
-    path = Path(path)
-    path.write_bytes(_gzip_csv(ELLIPSOID_COLUMNS, ellipsoid_rows(ell)))
-    return path
+    return write_bytes(Path(path), _gzip_csv(ELLIPSOID_COLUMNS, ellipsoid_rows(ell)))
 
 
 def load_run(path) -> dict[str, np.ndarray]:
@@ -255,20 +253,23 @@ class WriteRunFiles:
             return o if self.keep_samples else o.without_samples(keep_files=True)
         files = {}
         data = render_csv(o.result, o.monitors, o.outputs)
-        if self.directory is not None:
-            (Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(data)
-            files["csv_written"] = True
-        else:
-            files["csv"] = data
-        if self.figures and (self.only is None or o.spec.run_id in self.only):
-            from .figures import draw_run
-
-            if self.plots is not None:
-                draw_run(o, Path(self.plots))
-                files["figures_drawn"] = True
+        try:  # a failed write is the command's failure, not the run's: it travels back to the writer
+            if self.directory is not None:
+                write_bytes(Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}", data)
+                files["csv_written"] = True
             else:
-                with tempfile.TemporaryDirectory() as tmp:
-                    files["figures"] = {p.name: p.read_bytes() for p in draw_run(o, Path(tmp))}
+                files["csv"] = data
+            if self.figures and (self.only is None or o.spec.run_id in self.only):
+                from .figures import draw_run
+
+                if self.plots is not None:
+                    draw_run(o, Path(self.plots))
+                    files["figures_drawn"] = True
+                else:
+                    with tempfile.TemporaryDirectory() as tmp:
+                        files["figures"] = {p.name: p.read_bytes() for p in draw_run(o, Path(tmp))}
+        except OSError as e:
+            files = {"write_error": (e.errno, e.strerror, e.filename)}
         o = replace(o, files=files)
         if not self.keep_samples:
             return o.without_samples(keep_files=True)
@@ -336,15 +337,17 @@ class ScenarioWriter:
     def add(self, index: int, task, o):
         """Write one run's files; returns the outcome without the samples the figures do not need."""
         runs = self._runs_dir(index)
+        if (o.files or {}).get("write_error"):  # the worker could not write the run's files
+            raise OSError(*o.files["write_error"])
         if o.error is None and not (o.files or {}).get("csv_written"):
             data = (o.files or {}).get("csv")
-            (runs / f"{o.spec.run_id}{RUN_SUFFIX}").write_bytes(
-                data if data is not None else render_csv(o.result, o.monitors, o.outputs))
+            write_bytes(runs / f"{o.spec.run_id}{RUN_SUFFIX}",
+                        data if data is not None else render_csv(o.result, o.monitors, o.outputs))
         if o.ellipsoid is not None:
             write_ellipsoid_csv(runs / f"{o.spec.run_id}{ELLIPSOID_SUFFIX}", o.ellipsoid)
         for name, png in (o.files or {}).get("figures", {}).items():  # drawn by a remote worker
             (runs.parent / "plots").mkdir(exist_ok=True)
-            (runs.parent / "plots" / name).write_bytes(png)
+            write_bytes(runs.parent / "plots" / name, png)
         if (o.files or {}).get("figures_drawn") or (o.files or {}).get("figures"):
             self._drawn.add((index, o.spec.run_id))
         # the entry now: it summarises arrays (the ellipsoid) that are dropped below
