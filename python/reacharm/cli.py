@@ -225,11 +225,15 @@ def _cmd_report(args) -> int:
     from .outputs import report
 
     try:
-        path = report.write_report(args.dir, args.output, self_contained=args.self_contained)
+        path, problems = report.write_report(args.dir, args.output, self_contained=args.self_contained)
     except (FileNotFoundError, ValueError) as e:
         return _error(e)
+    except OSError as e:
+        return _error(f"cannot write the report: {_os_error(e)}")
+    for file, why in problems:
+        print(f"warning: {file}: {why} (listed and marked in the page)", file=sys.stderr)
     print(path)
-    return 0
+    return 1 if problems else 0
 
 
 # ---------------------------------------------------------------------- reproduce

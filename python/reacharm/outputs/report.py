@@ -4,21 +4,26 @@ Reads ``DIR/<scenario>/summary.json`` and ``DIR/<scenario>/plots/*.png`` as writ
 ``reacharm run``. By default the page links the figures where they are (a few hundred kB for
 the paper's scenarios; open it inside DIR); ``self_contained=True`` (``--self-contained``)
 embeds them as base64 instead, for a page that can be mailed or archived alone.
+
+Every file the page stands on is checked first (:mod:`.integrity`): a summary that is not
+valid JSON or not a summary, a run or ellipsoid file that is missing, cut short or not a
+run's, is listed at the top of the page and marked in its run's row, and
+:func:`write_report` returns the list, so that the command can say so.
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import json
 import os
 from pathlib import Path
 from urllib.parse import quote
 
 from ..experiments.scenario import FAILED_SUFFIX
 from .atomic import replace_file
+from .integrity import ellipsoid_file_problem, read_json, run_file_problem, summary_problem
 
-__all__ = ["write_report", "render"]
+__all__ = ["write_report", "render", "read_results"]
 
 _CSS = """
 body { font-family: sans-serif; margin: 2em; color: #222; max-width: 1500px; }
@@ -26,6 +31,7 @@ table { border-collapse: collapse; margin: 0.8em 0 1.5em; font-size: 0.85em; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.5em; text-align: right; }
 th { background: #eee; } td.l { text-align: left; }
 .pass { color: #176a1d; font-weight: bold; } .fail { color: #b00020; font-weight: bold; }
+.problems { border: 2px solid #b00020; padding: 0.3em 1em; }
 img { max-width: 100%; border: 1px solid #ddd; margin: 0.3em 0; }
 details { margin: 0.5em 0; } .note { color: #555; font-size: 0.85em; }
 """
@@ -59,7 +65,7 @@ def _verdict(passed: bool) -> str:
     return '<span class="pass">pass</span>' if passed else '<span class="fail">FAIL</span>'
 
 
-def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
+def _scenario_html(d: Path, s: dict, base: Path, embed: bool, problems: dict[Path, str]) -> str:
     out = [f'<h2 id="{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</h2>',
            f"<p>{html.escape(s.get('description', ''))}</p>",
            f'<p class="note">file {html.escape(s.get("file", ""))}, written {html.escape(s.get("created", ""))}, '
@@ -86,7 +92,9 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
         failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False]
         checks = (_verdict(r["passed"]) + (" " + html.escape(", ".join(failed)) if failed else "")
                   + f' <span class="note">({len(r.get("checks", []))})</span>')
-        out.append(f'<tr><td class="l">{html.escape(r["id"])}</td><td class="l">{html.escape(r["target_name"])}</td>'
+        bad = [f"{p.name}: {problems[p]}" for p, _ in _files_of(d, r) if p in problems]
+        mark = "".join(f' <span class="fail">{html.escape(b)}</span>' for b in bad)
+        out.append(f'<tr><td class="l">{html.escape(r["id"])}{mark}</td><td class="l">{html.escape(r["target_name"])}</td>'
                    f"<td>{_num(c['k'], digits=1)}</td><td>{_num(ke, digits=1)}</td><td>{_num(c['zeta'], digits=1)}</td>"
                    + "".join(cells) + f'<td class="l">{checks}</td></tr>')
     out.append("</table>")
@@ -118,41 +126,84 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
     return "\n".join(out)
 
 
+def _files_of(d: Path, r: dict) -> list[tuple[Path, object]]:
+    """The files the run's summary entry names (run CSV, ellipsoid CSV), each with its check
+    (path -> what is wrong, or None)."""
+    files = []
+    if isinstance(r.get("csv"), str):
+        files.append((d / r["csv"], lambda p: run_file_problem(p, r)))
+    ell = r.get("ellipsoid")
+    if isinstance(ell, dict) and isinstance(ell.get("csv"), str):
+        files.append((d / ell["csv"], ellipsoid_file_problem))
+    return files
+
+
+def read_results(results_dir: Path) -> tuple[list[tuple[Path, dict]], list[tuple[Path, str]]]:
+    """The ``(scenario directory, summary)`` of every readable ``*/summary.json`` under
+    ``results_dir`` and the ``(file, what is wrong)`` of every file that cannot be read as
+    complete: summaries, run files, ellipsoid files."""
+    results_dir = Path(results_dir)
+    if not results_dir.is_dir():
+        raise FileNotFoundError(f"{results_dir}: no such results directory")
+    found, problems = [], []
+    for summary in sorted(results_dir.glob("*/summary.json")):
+        if summary.parent.name.startswith(".") or summary.parent.name.endswith(FAILED_SUFFIX):
+            continue  # a run being written (temp dir), a replaced one, or a failed attempt beside kept results
+        doc, problem = read_json(summary)
+        problem = problem or summary_problem(doc)
+        if problem:
+            problems.append((summary, problem))
+            continue
+        found.append((summary.parent, doc))
+        for r in doc["runs"]:
+            for path, check in _files_of(summary.parent, r):
+                why = check(path)
+                if why:
+                    problems.append((path, why))
+    return found, problems
+
+
 def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) -> str:
     """The HTML text of the report of every ``*/summary.json`` under ``results_dir``.
 
     Figures are linked relative to ``base`` (the page's directory, default ``results_dir``),
     or embedded with ``embed``.
     """
-    results_dir = Path(results_dir)
+    return _render(Path(results_dir), *read_results(results_dir), base=base, embed=embed)
+
+
+def _render(results_dir: Path, found, problems, *, base: Path | None, embed: bool) -> str:
     base = Path(base or results_dir)
-    if not results_dir.is_dir():
-        raise FileNotFoundError(f"{results_dir}: no such results directory")
-    found = []
-    for summary in sorted(results_dir.glob("*/summary.json")):
-        if summary.parent.name.startswith(".") or summary.parent.name.endswith(FAILED_SUFFIX):
-            continue  # a run being written (temp dir), a replaced one, or a failed attempt beside kept results
-        try:
-            found.append((summary.parent, json.loads(summary.read_text())))
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{summary}: not valid JSON ({e})") from None
     if not found:
-        raise FileNotFoundError(f"{results_dir}: no */summary.json (run `reacharm run` first)")
+        listed = "; ".join(f"{p}: {why}" for p, why in problems)
+        raise FileNotFoundError(f"{results_dir}: no readable */summary.json "
+                                + (f"({listed})" if listed else "(run `reacharm run` first)"))
+    bad = {p: why for p, why in problems}
+    listing = ""
+    if problems:
+        items = "".join(f"<li>{html.escape(os.path.relpath(p, results_dir))}: {html.escape(why)}</li>"
+                        for p, why in problems)
+        listing = (f'<div class="problems"><p class="fail">{len(problems)} result file(s) are missing or cannot be '
+                   "read as complete (deleted, cut short, or not written by reacharm); a summary listed here is "
+                   "left out of the page, and the rows and figures of a run marked below come from its summary "
+                   f"and figures, not from its damaged file:</p><ul>{items}</ul></div>\n")
     toc = "".join(f'<li><a href="#{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</a> '
                   f'{_verdict(s.get("passed", False))}</li>' for _, s in found)
-    body = "\n".join(_scenario_html(d, s, base, embed) for d, s in found)
+    body = "\n".join(_scenario_html(d, s, base, embed, bad) for d, s in found)
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>reacharm report</title>"
             f"<style>{_CSS}</style></head><body>\n<h1>reacharm results: {html.escape(str(results_dir))}</h1>\n"
-            f"<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', ''))}</p>\n"
+            f"{listing}<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', ''))}</p>\n"
             f"{body}\n</body></html>\n")
 
 
-def write_report(results_dir, output=None, *, self_contained: bool = False) -> Path:
-    """Write the report (default ``results_dir/report.html``) atomically; returns its path.
+def write_report(results_dir, output=None, *, self_contained: bool = False) -> tuple[Path, list[tuple[Path, str]]]:
+    """Write the report (default ``results_dir/report.html``) atomically; returns its path and
+    the files that could not be read as complete (:func:`read_results`), which the page lists.
 
     ``self_contained`` embeds the figures instead of linking them.
     """
     results_dir = Path(results_dir)
     output = Path(output) if output else results_dir / "report.html"
-    text = render(results_dir, base=output.resolve().parent, embed=self_contained)
-    return replace_file(output, lambda p: p.write_text(text, encoding="utf-8"))
+    found, problems = read_results(results_dir)
+    text = _render(results_dir, found, problems, base=output.resolve().parent, embed=self_contained)
+    return replace_file(output, lambda p: p.write_text(text, encoding="utf-8")), problems
