@@ -68,10 +68,12 @@ def read_json(path: Path) -> tuple[object | None, str | None]:
         return None, f"not valid JSON ({e}; cut short?)"
 
 
-def summary_problem(doc) -> str | None:
-    """What keeps ``doc`` from being a summary.json of ``reacharm run``, or None."""
+def summary_problem(doc, scenario: str | None = None) -> str | None:
+    """What keeps ``doc`` from being a summary.json of ``reacharm run`` (of ``scenario``), or None."""
     if not isinstance(doc, dict) or not isinstance(doc.get("runs"), list) or not isinstance(doc.get("scenario"), str):
         return "not a summary of `reacharm run` (expected an object with 'scenario' and 'runs')"
     if not all(isinstance(r, dict) and isinstance(r.get("id"), str) for r in doc["runs"]):
         return "not a summary of `reacharm run`: a run without an 'id'"
+    if scenario is not None and doc["scenario"] != scenario:
+        return f"the summary of scenario {doc['scenario']!r}, not of {scenario!r}"
     return None

@@ -33,7 +33,6 @@ from __future__ import annotations
 import csv
 import gzip
 import html
-import json
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ import numpy as np
 from ..analysis import ellipsoid as ell_analysis
 from . import paper_figures as pf
 from .atomic import replace_file
+from .integrity import ellipsoid_file_problem, read_json, run_file_problem, summary_problem
 from .results import load_run
 
 __all__ = ["PAPER_SCENARIOS", "TIME_RTOL", "RULES", "Claim", "Figure", "Results", "FIGURES", "evaluate",
@@ -128,7 +128,15 @@ def run_id(target: str, ke: float, zeta: float, k: float = 10.0) -> str:
 
 
 class Results:
-    """The paper scenarios' result files in ``directory`` and the plant FMU, read on demand."""
+    """The paper scenarios' result files in ``directory`` and the plant FMU, read on demand.
+
+    Read defensively: a summary, run, ellipsoid or stability file that is missing, cut short
+    or not reacharm's is recorded in :attr:`problems` as ``(path, what is wrong)``, once, and
+    the lookup that needed it returns None, as does a lookup of a run or scenario that is not
+    in the results (another ``t_end``, other targets, a subset of runs). Only a missing
+    directory, or one without any readable paper summary (nothing to reproduce), raises
+    FileNotFoundError, naming the files and the command that writes them.
+    """
 
     def __init__(self, directory, fmu=None):
         self.dir = Path(directory)
@@ -136,69 +144,107 @@ class Results:
             raise FileNotFoundError(f"{self.dir}: no such results directory")
         self._fmu = fmu
         self._me = None
-        self._summaries: dict[str, dict] = {}
-        self._series: dict[tuple, dict] = {}
-        missing = [n for n in PAPER_SCENARIOS if not (self.dir / n / "summary.json").is_file()]
-        if missing:
+        self._summaries: dict[str, dict | None] = {}
+        self._series: dict[tuple, dict | None] = {}
+        self.problems: list[tuple[Path, str]] = []
+        summaries = [self.summary(name) for name in PAPER_SCENARIOS]  # every problem known from the start
+        if all(s is None for s in summaries):
+            missing = [n for n in PAPER_SCENARIOS if (self.dir / n / "summary.json", "missing") in self.problems]
             raise FileNotFoundError(
-                f"{self.dir}: no results of {', '.join(missing)} (expected {self.dir}/<scenario>/summary.json); "
-                f"run `reacharm run {' '.join(f'scenarios/{n}.yaml' for n in missing)} --out {self.dir}` first")
+                f"{self.dir}: no readable results of the paper's scenarios ("
+                + "; ".join(f"{p}: {why}" for p, why in self.problems) + ")"
+                + (f"; run `reacharm run {' '.join(f'scenarios/{n}.yaml' for n in missing)} --out {self.dir}` first"
+                   if missing else ""))
+
+    def _problem(self, path: Path, what: str) -> None:
+        if (path, what) not in self.problems:
+            self.problems.append((path, what))
 
     # -- files
-    def summary(self, scenario: str) -> dict:
+    def summary(self, scenario: str) -> dict | None:
+        """``<scenario>/summary.json``, or None (missing or damaged: recorded in :attr:`problems`)."""
         if scenario not in self._summaries:
             path = self.dir / scenario / "summary.json"
-            try:
-                self._summaries[scenario] = json.loads(path.read_text())
-            except json.JSONDecodeError as e:
-                raise ValueError(f"{path}: not valid JSON ({e})") from None
+            doc, problem = read_json(path)
+            problem = problem or summary_problem(doc, scenario)
+            if problem:
+                self._problem(path, problem)
+                doc = None
+            self._summaries[scenario] = doc
         return self._summaries[scenario]
 
-    def entry(self, scenario: str, rid: str) -> dict:
-        for r in self.summary(scenario)["runs"]:
+    def entry(self, scenario: str, rid: str) -> dict | None:
+        """The summary entry of a run that completed, or None (no such run, a failed run, no summary)."""
+        for r in (self.summary(scenario) or {}).get("runs", []):
             if r["id"] == rid:
-                if r.get("metrics") is None:
-                    raise ValueError(f"{self.dir / scenario / 'summary.json'}: run {rid!r} failed: {r.get('error')}")
-                return r
-        raise KeyError(f"{self.dir / scenario / 'summary.json'}: no run {rid!r} (the paper's scenarios were changed?)")
+                return r if isinstance(r.get("metrics"), dict) else None
+        return None
 
-    def metrics(self, scenario: str, rid: str) -> dict:
-        return self.entry(scenario, rid)["metrics"]
+    def metrics(self, scenario: str, rid: str) -> dict | None:
+        e = self.entry(scenario, rid)
+        return None if e is None else e["metrics"]
 
-    def series(self, scenario: str, rid: str) -> dict[str, np.ndarray]:
+    def series(self, scenario: str, rid: str) -> dict[str, np.ndarray] | None:
+        """The run file's columns (:func:`~reacharm.outputs.results.load_run`), or None."""
         key = (scenario, rid)
         if key not in self._series:
-            self._series[key] = load_run(self.dir / scenario / self.entry(scenario, rid)["csv"])
+            e = self.entry(scenario, rid)
+            data = None
+            if e is not None and isinstance(e.get("csv"), str):
+                path = self.dir / scenario / e["csv"]
+                problem = run_file_problem(path, e)
+                if problem:
+                    self._problem(path, problem)
+                else:
+                    data = load_run(path)
+            self._series[key] = data
         return self._series[key]
 
-    def ellipsoid(self, scenario: str, rid: str) -> dict[str, np.ndarray]:
-        """The run's damping ellipsoid file with the axes and angles of Section 5 (and the speed)."""
-        e = self.entry(scenario, rid).get("ellipsoid")
-        if not e:
-            raise ValueError(f"{self.dir / scenario}: run {rid!r} has no ellipsoid file (outputs.ellipsoids: true)")
-        ell = _read_ellipsoid(self.dir / scenario / e["csv"])
+    def ellipsoid(self, scenario: str, rid: str) -> dict[str, np.ndarray] | None:
+        """The run's damping ellipsoid file with the axes and angles of Section 5 (and the speed),
+        or None (no ellipsoid computed, or its file or the run file missing or damaged)."""
+        e = self.entry(scenario, rid)
+        if e is None or not isinstance(e.get("ellipsoid"), dict) or not isinstance(e["ellipsoid"].get("csv"), str):
+            return None
+        path = self.dir / scenario / e["ellipsoid"]["csv"]
+        problem = ellipsoid_file_problem(path)
         s = self.series(scenario, rid)
+        if problem:
+            self._problem(path, problem)
+        if problem or s is None:
+            return None
+        ell = _read_ellipsoid(path)
         ell["speed"] = np.interp(ell["time"], s["time"], np.linalg.norm(s["v"], axis=1))
-        ell.update(ell_analysis.orientation(ell["x"], ell["D"], self.entry(scenario, rid)["target"]))
+        ell.update(ell_analysis.orientation(ell["x"], ell["D"], e["target"]))
         return ell
 
     def stability(self, scenario: str) -> dict[str, dict] | None:
+        """``<scenario>/stability.json`` by run id, or None (not computed, or damaged: recorded)."""
         path = self.dir / scenario / "stability.json"
         if not path.is_file():
             return None
-        return {r["id"]: r for r in json.loads(path.read_text())["runs"]}
+        doc, problem = read_json(path)
+        runs = doc.get("runs") if isinstance(doc, dict) else None
+        if problem is None and not (isinstance(runs, list) and all(isinstance(r, dict) and "id" in r for r in runs)):
+            problem = "not a stability file of `reacharm stability` (expected an object with 'runs', each with an 'id')"
+        if problem:
+            self._problem(path, problem)
+            return None
+        return {r["id"]: r for r in runs}
 
     def checks(self, number: int) -> list[dict]:
         """Every check and comparison of the paper scenarios whose claim or description names Fig. ``number``."""
         out = []
         for scenario in PAPER_SCENARIOS:
             s = self.summary(scenario)
+            if s is None:
+                continue
             for r in s["runs"]:
-                for c in r.get("checks", []):
+                for c in r.get("checks") or []:
                     if number in _figures_named(c.get("claim", "")):
                         out.append({"scenario": scenario, "run": r["id"], "source": c["source"], "text": c["claim"],
                                     "value": c.get("value"), "passed": c["passed"]})
-            for c in s.get("comparisons", []):
+            for c in s.get("comparisons") or []:
                 if number in _figures_named(c.get("description", "")):
                     out.append({"scenario": scenario, "run": f"{c['less_run']} vs {c['than_run']}",
                                 "source": c["source"], "text": c["description"],
@@ -216,7 +262,7 @@ class Results:
                 from ..engines import ArmModel
 
                 fmu = ArmModel.default().path
-            params = self.summary(PAPER_SCENARIOS[0]).get("parameters") or {}
+            params = (self.summary(PAPER_SCENARIOS[0]) or {}).get("parameters") or {}
             self._me = ModelExchange(fmu, parameters=params, instance_name="reproduction")
         return self._me
 
