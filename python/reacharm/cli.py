@@ -1,9 +1,11 @@
 """Command line: ``reacharm build-fmu | run | stability | report | reproduce | export-ssp``.
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
-else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
-(scenario file, FMU, options, an output directory that cannot be written), 130 interrupted
-(Ctrl-C), 143 terminated (SIGTERM).
+else. Exit codes (:data:`EXIT_STATUS`, also in ``--help``): 0 success (every check passes),
+1 a check or a run failed, or ``report`` found a damaged results file, 2 bad input or a
+fault before any result (scenario file, an FMU that is missing, damaged or of the wrong kind,
+options, a file that exists, a write that failed: the message names the file), 130
+interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -21,7 +23,14 @@ from .compiler import MODELS, BuildError
 from .engines import ENGINES, FmuError
 from .experiments.scenario import ScenarioError
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_STATUS"]
+
+EXIT_STATUS = """exit status: 0 success (every check passes); 1 a check or a run failed, or `report` found a
+missing or damaged results file (named on stderr, marked in the page); 2 bad input or a fault,
+with a message naming the file: a scenario file or option, an FMU that is missing, damaged or
+of the wrong kind (checked before any run), a file that exists (export-ssp without --force), a
+write that failed (full disk); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM). Results
+already in the output directory stay as they were on every fault."""
 
 
 def _error(text) -> int:
@@ -241,9 +250,15 @@ def _cmd_reproduce(args) -> int:
     from .outputs import reproduction
 
     try:
+        if args.fmu is not None:
+            from .engines.roles import ready_for
+
+            ready_for(args.fmu, "plant", "--fmu")
         path = reproduction.write_reproduction(args.dir, fmu=args.fmu)
     except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
         return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
+    except OSError as e:
+        return _error(f"cannot write the reproduction into {args.dir}: {_os_error(e)}")
     print(path)
     return 0
 
@@ -275,10 +290,12 @@ def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(
         prog="reacharm",
         description="Reaching movements of a musculo-skeletal redundant arm (FMI 2.0 co-simulation).",
+        epilog=EXIT_STATUS,
     )
     sub = top.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build-fmu", help="build the FMUs from the Modelica source (skips when up to date)")
+    p = sub.add_parser("build-fmu", help="build the FMUs from the Modelica source (skips when up to date; "
+                                         "rebuilds an FMU that no longer matches the hash in its build stamp)")
     p.add_argument("--model", default="all", help=f"model to build: {', '.join(MODELS)} or 'all' (default)")
     p.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
     p.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
@@ -297,7 +314,8 @@ def parser() -> argparse.ArgumentParser:
                         "fmu: the closed-loop FMU with the Modelica controller (fast path)")
     p.add_argument("--fmu", type=Path, default=None,
                    help="FMU of the engine (default: MusculoskeletalArm.fmu, or ClosedLoopReach.fmu with "
-                        "--engine fmu, in the FMU directory; built if missing)")
+                        "--engine fmu, in the FMU directory; built if missing). Every FMU is checked before any "
+                        "run: its variables against its role, its binary loaded once in a child process")
     p.add_argument("--plant-fmu", type=Path, default=None,
                    help="with --engine fmu: the plant FMU used for E, V and the ellipsoids "
                         "(default: MusculoskeletalArm.fmu in the FMU directory)")
@@ -331,7 +349,9 @@ def parser() -> argparse.ArgumentParser:
     _fmu_dir(p)
     p.set_defaults(func=_cmd_stability)
 
-    p = sub.add_parser("report", help="one HTML page of every scenario in DIR")
+    p = sub.add_parser("report", help="one HTML page of every scenario in DIR",
+                       epilog="A summary, run or ellipsoid file that is missing, cut short or not reacharm's is "
+                              "named on stderr and listed and marked in the page; the exit status is then 1.")
     p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
     p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
     p.add_argument("--self-contained", action="store_true",
