@@ -76,8 +76,8 @@ def test_agrees_with_the_scipy_closed_loop(plant):
 
 def test_plant_is_extracted_once_and_reset_between_runs(plant_fmu, monkeypatch):
     calls = []
-    real = session.extract
-    monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
+    real = session.load_ready  # the FMU's unpacked, verified folder
+    monkeypatch.setattr(session, "load_ready", lambda *a, **k: calls.append(a) or real(*a, **k))
     c = Controller(k=10.0, ke=15.0)
     with Plant(plant_fmu) as p:
         first = p.run(SHORT, c, t_end=0.2)

@@ -74,19 +74,16 @@ def test_a_corrupt_fmu_binary_is_refused_without_crashing(tmp_path, fmus):
     assert not (tmp_path / "res").exists()
 
 
-@pytest.mark.parametrize("argv, model, named", [
-    (["run", "--fmu"], "ClosedLoopReach", "abar[1] has causality 'output', expected 'input'"),
-    (["run", "--engine", "fmu", "--fmu"], "MusculoskeletalArm", "it has no variable xd[1]"),
-    (["run", "--plant-fmu"], "TaskSpaceController", "abar[1] has causality 'output', expected 'input'"),
-    (["stability", "--fmu"], "ClosedLoopReach", "abar[1] has causality 'output', expected 'input'"),
+@pytest.mark.parametrize("command, options, model, named", [
+    ("run", ["--fmu"], "ClosedLoopReach", "abar[1] has causality 'output', expected 'input'"),
+    ("run", ["--engine", "fmu", "--fmu"], "MusculoskeletalArm", "it has no variable xd[1]"),
+    ("run", ["--engine", "fmu", "--plant-fmu"], "TaskSpaceController", "abar[1] has causality 'output', expected 'input'"),
+    ("stability", ["--fmu"], "ClosedLoopReach", "abar[1] has causality 'output', expected 'input'"),
 ], ids=["closed-loop-as-arm", "arm-as-closed-loop", "controller-as-plant", "stability"])
-def test_an_fmu_of_the_wrong_kind_is_refused_before_any_run(tmp_path, fmus, argv, model, named):
-    option = argv[-1]
-    if option == "--plant-fmu":
-        argv = ["run", "--engine", "fmu", "--plant-fmu"]
-    code, _, err = run(argv[0], write(tmp_path, GOOD), "--out", tmp_path / "res", *argv[1:], fmus[model])
+def test_an_fmu_of_the_wrong_kind_is_refused_before_any_run(tmp_path, fmus, command, options, model, named):
+    code, _, err = run(command, write(tmp_path, GOOD), "--out", tmp_path / "res", *options, fmus[model])
     assert code == 2, err
-    assert f"error: {option} {fmus[model]}: cannot be used as the" in err and named in err
+    assert f"error: {options[-1]} {fmus[model]}: cannot be used as the" in err and named in err
     assert not (tmp_path / "res").exists()
 
 
@@ -346,3 +343,13 @@ def test_export_ssp_refuses_to_replace_a_file_unless_forced(tmp_path, fmus):
     code, _, err = run(*argv, "--force")
     assert code == 0, err
     assert "SystemStructure.ssd" in zipfile.ZipFile(target).namelist()
+
+
+def test_an_unpacked_folder_with_files_deleted_under_it_is_unpacked_again(tmp_path, fmus, monkeypatch):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(verify.tempfile, "tempdir", None)
+    folder = verify.unpacked(fmus["MusculoskeletalArm"])
+    (folder / "binaries" / "linux64" / "MusculoskeletalArm.so").unlink()  # what a temp-directory cleaner does
+    assert verify.unpacked(fmus["MusculoskeletalArm"]) == folder
+    assert (folder / "binaries" / "linux64" / "MusculoskeletalArm.so").is_file()
+    assert [p.name for p in folder.parent.iterdir()] == [folder.name]

@@ -69,11 +69,31 @@ def _clean(root: Path) -> None:
     for entry in entries:
         m = _PRIVATE.match(entry.name)
         try:
-            stale = (not _alive(int(m.group(2)))) if m else entry.stat().st_mtime < cutoff
+            if m and not _alive(int(m.group(2))):
+                shutil.rmtree(entry, ignore_errors=True)
+            elif not m and entry.is_dir() and entry.stat().st_mtime < cutoff:
+                _discard(entry)
         except OSError:
             continue
-        if stale and entry.is_dir():
-            shutil.rmtree(entry, ignore_errors=True)
+
+
+def _complete(path: Path, folder: Path) -> bool:
+    """Whether every file of the FMU archive is in ``folder``."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return all((folder / n).exists() for n in z.namelist())
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def _discard(folder: Path) -> None:
+    """Remove ``folder``: renamed to a private name first, so no process finds it half removed."""
+    gone = folder.with_name(f".{folder.name}.tmp-{os.getpid()}-gone")
+    try:
+        os.rename(folder, gone)
+    except OSError:
+        return  # another process moved it first
+    shutil.rmtree(gone, ignore_errors=True)
 
 
 def unpacked(path: Path, digest: str | None = None) -> Path:
@@ -92,11 +112,13 @@ def unpacked(path: Path, digest: str | None = None) -> Path:
         raise FmuError(f"{path}: cannot unpack the FMU: cannot create {root}: {e.strerror or e}") from None
     _clean(root)
     if final.is_dir():
-        try:
-            os.utime(final)  # in use: not stale
-        except OSError:
-            pass
-        return final
+        if _complete(path, final):
+            try:
+                os.utime(final)  # in use: not stale
+            except OSError:
+                pass
+            return final
+        _discard(final)  # files deleted under it (a temp-directory cleaner): unpack again
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{digest}.tmp-{os.getpid()}-", dir=root))
         try:

@@ -368,6 +368,8 @@ class ScenarioWriter:
                     _draw_shared(result, tmp / "plots", not drawn, self.helpers)
             known = self._entries.pop(index, {})
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
+            for part in (tmp / "runs").glob(".*"):  # the temporary file of a worker killed mid-write
+                part.unlink()
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
             (tmp / "summary.json").write_text(text)
             name = result.scenario.name
