@@ -35,7 +35,7 @@ from pathlib import Path
 from ..compiler import file_hash as content_hash
 from .errors import FmuError
 
-__all__ = ["content_hash", "cache_root", "unpacked", "probe", "check_stamp", "load_ready", "STALE_DAYS"]
+__all__ = ["content_hash", "cache_root", "unpacked", "probe", "check_stamp", "load_ready", "process_alive", "STALE_DAYS"]
 
 STALE_DAYS = 7
 PROBE_TIMEOUT_S = 120
@@ -49,7 +49,8 @@ def cache_root() -> Path:
     return Path(tempfile.gettempdir()) / f"reacharm-fmus-{uid}"
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` still runs (the owner of a private folder or staging directory)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -69,7 +70,7 @@ def _clean(root: Path) -> None:
     for entry in entries:
         m = _PRIVATE.match(entry.name)
         try:
-            if m and not _alive(int(m.group(2))):
+            if m and not process_alive(int(m.group(2))):
                 shutil.rmtree(entry, ignore_errors=True)
             elif not m and entry.is_dir() and entry.stat().st_mtime < cutoff:
                 _discard(entry)

@@ -21,6 +21,8 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ..engines.verify import process_alive
+
 __all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange", "write_bytes", "final_path"]
 
 _STAGING = re.compile(r"^\..+\.(?:tmp|old)-(\d+)-[^/]+$")
@@ -49,16 +51,6 @@ def final_path(path) -> str:
     return str(Path(*[m.group(1) if (m := _NAMED_STAGING.match(p)) else p for p in parts])) if parts else str(path)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
-    return True
-
-
 def clean_stale(directory: Path) -> list[Path]:
     """Remove the staging directories in ``directory`` left by writers that no longer run."""
     removed = []
@@ -68,7 +60,7 @@ def clean_stale(directory: Path) -> list[Path]:
         return removed
     for entry in entries:
         m = _STAGING.match(entry.name)
-        if m and entry.is_dir() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+        if m and entry.is_dir() and int(m.group(1)) != os.getpid() and not process_alive(int(m.group(1))):
             shutil.rmtree(entry, ignore_errors=True)
             removed.append(entry)
     return removed
@@ -144,10 +136,14 @@ def write_atomically(dest: Path, fill: Callable[[Path], None], owned: Sequence[s
     return dest
 
 
-def replace_file(dest: Path, write: Callable[[Path], object]) -> Path:
-    """Write ``dest`` through a temp file in the same directory, then rename: never a half file."""
+def replace_file(dest: Path, write: Callable[[Path], object], *, make_parents: bool = True) -> Path:
+    """Write ``dest`` through a temp file in the same directory, then rename: never a half file.
+
+    ``make_parents=False``: the directory must exist (a staging directory that an interrupted
+    command removed meanwhile is not made again by a worker still writing into it)."""
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if make_parents:
+        dest.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
     os.close(fd)
     try:
@@ -166,5 +162,5 @@ def replace_file(dest: Path, write: Callable[[Path], object]) -> Path:
 
 
 def write_bytes(dest: Path, data: bytes) -> Path:
-    """``dest`` holds ``data`` entirely, or is as it was (:func:`replace_file`)."""
-    return replace_file(dest, lambda p: p.write_bytes(data))
+    """``dest`` holds ``data`` entirely, or is as it was (:func:`replace_file`); its directory must exist."""
+    return replace_file(dest, lambda p: p.write_bytes(data), make_parents=False)
