@@ -1,9 +1,11 @@
 """Command line: ``reacharm build-fmu | run | study | stability | report | reproduce | export-ssp``.
 
 Argument parsing, calls into the public API (:mod:`reacharm.api`) and printing; nothing
-else. Exit codes: 0 success (every check passes), 1 a check or a run failed, 2 bad input
-(scenario file, FMU, options, an output directory that cannot be written), 130 interrupted
-(Ctrl-C), 143 terminated (SIGTERM).
+else. Exit codes (:data:`EXIT_STATUS`, also in ``--help``): 0 success (every check passes),
+1 a check or a run failed, or ``report`` found a damaged results file, 2 bad input or a
+fault before any result (scenario file, an FMU that is missing, damaged or of the wrong kind,
+options, a file that exists, a write that failed: the message names the file), 130
+interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -21,7 +23,14 @@ from .compiler import MODELS, BuildError
 from .engines import ENGINES, FmuError
 from .experiments.scenario import ScenarioError
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_STATUS"]
+
+EXIT_STATUS = """exit status: 0 success (every check passes); 1 a check or a run failed, or `report` found a
+missing or damaged results file (named on stderr, marked in the page); 2 bad input or a fault,
+with a message naming the file: a scenario file or option, an FMU that is missing, damaged or
+of the wrong kind (checked before any run), a file that exists (export-ssp without --force), a
+write that failed (full disk); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM). Results
+already in the output directory stay as they were on every fault."""
 
 
 def _error(text) -> int:
@@ -35,6 +44,16 @@ class Terminated(KeyboardInterrupt):
 
 def _on_sigterm(signum, frame):
     raise Terminated()
+
+
+def _terminated(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is SIGTERM's, also when a layer below caught it and raised
+    its own (the sweep's :class:`~reacharm.experiments.sweep.Interrupted`)."""
+    while exc is not None:
+        if isinstance(exc, Terminated):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _install_signal_handlers() -> dict:
@@ -60,6 +79,25 @@ def _writable_dir(path: Path) -> str | None:
     except OSError as e:
         return f"--out {path}: cannot write there: {e.strerror or e}"
     return None
+
+
+def _os_error(e: OSError) -> str:
+    """``file: reason`` of a failed write (the file it failed on, when the error names one)."""
+    from .outputs.atomic import final_path
+
+    return f"{final_path(e.filename)}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
+
+
+def _check_fmus(spec) -> None:
+    """Each FMU of ``spec`` against its role, and its binary loaded once where a crash cannot
+    take this process down (:func:`reacharm.engines.roles.ready_for`): before any run."""
+    from .engines.roles import ready_for
+
+    if spec.kind == "fmu":
+        ready_for(spec.fmu, "closed loop", "--fmu")
+        ready_for(spec.plant_fmu, "plant", "--plant-fmu")
+    else:
+        ready_for(spec.fmu, "plant", "--fmu")
 
 
 # ---------------------------------------------------------------------- build-fmu
@@ -103,6 +141,7 @@ def _cmd_run(args) -> int:
         from .engines import ArmModel, EngineSpec
 
         spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
+        _check_fmus(spec)
         with ArmModel(spec.plant_fmu) as model:
             scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
     except (FmuError, ScenarioError) as e:
@@ -118,10 +157,10 @@ def _cmd_run(args) -> int:
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
     except OSError as e:  # writing the results (disk full, permissions changed meanwhile)
-        return _error(f"cannot write the results into {args.out}: {e}")
+        return _error(f"cannot write the results into {args.out}: {_os_error(e)}")
     except Interrupted as e:
         kept = ", ".join(r.name for r in e.complete) or "none"
-        terminated = isinstance(e.__context__, Terminated)
+        terminated = _terminated(e)
         text = (f"{'terminated' if terminated else 'interrupted'}: results kept in {args.out} for "
                 f"{len(e.complete)} complete scenario(s): {kept}")
         if e.dropped:
@@ -217,6 +256,9 @@ def _cmd_stability(args) -> int:
 
     try:
         spec = EngineSpec.resolve("python", args.fmu, fmu_dir=args.fmu_dir)
+        _check_fmus(spec)
+        if (args.engine or ("python" if args.fmu else "fmu")) == "fmu":
+            _check_fmus(EngineSpec.resolve("fmu", plant_fmu=spec.plant_fmu, fmu_dir=args.fmu_dir))
         with ArmModel(spec.plant_fmu) as model:
             scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
             defaults = model.parameter_defaults
@@ -236,7 +278,10 @@ def _cmd_stability(args) -> int:
     except ValueError as e:
         return _error(f"--engine {args.engine}: {e}")
     for scenario, entries in zip(scenarios, every):
-        files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
+        try:
+            files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
+        except OSError as e:
+            return _error(f"cannot write the stability results into {args.out}: {_os_error(e)}")
         print(f"== {scenario.name}")
         print(files.format_table(entries))
         print(f"results in {Path(args.out) / scenario.name}")
@@ -249,11 +294,15 @@ def _cmd_report(args) -> int:
     from .outputs import report
 
     try:
-        path = report.write_report(args.dir, args.output, self_contained=args.self_contained)
+        path, problems = report.write_report(args.dir, args.output, self_contained=args.self_contained)
     except (FileNotFoundError, ValueError) as e:
         return _error(e)
+    except OSError as e:
+        return _error(f"cannot write the report: {_os_error(e)}")
+    for file, why in problems:
+        print(f"warning: {file}: {why} (listed and marked in the page)", file=sys.stderr)
     print(path)
-    return 0
+    return 1 if problems else 0
 
 
 # ---------------------------------------------------------------------- reproduce
@@ -261,9 +310,15 @@ def _cmd_reproduce(args) -> int:
     from .outputs import reproduction
 
     try:
+        if args.fmu is not None:
+            from .engines.roles import ready_for
+
+            ready_for(args.fmu, "plant", "--fmu")
         path = reproduction.write_reproduction(args.dir, fmu=args.fmu)
     except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
         return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
+    except OSError as e:
+        return _error(f"cannot write the reproduction into {args.dir}: {_os_error(e)}")
     print(path)
     return 0
 
@@ -298,6 +353,8 @@ def _cmd_calibrate(args) -> int:
 def _cmd_export_ssp(args) -> int:
     if args.out.is_dir():
         return _error(f"--out {args.out}: expected the path of the .ssp file to write, got a directory")
+    if args.out.exists() and not args.force:
+        return _error(f"--out {args.out}: the file exists; give --force to replace it")
     try:
         path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir)
     except (FmuError, ScenarioError, BuildError) as e:
@@ -319,10 +376,12 @@ def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(
         prog="reacharm",
         description="Reaching movements of a musculo-skeletal redundant arm (FMI 2.0 co-simulation).",
+        epilog=EXIT_STATUS,
     )
     sub = top.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build-fmu", help="build the FMUs from the Modelica source (skips when up to date)")
+    p = sub.add_parser("build-fmu", help="build the FMUs from the Modelica source (skips when up to date; "
+                                         "rebuilds an FMU that no longer matches the hash in its build stamp)")
     p.add_argument("--model", default="all", help=f"model to build: {', '.join(MODELS)} or 'all' (default)")
     p.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
     p.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
@@ -341,7 +400,8 @@ def parser() -> argparse.ArgumentParser:
                         "fmu: the closed-loop FMU with the Modelica controller (fast path)")
     p.add_argument("--fmu", type=Path, default=None,
                    help="FMU of the engine (default: MusculoskeletalArm.fmu, or ClosedLoopReach.fmu with "
-                        "--engine fmu, in the FMU directory; built if missing)")
+                        "--engine fmu, in the FMU directory; built if missing). Every FMU is checked before any "
+                        "run: its variables against its role, its binary loaded once in a child process")
     p.add_argument("--plant-fmu", type=Path, default=None,
                    help="with --engine fmu: the plant FMU used for E, V and the ellipsoids "
                         "(default: MusculoskeletalArm.fmu in the FMU directory)")
@@ -392,7 +452,9 @@ def parser() -> argparse.ArgumentParser:
     _fmu_dir(p)
     p.set_defaults(func=_cmd_stability)
 
-    p = sub.add_parser("report", help="one HTML page of every scenario in DIR")
+    p = sub.add_parser("report", help="one HTML page of every scenario in DIR",
+                       epilog="A summary, run or ellipsoid file that is missing, cut short or not reacharm's is "
+                              "named on stderr and listed and marked in the page; the exit status is then 1.")
     p.add_argument("dir", type=Path, metavar="DIR", help="results directory written by `reacharm run`")
     p.add_argument("--output", type=Path, default=None, help="HTML file (default: DIR/report.html)")
     p.add_argument("--self-contained", action="store_true",
@@ -428,7 +490,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
     p.add_argument("--run", required=True, metavar="RUN_ID", help="id of the run to export (as `reacharm run` "
                                                                   "lists them, e.g. middle_k10_ke25_zeta0)")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp", help="the .ssp archive to write")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp",
+                   help="the .ssp archive to write (an existing file is refused unless --force)")
+    p.add_argument("--force", action="store_true", help="replace FILE.ssp if it exists (atomically: "
+                                                        "the old file stays if the export fails)")
     _fmu_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
     return top
@@ -444,8 +509,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt as e:
-        print(f"reacharm: {'terminated' if isinstance(e, Terminated) else 'interrupted'}", file=sys.stderr)
-        return 143 if isinstance(e, Terminated) else 130
+        print(f"reacharm: {'terminated' if _terminated(e) else 'interrupted'}", file=sys.stderr)
+        return 143 if _terminated(e) else 130
     finally:  # a caller in the same process (tests, notebooks) gets its own handlers back
         for signum, handler in previous.items():
             signal.signal(signum, handler)

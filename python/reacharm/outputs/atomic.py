@@ -3,8 +3,9 @@
 :func:`write_atomically` (and :func:`staging_dir` + :func:`swap_in`) fill a fresh hidden
 directory next to the destination and swap it in when it is complete: on Linux in one
 step, ``renameat2(RENAME_EXCHANGE)``, so the destination never stops existing; elsewhere (or
-on a file system without it) by two renames. :func:`replace_file` does the same for one
-file. An interrupted or failed write leaves the previous results as they were. Staging
+on a file system without it) by two renames. :func:`replace_file` (and :func:`write_bytes`)
+does the same for one file, so that even inside a staging directory that is kept (a failed
+attempt) a file is complete or absent. An interrupted or failed write leaves the previous results as they were. Staging
 directories carry the writer's process id; :func:`clean_stale` removes those whose writer
 is gone (killed with SIGKILL, say), never another live writer's.
 """
@@ -20,9 +21,12 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange"]
+from ..engines.verify import process_alive
+
+__all__ = ["write_atomically", "staging_dir", "swap_in", "replace_file", "umask", "clean_stale", "exchange", "write_bytes", "final_path"]
 
 _STAGING = re.compile(r"^\..+\.(?:tmp|old)-(\d+)-[^/]+$")
+_NAMED_STAGING = re.compile(r"^\.(.+)\.tmp-\d+-[^/]+$")
 _RENAME_EXCHANGE = 2  # linux/fs.h
 
 
@@ -40,14 +44,11 @@ def staging_dir(dest: Path) -> Path:
     return Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-{os.getpid()}-", dir=dest.parent))
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
-    return True
+def final_path(path) -> str:
+    """Where a file being written inside a staging directory ends up (for messages):
+    ``res/.quick.tmp-12-ab/runs/a.csv.gz`` -> ``res/quick/runs/a.csv.gz``."""
+    parts = Path(path).parts
+    return str(Path(*[m.group(1) if (m := _NAMED_STAGING.match(p)) else p for p in parts])) if parts else str(path)
 
 
 def clean_stale(directory: Path) -> list[Path]:
@@ -59,7 +60,7 @@ def clean_stale(directory: Path) -> list[Path]:
         return removed
     for entry in entries:
         m = _STAGING.match(entry.name)
-        if m and entry.is_dir() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+        if m and entry.is_dir() and int(m.group(1)) != os.getpid() and not process_alive(int(m.group(1))):
             shutil.rmtree(entry, ignore_errors=True)
             removed.append(entry)
     return removed
@@ -135,17 +136,31 @@ def write_atomically(dest: Path, fill: Callable[[Path], None], owned: Sequence[s
     return dest
 
 
-def replace_file(dest: Path, write: Callable[[Path], object]) -> Path:
-    """Write ``dest`` through a temp file in the same directory, then rename: never a half file."""
+def replace_file(dest: Path, write: Callable[[Path], object], *, make_parents: bool = True) -> Path:
+    """Write ``dest`` through a temp file in the same directory, then rename: never a half file.
+
+    ``make_parents=False``: the directory must exist (a staging directory that an interrupted
+    command removed meanwhile is not made again by a worker still writing into it)."""
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if make_parents:
+        dest.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
     os.close(fd)
     try:
         write(Path(tmp))
         os.chmod(tmp, 0o666 & ~umask())  # mkstemp makes it private; results are not
         os.replace(tmp, dest)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        if e.filename is None or e.filename == tmp:  # name the file being written, not its temporary name
+            raise OSError(e.errno, e.strerror, str(dest)) from None
+        raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return dest
+
+
+def write_bytes(dest: Path, data: bytes) -> Path:
+    """``dest`` holds ``data`` entirely, or is as it was (:func:`replace_file`); its directory must exist."""
+    return replace_file(dest, lambda p: p.write_bytes(data), make_parents=False)

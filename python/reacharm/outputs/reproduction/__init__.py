@@ -199,11 +199,11 @@ def write_reproduction(results_dir, *, fmu=None) -> Path:
             sec3 = ([Claim("Section 3: stability on the manifold", "-", NOT_MEASURED,
                            f"stability.json unreadable: {e}")], [])
         studies = load_studies(R.dir)
-        problems = list(getattr(R, "problems", []) or []) + [s.problem for s in studies if s.problem]
+        problems = [f"{path}: {why}" for path, why in R.problems] + [s.problem for s in studies if s.problem]
         record, source = load_record(R.dir)
         text = render(R, figures, images, sec3, calibrated=_calibrated(R.dir, fmu), studies=studies,
                       humanlike=humanlike_section(R), calibration=calibration_section(record, source),
-                      problems=[str(p) for p in problems], failed_figures=failed)
+                      problems=problems, failed_figures=failed)
         return replace_file(R.dir / "reproduction.html", lambda p: p.write_text(text, encoding="utf-8"))
     finally:
         R.close()
