@@ -322,7 +322,9 @@ def test_results_of_reproduce_record_each_damaged_file_and_return_none(tmp_path,
     assert R.ellipsoid(s, "short_k10_ke20_zeta0")["D"].shape[1:] == (2, 2)
     assert R.entry(s, "no_such_run") is None and R.metrics(PAPER_SCENARIOS[2], "x") is None
     assert R.summary(PAPER_SCENARIOS[1]) is None and R.stability(s) is None
-    assert R.checks(6) == [] or all(c["scenario"] == s for c in R.checks(6))
+    from reacharm.outputs.reproduction.page import figure_checks
+
+    assert all(c["scenario"] == s for c in figure_checks(R, 6))
     problems = {str(p.relative_to(out)): why for p, why in R.problems}
     assert problems[f"{PAPER_SCENARIOS[1]}/summary.json"] == (
         f"the summary of scenario 'two', not of {PAPER_SCENARIOS[1]!r}")
