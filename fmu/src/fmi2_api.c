@@ -236,7 +236,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
     Instance *c = comp;
     unsigned mask = 0;
     size_t i;
-    if (!layer_allowed(c, "fmi2SetDebugLogging", MODES_ALL))
+    if (!ALLOWED(c, fmi2SetDebugLogging))
         return fmi2Error;
     if (nCategories == 0) {
         c->log_mask = loggingOn ? LOG_ALL : 0;
@@ -265,7 +265,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                                fmi2Real stopTime)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2SetupExperiment", MODE_INSTANTIATED))
+    if (!ALLOWED(c, fmi2SetupExperiment))
         return fmi2Error;
     if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0))
         return layer_reject(c, "fmi2SetupExperiment: tolerance must be finite and > 0, got %g",
@@ -289,7 +289,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2EnterInitializationMode", MODE_INSTANTIATED))
+    if (!ALLOWED(c, fmi2EnterInitializationMode))
         return fmi2Error;
     c->mode = MODE_INIT;
     c->x0_valid = 0;
@@ -299,7 +299,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2ExitInitializationMode", MODE_INIT))
+    if (!ALLOWED(c, fmi2ExitInitializationMode))
         return fmi2Error;
     c->x0_valid = 0; /* states always start from model_init of the final parameters */
     if (layer_ensure_x0(c) != fmi2OK)
@@ -313,7 +313,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2Terminate", MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE))
+    if (!ALLOWED(c, fmi2Terminate))
         return fmi2Error;
     c->mode = MODE_TERMINATED;
     return fmi2OK;
@@ -322,7 +322,7 @@ fmi2Status fmi2Terminate(fmi2Component comp)
 fmi2Status fmi2Reset(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2Reset", MODES_ALL))
+    if (!ALLOWED(c, fmi2Reset))
         return fmi2Error;
     set_defaults(c);
     return fmi2OK;

@@ -79,30 +79,32 @@ const char *layer_mode_name(Mode mode)
 /* ------------------------------------------------------------------------------------ */
 /* call sequence and arguments                                                            */
 
+#define CALL_RULE(function, modes, types) {#function, modes, types},
+const CallRule layer_call_rules[N_CALL_RULES] = {FMI2_CALL_RULES(CALL_RULE)};
+#undef CALL_RULE
+
+static const char *type_name(fmi2Type type)
+{
+    return type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation";
+}
+
 /* NULL instances cannot even be told about it. */
-int layer_allowed(const Instance *c, const char *function, unsigned modes)
+int layer_allowed(const Instance *c, const CallRule *rule)
 {
     if (!c)
         return 0;
-    if (!(c->mode & modes)) {
-        layer_reject(c, "%s: illegal call sequence, not allowed in state '%s'", function,
+    if (!(rule->types & (1u << c->type))) {
+        layer_reject(c, "%s: only for %s; this instance was instantiated for %s", rule->function,
+                     type_name(c->type == fmi2ModelExchange ? fmi2CoSimulation : fmi2ModelExchange),
+                     type_name(c->type));
+        return 0;
+    }
+    if (!(c->mode & rule->modes)) {
+        layer_reject(c, "%s: illegal call sequence, not allowed in state '%s'", rule->function,
                      layer_mode_name(c->mode));
         return 0;
     }
     return 1;
-}
-
-int layer_allowed_for(const Instance *c, const char *function, fmi2Type type, unsigned modes)
-{
-    if (!c)
-        return 0;
-    if (c->type != type) {
-        layer_reject(c, "%s: only for %s; this instance was instantiated for %s", function,
-                     type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
-                     c->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
-        return 0;
-    }
-    return layer_allowed(c, function, modes);
 }
 
 int layer_null_arg(const Instance *c, const char *function, const char *arg, const void *p)

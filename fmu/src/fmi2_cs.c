@@ -21,8 +21,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
     Instance *c = comp;
     size_t i;
     int index;
-    if (!layer_allowed_for(c, fn, fmi2CoSimulation,
-                           MODE_INSTANTIATED | MODE_INIT | MODE_STEP_COMPLETE))
+    if (!ALLOWED(c, fmi2SetRealInputDerivatives))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
@@ -63,8 +62,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueRefer
     Instance *c = comp;
     size_t i;
     int index, k, rows = c ? c->nx + c->ny : 0;
-    if (!layer_allowed_for(c, fn, fmi2CoSimulation,
-                           MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR))
+    if (!ALLOWED(c, fmi2GetRealOutputDerivatives))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
@@ -114,7 +112,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
     Dp5Stats stats = {0, 0, 0};
     Dp5Status status;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!layer_allowed_for(c, "fmi2DoStep", fmi2CoSimulation, MODE_STEP_COMPLETE))
+    if (!ALLOWED(c, fmi2DoStep))
         return fmi2Error;
     if (!isfinite(currentCommunicationPoint) || !(communicationStepSize > 0)
         || !isfinite(communicationStepSize))
@@ -162,14 +160,11 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
 fmi2Status fmi2CancelStep(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2CancelStep", fmi2CoSimulation, MODES_ALL))
+    if (!ALLOWED(c, fmi2CancelStep))
         return fmi2Error;
     return layer_reject(c,
                         "fmi2CancelStep: fmi2DoStep never runs asynchronously, nothing to cancel");
 }
-
-/* In the error state for diagnosis: the time reached before a failure. */
-#define MODES_STATUS (MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
 
 static fmi2Status status_not_available(Instance *c, const char *function, fmi2StatusKind s)
 {
@@ -182,8 +177,7 @@ static fmi2Status status_not_available(Instance *c, const char *function, fmi2St
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetStatus", fmi2CoSimulation, MODES_STATUS)
-        || layer_null_arg(c, "fmi2GetStatus", "value", value))
+    if (!ALLOWED(c, fmi2GetStatus) || layer_null_arg(c, "fmi2GetStatus", "value", value))
         return fmi2Error;
     return status_not_available(c, "fmi2GetStatus", s);
 }
@@ -191,8 +185,7 @@ fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetRealStatus", fmi2CoSimulation, MODES_STATUS)
-        || layer_null_arg(c, "fmi2GetRealStatus", "value", value))
+    if (!ALLOWED(c, fmi2GetRealStatus) || layer_null_arg(c, "fmi2GetRealStatus", "value", value))
         return fmi2Error;
     if (s != fmi2LastSuccessfulTime)
         return status_not_available(c, "fmi2GetRealStatus", s);
@@ -203,8 +196,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Rea
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetIntegerStatus", fmi2CoSimulation, MODES_STATUS)
-        || layer_null_arg(c, "fmi2GetIntegerStatus", "value", value))
+    if (!ALLOWED(c, fmi2GetIntegerStatus) || layer_null_arg(c, "fmi2GetIntegerStatus", "value", value))
         return fmi2Error;
     return status_not_available(c, "fmi2GetIntegerStatus", s);
 }
@@ -212,8 +204,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetBooleanStatus", fmi2CoSimulation, MODES_STATUS)
-        || layer_null_arg(c, "fmi2GetBooleanStatus", "value", value))
+    if (!ALLOWED(c, fmi2GetBooleanStatus) || layer_null_arg(c, "fmi2GetBooleanStatus", "value", value))
         return fmi2Error;
     if (s != fmi2Terminated)
         return status_not_available(c, "fmi2GetBooleanStatus", s);
@@ -224,8 +215,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetStringStatus", fmi2CoSimulation, MODES_STATUS)
-        || layer_null_arg(c, "fmi2GetStringStatus", "value", value))
+    if (!ALLOWED(c, fmi2GetStringStatus) || layer_null_arg(c, "fmi2GetStringStatus", "value", value))
         return fmi2Error;
     return status_not_available(c, "fmi2GetStringStatus", s);
 }

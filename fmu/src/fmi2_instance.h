@@ -1,8 +1,11 @@
 /* Internal header of the generic FMI 2.0 layer: the instance, its modes and the helpers the
  * layer's files share. Not part of any model's contract (that is model_interface.h).
  *
- * The layer is split by job, as in the FMI project's Reference FMUs:
- *     fmi2_calls.c     logging, call-sequence and argument checks, the variable table
+ * As in the FMI project's Reference FMUs, one generic layer serves every model (which only
+ * fills in model_interface.h) and one table, FMI2_CALL_RULES below, says in which modes each
+ * function may be called. Unlike them (one fmi2Functions.c beside cosimulation.c), the layer
+ * is split by job:
+ *     fmi2_calls.c     logging, the call-rule check, argument checks, the variable table
  *     fmi2_eval.c      model evaluation with checks (x0, f, g, Jacobian) and its caches,
  *                      bound parameters, inputs and their first-order interpolation
  *     fmi2_api.c       instantiation, logging control and the common modes
@@ -54,8 +57,70 @@ typedef enum {
 #define MODES_SET                                                                           \
     (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE)
 #define MODES_BEFORE_RUN (MODE_INSTANTIATED | MODE_INIT)
+#define MODES_STATUS (MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR) /* error: diagnosis */
+#define MODES_ME_GET (MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR)
 
-/* Log categories; must match LOG_CATEGORIES in python/reacharm/fmu_package.py. */
+/* The interface types a function belongs to (bits 1 << fmi2Type). */
+#define FOR_ME (1u << fmi2ModelExchange)
+#define FOR_CS (1u << fmi2CoSimulation)
+#define FOR_BOTH (FOR_ME | FOR_CS)
+
+/* The call-sequence rules of every function that takes an instance, in one table: the modes it
+ * may be called in and the interface types it belongs to (FMI 2.0, sections 3.2.3 and 4.2.4).
+ * fmi2SetReal's further rule, parameters only before fmi2ExitInitializationMode, is a rule
+ * about variables and lives with them (fmi2_values.c). */
+#define FMI2_CALL_RULES(X)                                                                  \
+    X(fmi2SetDebugLogging, MODES_ALL, FOR_BOTH)                                             \
+    X(fmi2SetupExperiment, MODE_INSTANTIATED, FOR_BOTH)                                     \
+    X(fmi2EnterInitializationMode, MODE_INSTANTIATED, FOR_BOTH)                             \
+    X(fmi2ExitInitializationMode, MODE_INIT, FOR_BOTH)                                      \
+    X(fmi2Terminate, MODE_EVENT | MODE_CONTINUOUS | MODE_STEP_COMPLETE, FOR_BOTH)           \
+    X(fmi2Reset, MODES_ALL, FOR_BOTH)                                                       \
+    X(fmi2GetReal, MODES_GET, FOR_BOTH)                                                     \
+    X(fmi2GetInteger, MODES_GET, FOR_BOTH)                                                  \
+    X(fmi2GetBoolean, MODES_GET, FOR_BOTH)                                                  \
+    X(fmi2GetString, MODES_GET, FOR_BOTH)                                                   \
+    X(fmi2SetReal, MODES_SET, FOR_BOTH)                                                     \
+    X(fmi2SetInteger, MODES_SET, FOR_BOTH)                                                  \
+    X(fmi2SetBoolean, MODES_SET, FOR_BOTH)                                                  \
+    X(fmi2SetString, MODES_SET, FOR_BOTH)                                                   \
+    X(fmi2GetFMUstate, MODES_ALL, FOR_BOTH)                                                 \
+    X(fmi2SetFMUstate, MODES_ALL, FOR_BOTH)                                                 \
+    X(fmi2FreeFMUstate, MODES_ALL, FOR_BOTH)                                                \
+    X(fmi2SerializedFMUstateSize, MODES_ALL, FOR_BOTH)                                      \
+    X(fmi2SerializeFMUstate, MODES_ALL, FOR_BOTH)                                           \
+    X(fmi2DeSerializeFMUstate, MODES_ALL, FOR_BOTH)                                         \
+    X(fmi2GetDirectionalDerivative, MODES_INITIALIZED, FOR_BOTH)                            \
+    X(fmi2EnterEventMode, MODE_EVENT | MODE_CONTINUOUS, FOR_ME)                             \
+    X(fmi2NewDiscreteStates, MODE_EVENT, FOR_ME)                                            \
+    X(fmi2EnterContinuousTimeMode, MODE_EVENT, FOR_ME)                                      \
+    X(fmi2CompletedIntegratorStep, MODE_CONTINUOUS, FOR_ME)                                 \
+    X(fmi2SetTime, MODE_EVENT | MODE_CONTINUOUS, FOR_ME)                                    \
+    X(fmi2SetContinuousStates, MODE_CONTINUOUS, FOR_ME)                                     \
+    X(fmi2GetDerivatives, MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR, FOR_ME) \
+    X(fmi2GetEventIndicators, MODES_ME_GET, FOR_ME)                                         \
+    X(fmi2GetContinuousStates, MODES_ME_GET, FOR_ME)                                        \
+    X(fmi2GetNominalsOfContinuousStates, MODE_INSTANTIATED | MODES_ME_GET, FOR_ME)          \
+    X(fmi2SetRealInputDerivatives, MODE_INSTANTIATED | MODE_INIT | MODE_STEP_COMPLETE, FOR_CS) \
+    X(fmi2GetRealOutputDerivatives, MODES_STATUS, FOR_CS)                                   \
+    X(fmi2DoStep, MODE_STEP_COMPLETE, FOR_CS)                                               \
+    X(fmi2CancelStep, MODES_ALL, FOR_CS)                                                    \
+    X(fmi2GetStatus, MODES_STATUS, FOR_CS)                                                  \
+    X(fmi2GetRealStatus, MODES_STATUS, FOR_CS)                                              \
+    X(fmi2GetIntegerStatus, MODES_STATUS, FOR_CS)                                           \
+    X(fmi2GetBooleanStatus, MODES_STATUS, FOR_CS)                                           \
+    X(fmi2GetStringStatus, MODES_STATUS, FOR_CS)
+
+typedef struct {
+    const char *function;
+    unsigned modes, types;
+} CallRule;
+
+#define CALL_RULE_INDEX(function, modes, types) CALL_##function,
+typedef enum { FMI2_CALL_RULES(CALL_RULE_INDEX) N_CALL_RULES } CallRuleIndex;
+#undef CALL_RULE_INDEX
+
+/* Log categories; must match LOG_CATEGORIES in python/reacharm/compiler/fmu_package.py. */
 enum { LOG_ERROR = 1, LOG_DISCARD = 2, LOG_CALL = 4, LOG_INTEGRATOR = 8 };
 #define N_LOG_CATEGORIES 4
 #define LOG_ALL ((1u << N_LOG_CATEGORIES) - 1)
@@ -122,6 +187,8 @@ typedef struct {
 #pragma GCC visibility push(hidden)
 #endif
 
+extern const CallRule layer_call_rules[N_CALL_RULES];
+
 /* fmi2_calls.c: logging */
 void layer_vlog(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, const char *name,
                 fmi2Status status, unsigned category, const char *fmt, va_list ap);
@@ -133,8 +200,10 @@ fmi2Status layer_fail(Instance *c, const char *fmt, ...);
 const char *layer_mode_name(Mode mode);
 
 /* fmi2_calls.c: call sequence and arguments; each logs the reason when it says no */
-int layer_allowed(const Instance *c, const char *function, unsigned modes);
-int layer_allowed_for(const Instance *c, const char *function, fmi2Type type, unsigned modes);
+/* ALLOWED(c, fmi2DoStep): c is not NULL and the rule of that function (FMI2_CALL_RULES) lets
+ * it be called in c's mode and for c's interface type. */
+#define ALLOWED(c, function) layer_allowed(c, &layer_call_rules[CALL_##function])
+int layer_allowed(const Instance *c, const CallRule *rule);
 int layer_null_arg(const Instance *c, const char *function, const char *arg, const void *p);
 int layer_wrong_size(const Instance *c, const char *function, const char *arg, size_t given,
                      int expected);

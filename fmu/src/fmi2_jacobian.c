@@ -13,7 +13,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     Instance *c = comp;
     size_t i, j;
     int index, rows;
-    if (!layer_allowed(c, fn, MODES_INITIALIZED))
+    if (!ALLOWED(c, fmi2GetDirectionalDerivative))
         return fmi2Error;
     if (nUnknown == 0)
         return fmi2OK;

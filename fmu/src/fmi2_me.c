@@ -7,8 +7,7 @@
 fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2EnterEventMode", fmi2ModelExchange,
-                           MODE_EVENT | MODE_CONTINUOUS))
+    if (!ALLOWED(c, fmi2EnterEventMode))
         return fmi2Error;
     c->mode = MODE_EVENT;
     return fmi2OK;
@@ -17,7 +16,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp)
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *eventInfo)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2NewDiscreteStates", fmi2ModelExchange, MODE_EVENT))
+    if (!ALLOWED(c, fmi2NewDiscreteStates))
         return fmi2Error;
     if (layer_null_arg(c, "fmi2NewDiscreteStates", "eventInfo", eventInfo))
         return fmi2Error;
@@ -34,7 +33,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *eventInfo)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2EnterContinuousTimeMode", fmi2ModelExchange, MODE_EVENT))
+    if (!ALLOWED(c, fmi2EnterContinuousTimeMode))
         return fmi2Error;
     c->mode = MODE_CONTINUOUS;
     return fmi2OK;
@@ -47,7 +46,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp,
 {
     Instance *c = comp;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!layer_allowed_for(c, "fmi2CompletedIntegratorStep", fmi2ModelExchange, MODE_CONTINUOUS))
+    if (!ALLOWED(c, fmi2CompletedIntegratorStep))
         return fmi2Error;
     if (layer_null_arg(c, "fmi2CompletedIntegratorStep", "enterEventMode", enterEventMode)
         || layer_null_arg(c, "fmi2CompletedIntegratorStep", "terminateSimulation",
@@ -61,7 +60,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp,
 fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2SetTime", fmi2ModelExchange, MODE_EVENT | MODE_CONTINUOUS))
+    if (!ALLOWED(c, fmi2SetTime))
         return fmi2Error;
     /* stopTime is not enforced here: variable-step integrators such as CVode evaluate
      * beyond it and interpolate back. */
@@ -76,7 +75,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
 {
     Instance *c = comp;
     int i, changed = 0;
-    if (!layer_allowed_for(c, "fmi2SetContinuousStates", fmi2ModelExchange, MODE_CONTINUOUS))
+    if (!ALLOWED(c, fmi2SetContinuousStates))
         return fmi2Error;
     if (layer_wrong_size(c, "fmi2SetContinuousStates", "nx", nx, c->nx))
         return fmi2Error;
@@ -96,8 +95,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetDerivatives", fmi2ModelExchange,
-                           MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR))
+    if (!ALLOWED(c, fmi2GetDerivatives))
         return fmi2Error;
     if (layer_wrong_size(c, "fmi2GetDerivatives", "nx", nx, c->nx))
         return fmi2Error;
@@ -114,8 +112,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[]
 {
     Instance *c = comp;
     (void)eventIndicators; /* there are none */
-    if (!layer_allowed_for(c, "fmi2GetEventIndicators", fmi2ModelExchange,
-                           MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR))
+    if (!ALLOWED(c, fmi2GetEventIndicators))
         return fmi2Error;
     return layer_wrong_size(c, "fmi2GetEventIndicators", "ni", ni, 0) ? fmi2Error : fmi2OK;
 }
@@ -123,8 +120,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[]
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
 {
     Instance *c = comp;
-    if (!layer_allowed_for(c, "fmi2GetContinuousStates", fmi2ModelExchange,
-                           MODE_INIT | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR))
+    if (!ALLOWED(c, fmi2GetContinuousStates))
         return fmi2Error;
     if (layer_wrong_size(c, "fmi2GetContinuousStates", "nx", nx, c->nx))
         return fmi2Error;
@@ -140,9 +136,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nomi
 {
     Instance *c = comp;
     size_t i;
-    if (!layer_allowed_for(c, "fmi2GetNominalsOfContinuousStates", fmi2ModelExchange,
-                           MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONTINUOUS
-                         | MODE_TERMINATED | MODE_ERROR))
+    if (!ALLOWED(c, fmi2GetNominalsOfContinuousStates))
         return fmi2Error;
     if (layer_wrong_size(c, "fmi2GetNominalsOfContinuousStates", "nx", nx, c->nx))
         return fmi2Error;

@@ -86,7 +86,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Instance *c = comp;
     Snapshot *s;
-    if (!layer_allowed(c, "fmi2GetFMUstate", MODES_ALL))
+    if (!ALLOWED(c, fmi2GetFMUstate))
         return fmi2Error;
     if (layer_null_arg(c, "fmi2GetFMUstate", "FMUstate", FMUstate))
         return fmi2Error;
@@ -107,7 +107,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {
     Instance *c = comp;
     const Snapshot *s;
-    if (!layer_allowed(c, "fmi2SetFMUstate", MODES_ALL))
+    if (!ALLOWED(c, fmi2SetFMUstate))
         return fmi2Error;
     s = snapshot_or_null(c, "fmi2SetFMUstate", FMUstate);
     if (!s)
@@ -133,7 +133,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Instance *c = comp;
     Snapshot *s;
-    if (!layer_allowed(c, "fmi2FreeFMUstate", MODES_ALL))
+    if (!ALLOWED(c, fmi2FreeFMUstate))
         return fmi2Error;
     if (!FMUstate || !*FMUstate)
         return fmi2OK;
@@ -149,7 +149,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate, size_t *size)
 {
     Instance *c = comp;
-    if (!layer_allowed(c, "fmi2SerializedFMUstateSize", MODES_ALL))
+    if (!ALLOWED(c, fmi2SerializedFMUstateSize))
         return fmi2Error;
     if (!snapshot_or_null(c, "fmi2SerializedFMUstateSize", FMUstate)
         || layer_null_arg(c, "fmi2SerializedFMUstateSize", "size", size))
@@ -166,7 +166,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate,
     uint32_t header[SERIAL_HEADER_WORDS];
     double scalars[SERIAL_DOUBLES];
     char *out = serializedState;
-    if (!layer_allowed(c, "fmi2SerializeFMUstate", MODES_ALL))
+    if (!ALLOWED(c, fmi2SerializeFMUstate))
         return fmi2Error;
     s = snapshot_or_null(c, "fmi2SerializeFMUstate", FMUstate);
     if (!s || layer_null_arg(c, "fmi2SerializeFMUstate", "serializedState", serializedState))
@@ -201,7 +201,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     double scalars[SERIAL_DOUBLES];
     const char *in = serializedState;
     size_t i;
-    if (!layer_allowed(c, "fmi2DeSerializeFMUstate", MODES_ALL))
+    if (!ALLOWED(c, fmi2DeSerializeFMUstate))
         return fmi2Error;
     if (layer_null_arg(c, "fmi2DeSerializeFMUstate", "serializedState", serializedState)
         || layer_null_arg(c, "fmi2DeSerializeFMUstate", "FMUstate", FMUstate))

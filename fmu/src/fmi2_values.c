@@ -10,7 +10,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = comp;
     size_t i;
     int index;
-    if (!layer_allowed(c, "fmi2GetReal", MODES_GET))
+    if (!ALLOWED(c, fmi2GetReal))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
@@ -58,7 +58,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = comp;
     size_t i;
     int index;
-    if (!layer_allowed(c, "fmi2SetReal", MODES_SET))
+    if (!ALLOWED(c, fmi2SetReal))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
@@ -106,10 +106,11 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 }
 
 /* The model has only Real variables: any Integer, Boolean or String reference is unknown. */
-static fmi2Status no_such_variables(Instance *c, const char *function, unsigned modes,
+static fmi2Status no_such_variables(Instance *c, CallRuleIndex rule,
                                     const fmi2ValueReference vr[], size_t nvr, const void *value)
 {
-    if (!layer_allowed(c, function, modes))
+    const char *function = layer_call_rules[rule].function;
+    if (!layer_allowed(c, &layer_call_rules[rule]))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
@@ -122,36 +123,36 @@ static fmi2Status no_such_variables(Instance *c, const char *function, unsigned 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[])
 {
-    return no_such_variables(c, "fmi2GetInteger", MODES_GET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2GetInteger, vr, nvr, value);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[])
 {
-    return no_such_variables(c, "fmi2GetBoolean", MODES_GET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2GetBoolean, vr, nvr, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
 {
-    return no_such_variables(c, "fmi2GetString", MODES_GET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2GetString, vr, nvr, value);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[])
 {
-    return no_such_variables(c, "fmi2SetInteger", MODES_SET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2SetInteger, vr, nvr, value);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    return no_such_variables(c, "fmi2SetBoolean", MODES_SET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2SetBoolean, vr, nvr, value);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
-    return no_such_variables(c, "fmi2SetString", MODES_SET, vr, nvr, value);
+    return no_such_variables(c, CALL_fmi2SetString, vr, nvr, value);
 }
 
