@@ -62,6 +62,28 @@ static int bound_parameters_differ(const fmi2CallbackFunctions *functions, fmi2S
     return differ;
 }
 
+/* A start value edited in modelDescription.xml obeys the declared range like a value set. */
+static int start_value_outside_range(const fmi2CallbackFunctions *functions, fmi2String name,
+                                     const double *u_start, const double *p_start)
+{
+    char range[80];
+    int i;
+    for (i = 0; i < FMU_NU + FMU_NP; i++) {
+        int is_input = i < FMU_NU, index = is_input ? i : i - FMU_NU;
+        double start = is_input ? u_start[index] : p_start[index];
+        int vr = is_input ? 2 * FMU_NX + i : 2 * FMU_NX + FMU_NY + i;
+        if (layer_outside_range(is_input ? VAR_INPUT : VAR_PARAMETER, index, start, range,
+                                sizeof range)) {
+            log_instantiate_error(functions, name,
+                                  "fmi2Instantiate: start value %.15g of '%s' in "
+                                  "modelDescription.xml is outside its declared range %s",
+                                  start, layer_var_name((fmi2ValueReference)vr), range);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* The model's defaults must be the start values the XML announces: hosts rely on them. */
 static int start_values_differ(const fmi2CallbackFunctions *functions, fmi2String name)
 {
@@ -207,6 +229,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(c->p_start, model_info.p_start, (size_t)c->np * sizeof(double));
     if (layer_read_start_values(functions, instanceName, fmuResourceLocation, allocate, release,
                                 c->u_start, c->p_start)
+        || start_value_outside_range(functions, instanceName, c->u_start, c->p_start)
         || layer_bound_start_set(c, c->p_start, c->p_set_start)) {
         release(c->values);
         release(c->name);

@@ -1,4 +1,5 @@
 /* Logging, call-sequence and argument checks, and the variable table of the FMI layer. */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -163,6 +164,25 @@ VarKind layer_var_kind(const Instance *c, fmi2ValueReference vr, int *index)
     }
     *index = -1;
     return VAR_UNKNOWN;
+}
+
+/* The declared ranges of the inputs, then of the parameters (+ 1: C has no empty arrays). */
+static const double declared_min[FMU_NU + FMU_NP + 1] = {FMU_MIN 0.0};
+static const double declared_max[FMU_NU + FMU_NP + 1] = {FMU_MAX 0.0};
+
+int layer_outside_range(VarKind kind, int index, double value, char *range, size_t size)
+{
+    int k = kind == VAR_INPUT ? index : FMU_NU + index;
+    double lo = declared_min[k], hi = declared_max[k];
+    if (value >= lo && value <= hi)
+        return 0;
+    if (isinf(hi))
+        snprintf(range, size, "min %.15g", lo);
+    else if (isinf(lo))
+        snprintf(range, size, "max %.15g", hi);
+    else
+        snprintf(range, size, "[%.15g, %.15g]", lo, hi);
+    return 1;
 }
 
 void layer_invalidate(Instance *c)

@@ -28,9 +28,15 @@ void layer_set_parameter(Instance *c, int j, double value)
     }
 }
 
+static fmi2ValueReference bound_vr(const Instance *c, int k)
+{
+    return (fmi2ValueReference)(2 * c->nx + c->nu + c->ny + model_info.bound[k]);
+}
+
 fmi2Status layer_ensure_parameters(Instance *c)
 {
     int n = model_info.n_bound, pass, k, changed = 0, moved = 1;
+    char range[80];
     if (c->bound_valid || n == 0)
         return fmi2OK;
     /* A binding may use another bound parameter: repeat until nothing moves. An acyclic
@@ -44,9 +50,7 @@ fmi2Status layer_ensure_parameters(Instance *c)
                 continue;
             if (!isfinite(c->p_bound[k]))
                 return layer_fail(c, "bound_defaults returned %g for parameter '%s'",
-                                  c->p_bound[k],
-                                  layer_var_name((fmi2ValueReference)(2 * c->nx + c->nu + c->ny
-                                                                      + model_info.bound[k])));
+                                  c->p_bound[k], layer_var_name(bound_vr(c, k)));
             moved |= layer_assign(&c->p[model_info.bound[k]], c->p_bound[k]);
         }
         changed |= moved;
@@ -54,6 +58,14 @@ fmi2Status layer_ensure_parameters(Instance *c)
     if (moved)
         return layer_fail(c, "bound parameters do not settle after %d passes (cyclic bindings?)",
                           n + 1);
+    for (k = 0; k < n; k++) {
+        int j = model_info.bound[k];
+        if (c->p_set[k] == 0.0
+            && layer_outside_range(VAR_PARAMETER, j, c->p[j], range, sizeof range))
+            return layer_fail(c, "the binding of parameter '%s' gives %.15g, outside its "
+                              "declared range %s; set it or the parameters it is computed from",
+                              layer_var_name(bound_vr(c, k)), c->p[j], range);
+    }
     if (changed) {
         layer_invalidate(c);
         c->x0_valid = 0;

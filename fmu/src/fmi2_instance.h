@@ -210,6 +210,9 @@ int layer_wrong_size(const Instance *c, const char *function, const char *arg, s
 
 /* fmi2_calls.c: variables */
 const char *layer_var_name(fmi2ValueReference vr);
+/* 1 when `value` is outside the declared min/max of input or parameter `index` (kind VAR_INPUT
+ * or VAR_PARAMETER), with that range as text ("[0, 1]", "min 0", "max 1") in range[size]. */
+int layer_outside_range(VarKind kind, int index, double value, char *range, size_t size);
 VarKind layer_var_kind(const Instance *c, fmi2ValueReference vr, int *index);
 void layer_invalidate(Instance *c);
 /* Bitwise, so that re-setting an unchanged value keeps the caches (and -0.0 != 0.0). */

@@ -56,6 +56,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
                        const fmi2Real value[])
 {
     Instance *c = comp;
+    char range[80];
     size_t i;
     int index;
     if (!ALLOWED(c, fmi2SetReal))
@@ -94,6 +95,12 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         if (!isfinite(value[i]))
             return layer_reject(c, "fmi2SetReal: value %g for '%s' is not finite", value[i],
                                 layer_var_name(vr[i]));
+        if (layer_outside_range(layer_var_kind(c, vr[i], &index), index, value[i], range,
+                                sizeof range))
+            return layer_reject(c,
+                                "fmi2SetReal: value %.15g for '%s' is outside its declared range "
+                                "%s (min/max in modelDescription.xml)",
+                                value[i], layer_var_name(vr[i]), range);
     }
     for (i = 0; i < nvr; i++) {
         VarKind kind = layer_var_kind(c, vr[i], &index);

@@ -147,6 +147,10 @@ def _check_spec(spec: FmuSpec) -> None:
                 raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} needs a finite start "
                                     f"value, got {v.start!r}")
             lo, hi = v.bounds
+            if any(x is not None and math.isnan(x) for x in v.bounds) or (
+                    lo is not None and hi is not None and lo > hi):
+                raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} has the declared range "
+                                    f"[{lo}, {hi}]; min must be <= max and neither NaN")
             if (lo is not None and v.start < lo) or (hi is not None and v.start > hi):
                 raise FmuBuildError(f"FmuSpec {name!r}: {v.kind} {v.name!r} has start={v.start!r} outside "
                                     f"its declared range [{lo}, {hi}]")
@@ -220,6 +224,7 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
         " * FMI layer can refuse a mismatching description or model. Do not edit. */\n"
         "#ifndef REACHARM_FMU_CONFIG_H\n"
         "#define REACHARM_FMU_CONFIG_H\n"
+        "#include <math.h> /* INFINITY */\n"
         f'#define FMU_GUID "{guid}"\n'
         f'#define FMU_MODEL_IDENTIFIER "{spec.model_identifier}"\n'
         f"#define FMU_NX {spec.nx}\n"
@@ -231,6 +236,9 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
         f"#define FMU_P_START {_c_list(spec, 'parameter')}\n"
         f"#define FMU_N_BOUND {len(spec.bound)}\n"
         f"#define FMU_BOUND {''.join(f'{k}, ' for k in spec.bound)}\n"
+        "/* declared min and max of the inputs, then of the parameters (INFINITY: none) */\n"
+        f"#define FMU_MIN {_c_limits(spec, 0)}\n"
+        f"#define FMU_MAX {_c_limits(spec, 1)}\n"
         "#endif\n"
     )
 
@@ -238,6 +246,12 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
 def _c_list(spec: FmuSpec, kind: str) -> str:
     # repr() round-trips: C parses the very double that modelDescription.xml declares.
     return "".join(f"{float(v.start)!r}, " for v in spec.of_kind(kind))
+
+
+def _c_limits(spec: FmuSpec, side: int) -> str:
+    infinite = "-INFINITY, " if side == 0 else "INFINITY, "
+    limits = [v.bounds[side] for kind in ("input", "parameter") for v in spec.of_kind(kind)]
+    return "".join(infinite if x is None else f"{float(x)!r}, " for x in limits)
 
 
 # -- modelDescription.xml ------------------------------------------------------------------
