@@ -1,8 +1,8 @@
-/* Directional derivatives of derivatives, outputs and states with respect to states and
- * inputs, from the model's dense Jacobian. */
+/* FMI 2.0: directional derivatives of derivatives, outputs and states with respect to states
+ * and inputs, from the model's dense Jacobian (layer_partial). */
 #include <math.h>
 
-#include "fmi2_instance.h"
+#include "fmi2_layer.h"
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
@@ -12,7 +12,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     static const char *const fn = "fmi2GetDirectionalDerivative";
     Instance *c = comp;
     size_t i, j;
-    int index, rows;
+    int index;
     if (!ALLOWED(c, fmi2GetDirectionalDerivative))
         return fmi2Error;
     if (nUnknown == 0)
@@ -45,26 +45,15 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     }
     if (layer_ensure_jacobian(c) != fmi2OK)
         return fmi2Error;
-    rows = c->nx + c->ny;
     for (i = 0; i < nUnknown; i++) {
         VarKind kind = layer_var_kind(c, vUnknown_ref[i], &index);
-        int row = kind == VAR_DERIVATIVE ? index : c->nx + index;
         double sum = 0.0;
         for (j = 0; j < nKnown; j++) {
             int col;
             VarKind known = layer_var_kind(c, vKnown_ref[j], &col);
-            if (kind == VAR_STATE) {
-                /* d x_i / d x_j is the identity; states do not depend on inputs */
-                if (known == VAR_STATE && col == index)
-                    sum += dvKnown[j];
-                continue;
-            }
-            if (known == VAR_INPUT)
-                col += c->nx;
-            sum += c->jac[(size_t)col * rows + row] * dvKnown[j];
+            sum += layer_partial(c, kind, index, known, col) * dvKnown[j];
         }
         dvUnknown[i] = sum;
     }
     return fmi2OK;
 }
-

@@ -2,7 +2,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmi2_instance.h"
+#include "fmi2_layer.h"
 
 fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {

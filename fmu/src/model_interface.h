@@ -1,9 +1,11 @@
-/* Contract between a generated model (model.c) and the generic FMI 2.0 layer (fmi2_*.c).
+/* Contract between a generated model (model.c) and the generic FMI layer (layer_*.c with its
+ * FMI 2.0 and FMI 3.0 front ends fmi2_*.c, fmi3_*.c; see layer.h).
  *
  * The FMI layer knows nothing about any particular model: everything model specific is
  * behind this header. A model is an explicit ODE with outputs,
  *     der(x) = f(t, x, u, p),   y = g(t, x, u, p),   x(t0) = x0(p),
- * all variables fmi2Real. Value references follow one fixed layout:
+ * all variables real (fmi2Real, fmi3Float64). Value references (FMI 2.0; FMI 3.0 groups them
+ * into arrays, see fmi3_layer.h) follow one fixed layout:
  *     [0, NX)                      states x
  *     [NX, 2 NX)                   derivatives der(x)  (derivative of state vr - NX)
  *     [2 NX, 2 NX + NU)            inputs u

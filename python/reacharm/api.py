@@ -32,13 +32,16 @@ __all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stabilit
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
-               cc: str | None = None, modelica_dir: Path | None = None, log=None) -> dict[str, Path]:
+               cc: str | None = None, modelica_dir: Path | None = None, log=None, fmi: int = 2) -> dict[str, Path]:
     """Build (or reuse, when up to date) the FMUs; returns their paths by model name.
+
+    ``fmi`` is the FMI version, 2 or 3; FMI 3.0 FMUs go to the subdirectory ``fmi3`` of
+    ``fmu_dir`` and are built from the same Modelica source and generated model code.
 
     Raises :class:`reacharm.compiler.BuildError` saying which input is wrong and why.
     """
     names = list(MODELS) if models == "all" else [models] if isinstance(models, str) else list(models)
-    return {m: ensure_fmu(m, force=force, build_dir=fmu_dir, cc=cc, modelica_dir=modelica_dir, log=log)
+    return {m: ensure_fmu(m, force=force, build_dir=fmu_dir, cc=cc, modelica_dir=modelica_dir, log=log, fmi=fmi)
             for m in names}
 
 

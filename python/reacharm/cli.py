@@ -68,7 +68,7 @@ def _cmd_build(args) -> int:
     try:
         for model in models:
             paths = api.build_fmus(model, force=args.force, cc=args.cc, fmu_dir=args.build_dir,
-                                   modelica_dir=args.modelica_dir)
+                                   modelica_dir=args.modelica_dir, fmi=args.fmi)
             print(paths[model])
     except BuildError as exc:
         return _error(exc)
@@ -244,6 +244,8 @@ def parser() -> argparse.ArgumentParser:
                    help="Modelica source directory (default: the shipped modelica/)")
     p.add_argument("--build-dir", "--fmu-dir", dest="build_dir", type=Path, default=None,
                    help="output directory (default: fmu/build of a source checkout, else the user cache)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version: 2 (default) or 3 (written to the subdirectory fmi3/ of the output directory)")
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("run", help="run scenario files, write summaries, CSVs and plots")

@@ -1,22 +1,22 @@
-"""Package an :class:`~reacharm.compiler.fmu_spec.FmuSpec` as an FMI 2.0 FMU (Model Exchange and
-Co-Simulation in one binary).
+"""Package an :class:`~reacharm.compiler.fmu_spec.FmuSpec` as an FMI 2.0 or FMI 3.0 FMU (Model
+Exchange and Co-Simulation in one binary).
 
 The FMU consists of the generic FMI layer in ``fmu/src`` (which knows nothing about the
-model), the standard FMI 2.0 headers in ``fmu/include`` (both found through
-:mod:`reacharm.resources`) and the model sources of the spec,
-which implement ``fmu/src/model_interface.h``. :func:`build_fmu` writes
-``modelDescription.xml`` and ``sources/fmu_config.h`` (GUID and sizes, so that the binary
-refuses a modelDescription.xml of another build), compiles the shipped ``sources/``
-directory itself into ``binaries/linux64/<modelIdentifier>.so`` - what is shipped is what
-was built -, instantiates the binary once as a consistency check and zips everything.
+model: the shared ``layer_*`` files and the version's front end ``fmi2_*`` or ``fmi3_*``),
+the standard FMI headers in ``fmu/include`` (both found through :mod:`reacharm.resources`)
+and the model sources of the spec, which implement ``fmu/src/model_interface.h``; both
+versions compile the same model code. :func:`build_fmu` writes ``modelDescription.xml``
+(:mod:`.fmi2_description` or :mod:`.fmi3_description`), ``sources/fmu_config.h`` (GUID,
+sizes, start values and ranges, so that the binary refuses a modelDescription.xml of another
+build) and, for FMI 3.0, ``sources/buildDescription.xml``; it compiles the shipped
+``sources/`` directory itself into ``binaries/<platform>/<modelIdentifier>.so`` - what is
+shipped is what was built -, instantiates the binary once as a consistency check and zips
+everything.
 
-The GUID is ``spec.guid`` - the one the generator compiled into ``model_info.guid`` - or,
-if that is empty, a hash of the model description and of all sources, available to the
-model as ``FMU_GUID``: rebuilding unchanged inputs gives the same FMU, any change gives a
-new GUID.
-
-About 500 lines in one module on purpose: the XML it writes, the configuration header and
-the consistency check of the compiled binary must agree on every value reference and size.
+The GUID (FMI 3.0: instantiation token) is ``spec.guid`` - the one the generator compiled
+into ``model_info.guid`` - or, if that is empty, a hash of the model description and of all
+sources, available to the model as ``FMU_GUID``: rebuilding unchanged inputs gives the same
+FMU, any change gives a new GUID.
 """
 
 from __future__ import annotations
@@ -33,17 +33,17 @@ import subprocess
 import sys
 import tempfile
 import uuid
-import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-import numpy as np
 from fmpy import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 
 from .. import resources
-from .fmu_spec import FmuSpec, FmuVariable
+from . import fmi2_description, fmi3_description
+from .fmu_spec import FmuSpec
 
 __all__ = ["FmuBuildError", "build_fmu"]
 
@@ -51,23 +51,18 @@ log = logging.getLogger(__name__)
 
 
 CONFIG_HEADER = "fmu_config.h"
-# The generic layer, split by job (see fmu/src/fmi2_instance.h), and its integrator; every FMU
-# compiles and ships exactly these next to its model sources.
-LAYER_SOURCES = ("fmi2_instance.h", "fmi2_calls.c", "fmi2_eval.c", "fmi2_api.c", "fmi2_start.c",
-                 "fmi2_values.c", "fmi2_me.c", "fmi2_cs.c", "fmi2_state.c", "fmi2_jacobian.c",
-                 "dopri5.h", "dopri5.c", "model_interface.h")
-PLATFORM = "linux64"
-
-# Must match layer_log_category_names in fmu/src/fmi2_calls.c.
-LOG_CATEGORIES = (
-    ("logStatusError", "Errors; always logged"),
-    ("logStatusDiscard", "Calls answered with fmi2Discard"),
-    ("logFmiCall", "Mode changes and calls without effect"),
-    ("logIntegrator", "Integrator statistics of every fmi2DoStep"),
-)
-
-# the paper's reaches: 5 s; 1 ms is the communication step the controller is designed for
-DEFAULT_EXPERIMENT = {"startTime": "0", "stopTime": "5", "tolerance": "1e-6", "stepSize": "0.001"}
+# The generic layer, split by job (see fmu/src/layer.h), with its integrator, and the front end
+# of each FMI version; every FMU compiles and ships exactly these next to its model sources.
+COMMON_SOURCES = ("layer.h", "layer_calls.c", "layer_eval.c", "layer_instance.c", "layer_start.c",
+                  "layer_step.c", "layer_state.c", "dopri5.h", "dopri5.c", "model_interface.h")
+FRONT_END = ("layer.h", "api.c", "values.c", "me.c", "cs.c", "state.c", "jacobian.c")
+LAYER_SOURCES = {fmi: COMMON_SOURCES + tuple(f"fmi{fmi}_{name}" for name in FRONT_END)
+                 for fmi in (2, 3)}
+# the standard headers of each version in fmu/include
+HEADERS = {2: "fmi2*.h", 3: "fmi3*.h"}
+# FMI 2.0 and FMI 3.0 name the 64-bit Linux platform differently
+PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
+FMI_VERSIONS = (2, 3)
 
 _GUID_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "reacharm/fmu_package")
 _C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -78,7 +73,7 @@ class FmuBuildError(RuntimeError):
 
 
 def build_fmu(spec: FmuSpec, out_path: str | os.PathLike[str], *, build_dir: str | os.PathLike[str],
-              cc: str | None = None) -> Path:
+              cc: str | None = None, fmi: int = 2) -> Path:
     """Build the FMU described by ``spec`` and write it atomically to ``out_path``.
 
     Args:
@@ -87,6 +82,7 @@ def build_fmu(spec: FmuSpec, out_path: str | os.PathLike[str], *, build_dir: str
         build_dir: scratch directory; the unzipped FMU is staged in
             ``build_dir/<modelIdentifier>.fmu.d`` (recreated on every build).
         cc: C compiler command, possibly with arguments; default ``$CC`` or ``gcc``.
+        fmi: the FMI version, 2 (``fmiVersion="2.0"``) or 3 (``"3.0"``, vectors as arrays).
 
     Returns:
         ``out_path`` as a :class:`~pathlib.Path`.
@@ -94,10 +90,13 @@ def build_fmu(spec: FmuSpec, out_path: str | os.PathLike[str], *, build_dir: str
     Raises:
         FmuBuildError: the spec is inconsistent, the compiler is missing or compilation failed.
     """
+    if fmi not in FMI_VERSIONS:
+        raise FmuBuildError(f"fmi={fmi!r}: the FMI version must be one of {FMI_VERSIONS}")
     _check_spec(spec)
     compiler = _compiler_command(cc)
+    platform = PLATFORMS[fmi]
     if not (sys.platform.startswith("linux") and struct.calcsize("P") == 8):
-        raise FmuBuildError(f"build_fmu builds {PLATFORM} binaries only, this is {sys.platform} "
+        raise FmuBuildError(f"build_fmu builds {platform} binaries only, this is {sys.platform} "
                             f"({8 * struct.calcsize('P')} bit)")
     out_path = Path(out_path)
     stage = Path(build_dir) / f"{spec.model_identifier}.fmu.d"
@@ -106,21 +105,30 @@ def build_fmu(spec: FmuSpec, out_path: str | os.PathLike[str], *, build_dir: str
     sources = stage / "sources"
     sources.mkdir(parents=True)
 
-    for src in _source_files(spec):
+    for src in _source_files(spec, fmi):
         shutil.copyfile(src, sources / src.name)
     c_files = sorted(p.name for p in sources.glob("*.c"))
 
-    guid = spec.guid or _guid(spec, c_files, sources)
-    (sources / CONFIG_HEADER).write_text(_config_header(spec, guid), encoding="utf-8")
-    (stage / "modelDescription.xml").write_bytes(_model_description(spec, guid, c_files))
+    guid = spec.guid or _guid(spec, c_files, sources, fmi)
+    (sources / CONFIG_HEADER).write_text(_config_header(spec, guid, fmi), encoding="utf-8")
+    (stage / "modelDescription.xml").write_bytes(_model_description(spec, guid, c_files, fmi))
+    if fmi == 3:
+        (sources / "buildDescription.xml").write_bytes(
+            fmi3_description.build_description(spec.model_identifier, c_files))
 
-    binary = stage / "binaries" / PLATFORM / f"{spec.model_identifier}.so"
+    binary = stage / "binaries" / platform / f"{spec.model_identifier}.so"
     binary.parent.mkdir(parents=True)
     _compile(compiler, sources, c_files, binary)
-    _check_binary(stage, spec.model_identifier, guid)
+    _check_binary(stage, spec.model_identifier, guid, fmi)
 
     _zip_atomically(stage, out_path)
     return out_path
+
+
+def _model_description(spec: FmuSpec, guid: str, c_files: list[str], fmi: int) -> bytes:
+    if fmi == 3:
+        return fmi3_description.model_description(spec, guid)
+    return fmi2_description.model_description(spec, guid, c_files)
 
 
 # -- checks --------------------------------------------------------------------------------
@@ -181,18 +189,18 @@ def _compiler_command(cc: str | None) -> list[str]:
     return argv
 
 
-def _source_files(spec: FmuSpec) -> list[Path]:
+def _source_files(spec: FmuSpec, fmi: int) -> list[Path]:
     """Layer sources, standard headers and model sources; names must be unique in sources/."""
     try:
         src, include = resources.fmi_src_dir(), resources.fmi_include_dir()
     except FileNotFoundError as exc:
         raise FmuBuildError(str(exc)) from None
-    layer = [src / name for name in LAYER_SOURCES]
+    layer = [src / name for name in LAYER_SOURCES[fmi]]
     missing = [p.name for p in layer if not p.is_file()]
     if missing:
         raise FmuBuildError(f"FMI layer sources {', '.join(missing)} not found in {src}; "
                             f"reinstall reacharm")
-    files = layer + sorted(include.glob("*.h"))
+    files = layer + sorted(include.glob(HEADERS[fmi]))
     files = [p.resolve() for p in files]
     for src in spec.model_sources:
         src = Path(src).resolve()
@@ -210,15 +218,16 @@ def _source_files(spec: FmuSpec) -> list[Path]:
 
 # -- GUID and generated header -------------------------------------------------------------
 
-def _guid(spec: FmuSpec, c_files: list[str], sources: Path) -> str:
+def _guid(spec: FmuSpec, c_files: list[str], sources: Path, fmi: int) -> str:
     """Name-based UUID of the model description and all shipped sources."""
-    digest = hashlib.sha256(_model_description(spec, "", c_files))
+    digest = hashlib.sha256(_model_description(spec, "", c_files, fmi))
     for p in sorted(sources.iterdir()):
         digest.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
 
 
-def _config_header(spec: FmuSpec, guid: str) -> str:
+def _config_header(spec: FmuSpec, guid: str, fmi: int) -> str:
+    arrays = fmi3_description.config_lines(spec) if fmi == 3 else ""
     return (
         "/* Generated by reacharm.compiler.fmu_package: what modelDescription.xml declares, so that the\n"
         " * FMI layer can refuse a mismatching description or model. Do not edit. */\n"
@@ -239,6 +248,7 @@ def _config_header(spec: FmuSpec, guid: str) -> str:
         "/* declared min and max of the inputs, then of the parameters (INFINITY: none) */\n"
         f"#define FMU_MIN {_c_limits(spec, 0)}\n"
         f"#define FMU_MAX {_c_limits(spec, 1)}\n"
+        f"{arrays}"
         "#endif\n"
     )
 
@@ -252,204 +262,6 @@ def _c_limits(spec: FmuSpec, side: int) -> str:
     infinite = "-INFINITY, " if side == 0 else "INFINITY, "
     limits = [v.bounds[side] for kind in ("input", "parameter") for v in spec.of_kind(kind)]
     return "".join(infinite if x is None else f"{float(x)!r}, " for x in limits)
-
-
-# -- modelDescription.xml ------------------------------------------------------------------
-
-def _model_description(spec: FmuSpec, guid: str, c_files: list[str]) -> bytes:
-    """modelDescription.xml in the value-reference layout of model_interface.h."""
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0",
-        "modelName": spec.model_identifier,
-        "guid": guid,
-        "description": spec.description,
-        "generationTool": spec.generation_tool,
-        "numberOfEventIndicators": "0",
-    })
-    common = {
-        "modelIdentifier": spec.model_identifier,
-        "needsExecutionTool": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "true",
-    }
-    me = ET.SubElement(root, "ModelExchange",
-                       {**common, "completedIntegratorStepNotNeeded": "true"})
-    cs = ET.SubElement(root, "CoSimulation", {
-        **common,
-        "canHandleVariableCommunicationStepSize": "true",
-        # first-order hold of inputs and dy/dt from the Jacobian (fmi2_cs.c)
-        "canInterpolateInputs": "true",
-        "maxOutputDerivativeOrder": "1",
-        "canRunAsynchronuously": "false",
-    })
-    for interface in (me, cs):
-        files = ET.SubElement(interface, "SourceFiles")
-        for name in c_files:
-            ET.SubElement(files, "File", {"name": name})
-
-    units = sorted({v.unit for v in spec.variables if v.unit})
-    if units:
-        definitions = ET.SubElement(root, "UnitDefinitions")
-        for unit in units:
-            element = ET.SubElement(definitions, "Unit", {"name": unit})
-            base = _base_unit(unit)
-            if base is not None:
-                ET.SubElement(element, "BaseUnit", base)
-    categories = ET.SubElement(root, "LogCategories")
-    for name, description in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", {"name": name, "description": description})
-    ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
-
-    variables = ET.SubElement(root, "ModelVariables")
-    for v in spec.variables:
-        _scalar_variable(variables, v)
-    _model_structure(root, spec)
-
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
-
-
-_ATTRIBUTES = {
-    "state": {"causality": "local", "variability": "continuous", "initial": "calculated"},
-    "derivative": {"causality": "local", "variability": "continuous", "initial": "calculated"},
-    "input": {"causality": "input", "variability": "continuous"},
-    "output": {"causality": "output", "variability": "continuous", "initial": "calculated"},
-    "parameter": {"causality": "parameter", "variability": "fixed", "initial": "exact"},
-}
-
-
-def _scalar_variable(parent: ET.Element, v: FmuVariable) -> None:
-    vr = len(parent)  # value reference = position, see model_interface.h
-    attributes = {"name": v.name, "valueReference": str(vr)}
-    description = v.description
-    if v.computed_from:
-        sentence = f"Computed from {', '.join(v.computed_from)} unless set."
-        description = f"{description.rstrip('. ')}. {sentence}" if description else sentence
-    if description:
-        attributes["description"] = description
-    element = ET.SubElement(parent, "ScalarVariable", {**attributes, **_ATTRIBUTES[v.kind]})
-    real: dict[str, str] = {}
-    if v.unit:
-        real["unit"] = v.unit
-    if v.kind == "derivative":
-        real["derivative"] = str(v.index + 1)  # states are ScalarVariables 1..nx
-    lo, hi = v.bounds
-    if lo is not None:
-        real["min"] = repr(float(lo))
-    if hi is not None:
-        real["max"] = repr(float(hi))
-    if v.start is not None:
-        real["start"] = repr(float(v.start))
-    ET.SubElement(element, "Real", real)
-
-
-def _model_structure(root: ET.Element, spec: FmuSpec) -> None:
-    """Outputs, Derivatives and InitialUnknowns with their dependencies (FMI 2.0, 2.2.8).
-
-    In Continuous-Time/Event Mode and at communication points the knowns are states and
-    inputs: their dependencies come from ``jacobian_sparsity``. In Initialization Mode the
-    knowns are inputs and variables with initial="exact", i.e. our parameters; the
-    unknowns are the outputs, derivatives and states (all initial="calculated"). States
-    start from x0 = model_init(p), whose sparsity is not part of the spec, so a state is
-    taken to depend on every parameter, and so is anything that depends on a state.
-    """
-    nx, nu = spec.nx, spec.nu
-    jac = np.asarray(spec.jacobian_sparsity, dtype=bool)
-    par = np.asarray(spec.parameter_sparsity, dtype=bool)
-    # 1-based ScalarVariable indices
-    state_idx = list(range(1, nx + 1))
-    input_idx = list(range(2 * nx + 1, 2 * nx + nu + 1))
-    output_idx = list(range(2 * nx + nu + 1, 2 * nx + nu + spec.ny + 1))
-    param_idx = list(range(2 * nx + nu + spec.ny + 1, 2 * nx + nu + spec.ny + spec.np + 1))
-    known_idx = state_idx + input_idx  # columns of jacobian_sparsity
-
-    def runtime_deps(row: int) -> list[int]:
-        return [known_idx[k] for k in np.flatnonzero(jac[row])]
-
-    def initial_deps(row: int) -> list[int]:
-        inputs = [input_idx[k] for k in np.flatnonzero(jac[row, nx:])]
-        if jac[row, :nx].any():
-            return inputs + param_idx
-        return inputs + [param_idx[k] for k in np.flatnonzero(par[row])]
-
-    structure = ET.SubElement(root, "ModelStructure")
-    if spec.ny:
-        outputs = ET.SubElement(structure, "Outputs")
-        for j, index in enumerate(output_idx):
-            _unknown(outputs, index, runtime_deps(nx + j))
-    if nx:
-        derivatives = ET.SubElement(structure, "Derivatives")
-        for i in range(nx):
-            _unknown(derivatives, nx + i + 1, runtime_deps(i))
-    if nx or spec.ny:
-        initial = ET.SubElement(structure, "InitialUnknowns")
-        for index in state_idx:  # increasing index: states, derivatives, outputs
-            _unknown(initial, index, param_idx)
-        for i in range(nx):
-            _unknown(initial, nx + i + 1, initial_deps(i))
-        for j, index in enumerate(output_idx):
-            _unknown(initial, index, initial_deps(nx + j))
-
-
-def _unknown(parent: ET.Element, index: int, dependencies: list[int]) -> None:
-    # Only structural sparsity is known: "dependent" is the kind that is always right.
-    ET.SubElement(parent, "Unknown", {
-        "index": str(index),
-        "dependencies": " ".join(map(str, dependencies)),
-        "dependenciesKind": " ".join(["dependent"] * len(dependencies)),
-    })
-
-
-# SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) and factor of unit symbols.
-_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-_SYMBOLS: dict[str, tuple[tuple[int, ...], float]] = {
-    "kg": ((1, 0, 0, 0, 0, 0, 0, 0), 1.0),
-    "g": ((1, 0, 0, 0, 0, 0, 0, 0), 1e-3),
-    "m": ((0, 1, 0, 0, 0, 0, 0, 0), 1.0),
-    "cm": ((0, 1, 0, 0, 0, 0, 0, 0), 1e-2),
-    "mm": ((0, 1, 0, 0, 0, 0, 0, 0), 1e-3),
-    "s": ((0, 0, 1, 0, 0, 0, 0, 0), 1.0),
-    "ms": ((0, 0, 1, 0, 0, 0, 0, 0), 1e-3),
-    "A": ((0, 0, 0, 1, 0, 0, 0, 0), 1.0),
-    "K": ((0, 0, 0, 0, 1, 0, 0, 0), 1.0),
-    "mol": ((0, 0, 0, 0, 0, 1, 0, 0), 1.0),
-    "cd": ((0, 0, 0, 0, 0, 0, 1, 0), 1.0),
-    "rad": ((0, 0, 0, 0, 0, 0, 0, 1), 1.0),
-    "deg": ((0, 0, 0, 0, 0, 0, 0, 1), math.pi / 180),
-    "Hz": ((0, 0, -1, 0, 0, 0, 0, 0), 1.0),
-    "N": ((1, 1, -2, 0, 0, 0, 0, 0), 1.0),
-    "J": ((1, 2, -2, 0, 0, 0, 0, 0), 1.0),
-    "W": ((1, 2, -3, 0, 0, 0, 0, 0), 1.0),
-    "Pa": ((1, -1, -2, 0, 0, 0, 0, 0), 1.0),
-    "V": ((1, 2, -3, -1, 0, 0, 0, 0), 1.0),
-}
-_FACTOR = re.compile(r"([A-Za-z]+)([+-]?\d+)?\Z")
-
-
-def _base_unit(unit: str) -> dict[str, str] | None:
-    """BaseUnit attributes of a Modelica unit string ("N.m", "m/s2", "kg.m2", "1"), or
-    None if it uses a symbol not in the table (the Unit is then declared without one)."""
-    numerator, _, denominator = unit.partition("/")
-    exponents = [0] * len(_BASE)
-    factor = 1.0
-    for text, sign in ((numerator, 1), (denominator.strip("()"), -1)):
-        if text in ("", "1"):
-            continue
-        for item in text.split("."):
-            match = _FACTOR.match(item)
-            if not match or match.group(1) not in _SYMBOLS:
-                return None
-            power = sign * int(match.group(2) or 1)
-            base, scale = _SYMBOLS[match.group(1)]
-            exponents = [e + power * b for e, b in zip(exponents, base)]
-            factor *= scale ** power
-    attributes = {name: str(e) for name, e in zip(_BASE, exponents) if e}
-    if factor != 1.0:
-        attributes["factor"] = repr(factor)
-    return attributes
 
 
 # -- compile and zip -----------------------------------------------------------------------
@@ -470,11 +282,25 @@ def _compile(compiler: list[str], sources: Path, c_files: list[str], binary: Pat
         log.warning("compiler messages for %s:\n%s", binary.name, result.stderr.strip())
 
 
-def _check_binary(stage: Path, model_identifier: str, guid: str) -> None:
+def _check_binary(stage: Path, model_identifier: str, guid: str, fmi: int) -> None:
     """Instantiate the fresh binary once, so that a model disagreeing with its FmuSpec (GUID,
-    sizes, start values; see fmi2Instantiate in fmi2_api.c) fails the build, not a
-    simulation."""
+    sizes, start values; see layer_instantiate in fmu/src/layer_instance.c) fails the build,
+    not a simulation."""
     messages: list[str] = []
+    if fmi == 3:
+        def log_message(env: object, status: int, category: bytes, message: bytes) -> None:
+            messages.append(message.decode(errors="replace"))
+
+        binary3 = FMU3Slave(guid=guid, unzipDirectory=str(stage), modelIdentifier=model_identifier,
+                            instanceName="build_fmu_check")
+        try:
+            binary3.instantiate(logMessage=log_message)
+        except Exception as e:
+            binary3.freeLibrary()
+            raise FmuBuildError(f"the built {model_identifier}.so refuses to instantiate: "
+                                f"{'; '.join(messages) or e}") from e
+        binary3.freeInstance()  # also unloads the library
+        return
 
     def logger(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
         messages.append(message.decode(errors="replace"))

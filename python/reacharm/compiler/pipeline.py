@@ -1,8 +1,9 @@
-"""Modelica source -> FMI 2.0 FMU, rebuilt only when an input changed (``reacharm build-fmu``).
+"""Modelica source -> FMI 2.0 or 3.0 FMU, rebuilt only when an input changed (``reacharm build-fmu``).
 
 Pipeline: pymoca flattens the Modelica package, :mod:`.modelica_compile` makes a causal ODE
 and C code, :mod:`.fmu_package` compiles it with the generic FMI layer and zips
-``<fmu dir>/<Model>.fmu``. The sources and the default FMU directory come from
+``<fmu dir>/<Model>.fmu`` (FMI 2.0) or ``<fmu dir>/fmi3/<Model>.fmu`` (FMI 3.0, from the same
+generated model code). The sources and the default FMU directory come from
 :mod:`reacharm.resources` (a source checkout: ``modelica/``, ``fmu/src``, ``fmu/build``; an
 installed wheel: packaged data and the user cache). A stamp file next to the FMU holds the
 hash of every input (Modelica files, FMI layer, generator code, tool versions); when it
@@ -57,9 +58,11 @@ MODELS: dict[str, ModelConfig] = {
 }
 
 
-def fmu_path(model: str = "MusculoskeletalArm", build_dir: Path | None = None) -> Path:
-    """Where ``ensure_fmu(model)`` puts the FMU (default directory: :func:`reacharm.resources.default_fmu_dir`)."""
-    return Path(build_dir or resources.default_fmu_dir()) / f"{model}.fmu"
+def fmu_path(model: str = "MusculoskeletalArm", build_dir: Path | None = None, fmi: int = 2) -> Path:
+    """Where ``ensure_fmu(model, fmi=fmi)`` puts the FMU (default directory:
+    :func:`reacharm.resources.default_fmu_dir`; FMI 3.0 FMUs in its subdirectory ``fmi3``)."""
+    root = Path(build_dir or resources.default_fmu_dir())
+    return (root / "fmi3" if fmi == 3 else root) / f"{model}.fmu"
 
 
 def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | None) -> str:
@@ -74,7 +77,8 @@ def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | 
     # inputs are named relative to their root, so that a checkout and a wheel hash alike
     inputs = [(modelica_dir, p) for p in sorted(modelica_dir.rglob("*.mo")) + sorted(modelica_dir.rglob("package.order"))]
     inputs += [(src.parent, p) for p in sorted(src.glob("*"))] + [(include.parent, p) for p in sorted(include.glob("*"))]
-    inputs += [(here, here / name) for name in ("modelica_compile.py", "fmu_package.py", "fmu_spec.py", "pipeline.py")]
+    inputs += [(here, here / name) for name in ("modelica_compile.py", "fmu_package.py", "fmu_spec.py", "pipeline.py",
+                                                "fmu_description.py", "fmi2_description.py", "fmi3_description.py")]
     for root, path in inputs:
         if path.is_file():
             h.update(path.relative_to(root).as_posix().encode())
@@ -90,26 +94,33 @@ def ensure_fmu(
     modelica_dir: Path | None = None,
     cc: str | None = None,
     log=None,
+    fmi: int = 2,
 ) -> Path:
     """Return the path of ``<build_dir>/<model>.fmu``, building it first if it is missing or stale.
 
     ``build_dir`` defaults to :func:`reacharm.resources.default_fmu_dir`, ``modelica_dir`` to
     the shipped Modelica source; ``cc`` is the C compiler (default ``$CC`` or gcc); ``log``
-    receives the progress lines (default: stderr).
+    receives the progress lines (default: stderr); ``fmi`` the FMI version, 2 or 3 (then the
+    FMU is ``<build_dir>/fmi3/<model>.fmu``, see :func:`fmu_path`).
     """
     from . import fmu_package, modelica_compile
 
     if model not in MODELS:
         raise BuildError(f"unknown model {model!r}; known models: {', '.join(MODELS)}")
+    if fmi not in fmu_package.FMI_VERSIONS:
+        raise BuildError(f"unknown FMI version {fmi!r}; known versions: "
+                         f"{', '.join(map(str, fmu_package.FMI_VERSIONS))}")
     config = MODELS[model]
     build_dir = Path(build_dir or resources.default_fmu_dir())
     modelica_dir = Path(modelica_dir or resources.modelica_dir())
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if not modelica_dir.is_dir():
         raise BuildError(f"Modelica source directory {modelica_dir} does not exist")
-    out = fmu_path(model, build_dir)
-    stamp = build_dir / f"{model}.stamp"
-    fingerprint = _fingerprint(model, config, modelica_dir, cc)
+    out = fmu_path(model, build_dir, fmi)
+    stamp = out.with_suffix(".stamp")
+    # the model code (and its GUID) is the same for both versions; the stamp tells them apart
+    model_fingerprint = _fingerprint(model, config, modelica_dir, cc)
+    fingerprint = model_fingerprint if fmi == 2 else hashlib.sha256(f"{model_fingerprint} fmi{fmi}".encode()).hexdigest()
     if not force and out.is_file() and stamp.is_file() and stamp.read_text().strip() == fingerprint:
         return out
 
@@ -118,16 +129,16 @@ def ensure_fmu(
     try:
         flat, tree = modelica_compile.flatten(modelica_dir, config.modelica_name)
         causal = modelica_compile.causalise(flat, tree, config.modelica_name, config.state_rename)
-        gen_dir = build_dir / f"{model}.generated"
-        sources, guid = modelica_compile.generate_c(causal, model, gen_dir, fingerprint)
+        gen_dir = out.parent / f"{model}.generated"
+        sources, guid = modelica_compile.generate_c(causal, model, gen_dir, model_fingerprint)
         spec = modelica_compile.to_spec(causal, model, config.description, sources, guid)
-        fmu_package.build_fmu(spec, out, build_dir=build_dir / f"{model}.work", cc=cc)
+        fmu_package.build_fmu(spec, out, build_dir=out.parent / f"{model}.work", cc=cc, fmi=fmi)
     except modelica_compile.ModelicaError as exc:
         raise BuildError(str(exc)) from None
     except fmu_package.FmuBuildError as exc:
         raise BuildError(str(exc)) from None
     except OSError as exc:  # an unwritable or full build directory
-        raise BuildError(f"cannot build {model}.fmu in {build_dir}: {exc}") from None
+        raise BuildError(f"cannot build {model}.fmu in {out.parent}: {exc}") from None
     try:
         stamp.write_text(fingerprint + "\n")
     except OSError as exc:

@@ -1,4 +1,6 @@
-/* Start values from the FMU's own modelDescription.xml.
+/* Start values from the FMU's own modelDescription.xml, of FMI 2.0 (<ScalarVariable
+ * valueReference=...><Real start=.../>) or FMI 3.0 (<Float64 valueReference=... start="a b c">,
+ * one value reference for an array); StartFormat says which.
  *
  * FMI 2.0 (section 2.2.7, attribute start): the start value "is also stored in the C
  * functions [Therefore, calling fmi2SetXXX to set start values is only necessary, if a
@@ -22,21 +24,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2_instance.h"
+#include "layer.h"
 
 #define PATH_SIZE 4096
 
-static void start_error(const fmi2CallbackFunctions *functions, fmi2String name, const char *fmt,
-                        ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    layer_vlog(functions->logger, functions->componentEnvironment, name ? name : "?", fmi2Error,
-               LOG_ERROR, fmt, ap);
-    va_end(ap);
-}
-
-/* Where value reference vr is among the inputs or parameters (value-reference layout of
+/* Where scalar vr is among the inputs or parameters (value-reference layout of
  * model_interface.h); VAR_UNKNOWN for every other variable. */
 static VarKind start_kind(unsigned long vr, int *index)
 {
@@ -107,8 +99,7 @@ static int description_paths(const char *location, char *path, char *raw)
     return 1;
 }
 
-static char *read_file(const char *path, fmi2CallbackAllocateMemory allocate,
-                       fmi2CallbackFreeMemory release)
+static char *read_file(const char *path, Allocate allocate, Release release)
 {
     FILE *f = fopen(path, "rb");
     char *text = NULL;
@@ -246,81 +237,125 @@ static int parse_double(const char *text, double *value)
     return *end == '\0' && isfinite(*value);
 }
 
+/* The next number of the whitespace-separated list at *list (an FMI 3.0 array's start); 0 at
+ * its end, -1 when the item is no finite number (its text in item). */
+static int next_number(const char **list, char *item, size_t size, double *value)
+{
+    const char *p = *list;
+    size_t n;
+    while (isspace((unsigned char)*p))
+        p++;
+    if (!*p)
+        return 0;
+    n = strcspn(p, " \t\r\n");
+    *list = p + n;
+    if (n >= size)
+        n = size - 1;
+    memcpy(item, p, n);
+    item[n] = '\0';
+    return parse_double(item, value) ? 1 : -1;
+}
+
 /* Reads the start values of inputs and parameters of `text` into u_start and p_start;
  * returns 0, or 1 after logging what is wrong. */
-static int scan_description(const char *text, const char *path, const fmi2CallbackFunctions *fn,
-                            fmi2String name, double *u_start, double *p_start)
+static int scan_description(const char *text, const char *path, const Instantiation *how,
+                            double *u_start, double *p_start)
 {
-    const char *pos = text;
-    char value[128];
+    const StartFormat *format = how->format;
+    const char *pos = text, *token_name = how->fmi_version == 3 ? "instantiationToken" : "guid";
+    char value[16384], item[64]; /* value: the start list of an array of some hundred */
     Tag tag;
-    int guid_seen = 0;
+    int token_seen = 0;
     while (next_tag(&pos, &tag)) {
         unsigned long vr;
+        const char *list;
         char *end;
-        int index;
-        VarKind kind;
+        int count, k, got;
         double start;
         if (is_tag(&tag, "fmiModelDescription")) {
-            char guid[128];
-            if (!attribute(&tag, "guid", guid, sizeof guid) || strcmp(guid, FMU_GUID) != 0) {
-                start_error(fn, name, "fmi2Instantiate: %s is the description of another "
-                                "build (guid '%s', this binary's is '%s')", path,
-                                attribute(&tag, "guid", guid, sizeof guid) ? guid : "(none)",
-                                FMU_GUID);
+            char token[128];
+            if (!attribute(&tag, token_name, token, sizeof token) || strcmp(token, FMU_GUID) != 0) {
+                layer_log_error(how->log, "%s: %s is the description of another build (%s '%s', this "
+                            "binary's is '%s')", how->function, path, token_name,
+                            attribute(&tag, token_name, token, sizeof token) ? token : "(none)",
+                            FMU_GUID);
                 return 1;
             }
-            guid_seen = 1;
+            token_seen = 1;
             continue;
         }
-        if (!is_tag(&tag, "ScalarVariable"))
-            continue;
-        if (!attribute(&tag, "valueReference", value, sizeof value))
+        if (!is_tag(&tag, format->element) || !attribute(&tag, "valueReference", value, sizeof value))
             continue;
         vr = strtoul(value, &end, 10);
-        if (*end != '\0')
+        if (*end != '\0' || (count = format->count(vr)) == 0)
             continue;
-        kind = start_kind(vr, &index);
-        if (kind != VAR_INPUT && kind != VAR_PARAMETER)
+        if (format->start_on_child && (!next_tag(&pos, &tag) || tag.closing))
             continue;
-        if (!next_tag(&pos, &tag) || tag.closing || !attribute(&tag, "start", value, sizeof value))
+        if (!attribute(&tag, "start", value, sizeof value))
             continue; /* no start attribute: the compiled default stays */
-        if (!parse_double(value, &start)) {
-            start_error(fn, name, "fmi2Instantiate: %s: start value '%s' of '%s' is not a "
-                            "finite number", path, value, layer_var_name((fmi2ValueReference)vr));
+        if (!format->start_lists) {
+            int index;
+            ScalarRef first = format->scalar(vr, 0);
+            VarKind kind = start_kind(first, &index);
+            if (!parse_double(value, &start)) {
+                layer_log_error(how->log, "%s: %s: start value '%s' of '%s' is not a finite number",
+                                how->function, path, value, layer_var_name(first));
+                return 1;
+            }
+            if (kind == VAR_INPUT)
+                u_start[index] = start;
+            else if (kind == VAR_PARAMETER)
+                p_start[index] = start;
+            continue;
+        }
+        list = value;
+        for (k = 0; k < count; k++) {
+            int index;
+            ScalarRef scalar = format->scalar(vr, k);
+            VarKind kind = start_kind(scalar, &index);
+            got = next_number(&list, item, sizeof item, &start);
+            if (got <= 0) {
+                layer_log_error(how->log, "%s: %s: start value '%s' of '%s' is %s", how->function, path,
+                            got < 0 ? item : value, layer_var_name(scalar),
+                            got < 0 ? "not a finite number" : "missing (too few values)");
+                return 1;
+            }
+            if (kind == VAR_INPUT)
+                u_start[index] = start;
+            else if (kind == VAR_PARAMETER)
+                p_start[index] = start;
+        }
+        if (next_number(&list, item, sizeof item, &start) != 0) {
+            layer_log_error(how->log, "%s: %s: more start values than the %d of value reference %lu",
+                        how->function, path, count, vr);
             return 1;
         }
-        if (kind == VAR_INPUT)
-            u_start[index] = start;
-        else
-            p_start[index] = start;
     }
-    if (!guid_seen) {
-        start_error(fn, name, "fmi2Instantiate: %s has no <fmiModelDescription guid=...>", path);
+    if (!token_seen) {
+        layer_log_error(how->log, "%s: %s has no <fmiModelDescription %s=...>", how->function, path,
+                    token_name);
         return 1;
     }
     return 0;
 }
 
-int layer_read_start_values(const fmi2CallbackFunctions *functions, fmi2String name,
-                            fmi2String resource_location, fmi2CallbackAllocateMemory allocate,
-                            fmi2CallbackFreeMemory release, double *u_start, double *p_start)
+int layer_read_start_values(const Instantiation *how, double *u_start, double *p_start)
 {
     char path[PATH_SIZE], raw[PATH_SIZE]; /* on the stack: instances may start in parallel */
     char *text;
     const char *used = path;
     int failed;
-    if (!description_paths(resource_location, path, raw))
+    if (!description_paths(how->resource_location, path, raw))
         return 0;
-    text = read_file(path, allocate, release);
+    text = read_file(path, how->allocate, how->release);
     if (!text && strcmp(path, raw) != 0) {
-        text = read_file(raw, allocate, release);
+        text = read_file(raw, how->allocate, how->release);
         used = raw;
     }
     if (!text)
         return 0; /* no description beside the resources: the compiled defaults */
-    failed = scan_description(text, used, functions, name, u_start, p_start);
-    release(text);
+    failed = scan_description(text, used, how, u_start, p_start);
+    how->release(text);
     return failed;
 }
 
@@ -329,7 +364,8 @@ static int differs(double a, double b)
     return fabs(a - b) > 1e-12 * fmax(fabs(a), fabs(b));
 }
 
-int layer_bound_start_set(Instance *c, const double *p_start, double *p_set)
+int layer_bound_start_set(Instance *c, const char *function, const double *p_start,
+                          double *p_set)
 {
     int k;
     if (model_info.n_bound == 0)
@@ -337,15 +373,16 @@ int layer_bound_start_set(Instance *c, const double *p_start, double *p_set)
     /* The bindings of the other start values, as the description states them (the generator
      * evaluates them outside C, so a last-bit difference is no choice). */
     if (model_info.bound_defaults(p_start, c->p_bound) != 0)
-        return layer_fail(c, "fmi2Instantiate: bound_defaults failed for the start values") != fmi2OK;
+        return layer_fail(c, "%s: bound_defaults failed for the start values", function)
+               != LAYER_OK;
     for (k = 0; k < model_info.n_bound; k++) {
         int j = model_info.bound[k];
         double binding = c->p_bound[k], start = p_start[j];
         if (!isfinite(binding))
-            return layer_fail(c, "fmi2Instantiate: bound_defaults returned %g for '%s' at the "
-                              "start values", binding,
-                              layer_var_name((fmi2ValueReference)(2 * FMU_NX + FMU_NU + FMU_NY + j)))
-                   != fmi2OK;
+            return layer_fail(c, "%s: bound_defaults returned %g for '%s' at the start values",
+                              function, binding,
+                              layer_var_name((ScalarRef)(2 * FMU_NX + FMU_NU + FMU_NY + j)))
+                   != LAYER_OK;
         /* chosen: edited to a value its binding does not give; a start value left as built
          * (an editor changed only what it is bound to) keeps following the binding */
         p_set[k] = differs(binding, start) && differs(start, model_info.p_start[j]) ? 1.0 : 0.0;

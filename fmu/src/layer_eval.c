@@ -2,7 +2,7 @@
  * so that a failure or a non-finite result names the function, the variable and the time. */
 #include <math.h>
 
-#include "fmi2_instance.h"
+#include "layer.h"
 
 /* ------------------------------------------------------------------------------------ */
 /* parameters                                                                             */
@@ -28,17 +28,17 @@ void layer_set_parameter(Instance *c, int j, double value)
     }
 }
 
-static fmi2ValueReference bound_vr(const Instance *c, int k)
+static ScalarRef bound_vr(const Instance *c, int k)
 {
-    return (fmi2ValueReference)(2 * c->nx + c->nu + c->ny + model_info.bound[k]);
+    return (ScalarRef)(2 * c->nx + c->nu + c->ny + model_info.bound[k]);
 }
 
-fmi2Status layer_ensure_parameters(Instance *c)
+Status layer_ensure_parameters(Instance *c)
 {
     int n = model_info.n_bound, pass, k, changed = 0, moved = 1;
     char range[80];
     if (c->bound_valid || n == 0)
-        return fmi2OK;
+        return LAYER_OK;
     /* A binding may use another bound parameter: repeat until nothing moves. An acyclic
      * chain of n bindings settles within n + 1 passes. */
     for (pass = 0; pass <= n && moved; pass++) {
@@ -71,28 +71,28 @@ fmi2Status layer_ensure_parameters(Instance *c)
         c->x0_valid = 0;
     }
     c->bound_valid = 1;
-    return fmi2OK;
+    return LAYER_OK;
 }
 
 /* ------------------------------------------------------------------------------------ */
 /* model functions                                                                        */
 
-fmi2Status layer_ensure_x0(Instance *c)
+Status layer_ensure_x0(Instance *c)
 {
     int i;
-    if (layer_ensure_parameters(c) != fmi2OK)
-        return fmi2Error;
+    if (layer_ensure_parameters(c) != LAYER_OK)
+        return LAYER_ERROR;
     if (c->mode != MODE_INIT || c->x0_valid)
-        return fmi2OK;
+        return LAYER_OK;
     if (model_init(c->p, c->x) != 0)
         return layer_fail(c, "model_init failed for the current parameters");
     for (i = 0; i < c->nx; i++)
         if (!isfinite(c->x[i]))
             return layer_fail(c, "model_init returned %g for state '%s'", c->x[i],
-                              layer_var_name((fmi2ValueReference)i));
+                              layer_var_name((ScalarRef)i));
     c->x0_valid = 1;
     layer_invalidate(c);
-    return fmi2OK;
+    return LAYER_OK;
 }
 
 static int any_ramp(const Instance *c)
@@ -130,7 +130,7 @@ static int rhs_at(Instance *c, double t, const double *x, const double *u, doubl
     for (i = 0; i < c->nx; i++)
         if (!isfinite(xdot[i])) {
             layer_reject(c, "model_rhs returned %g for '%s' at t = %.17g", xdot[i],
-                         layer_var_name((fmi2ValueReference)(c->nx + i)), t);
+                         layer_var_name((ScalarRef)(c->nx + i)), t);
             return 1;
         }
     return 0;
@@ -142,45 +142,45 @@ int layer_checked_rhs(void *ctx, double t, const double *x, double *xdot)
     return rhs_at(c, t, x, inputs_at(c, t), xdot);
 }
 
-fmi2Status layer_ensure_rhs(Instance *c)
+Status layer_ensure_rhs(Instance *c)
 {
-    if (layer_ensure_x0(c) != fmi2OK)
-        return fmi2Error;
+    if (layer_ensure_x0(c) != LAYER_OK)
+        return LAYER_ERROR;
     if (c->xdot_valid)
-        return fmi2OK;
+        return LAYER_OK;
     if (rhs_at(c, c->time, c->x, c->u, c->xdot) != 0) {
         c->mode = MODE_ERROR;
-        return fmi2Error;
+        return LAYER_ERROR;
     }
     c->xdot_valid = 1;
-    return fmi2OK;
+    return LAYER_OK;
 }
 
-fmi2Status layer_ensure_outputs(Instance *c)
+Status layer_ensure_outputs(Instance *c)
 {
     int i;
-    if (layer_ensure_x0(c) != fmi2OK)
-        return fmi2Error;
+    if (layer_ensure_x0(c) != LAYER_OK)
+        return LAYER_ERROR;
     if (c->y_valid)
-        return fmi2OK;
+        return LAYER_OK;
     if (model_outputs(c->time, c->x, c->u, c->p, c->y) != 0)
         return layer_fail(c, "model_outputs failed at t = %.17g", c->time);
     for (i = 0; i < c->ny; i++)
         if (!isfinite(c->y[i]))
             return layer_fail(c, "model_outputs returned %g for '%s' at t = %.17g", c->y[i],
-                              layer_var_name((fmi2ValueReference)(2 * c->nx + c->nu + i)),
+                              layer_var_name((ScalarRef)(2 * c->nx + c->nu + i)),
                               c->time);
     c->y_valid = 1;
-    return fmi2OK;
+    return LAYER_OK;
 }
 
-fmi2Status layer_ensure_jacobian(Instance *c)
+Status layer_ensure_jacobian(Instance *c)
 {
     int rows = c->nx + c->ny, cols = c->nx + c->nu, r, k;
-    if (layer_ensure_parameters(c) != fmi2OK)
-        return fmi2Error;
+    if (layer_ensure_x0(c) != LAYER_OK)
+        return LAYER_ERROR;
     if (c->jac_valid)
-        return fmi2OK;
+        return LAYER_OK;
     if (model_jacobian(c->time, c->x, c->u, c->p, c->jac) != 0)
         return layer_fail(c, "model_jacobian failed at t = %.17g", c->time);
     for (k = 0; k < cols; k++)
@@ -190,12 +190,26 @@ fmi2Status layer_ensure_jacobian(Instance *c)
                 int row_vr = r < c->nx ? c->nx + r : c->nx + c->nu + r;
                 int col_vr = k < c->nx ? k : c->nx + k;
                 return layer_fail(c, "model_jacobian returned %g for d(%s)/d(%s) at t = %.17g",
-                                  v, layer_var_name((fmi2ValueReference)row_vr),
-                                  layer_var_name((fmi2ValueReference)col_vr), c->time);
+                                  v, layer_var_name((ScalarRef)row_vr),
+                                  layer_var_name((ScalarRef)col_vr), c->time);
             }
         }
     c->jac_valid = 1;
-    return fmi2OK;
+    return LAYER_OK;
+}
+
+double layer_partial(const Instance *c, VarKind unknown, int unknown_index, VarKind known,
+                     int known_index)
+{
+    int rows = c->nx + c->ny, row, col;
+    if (unknown == VAR_STATE)
+        return known == VAR_STATE && known_index == unknown_index ? 1.0 : 0.0;
+    if ((unknown != VAR_DERIVATIVE && unknown != VAR_OUTPUT)
+        || (known != VAR_STATE && known != VAR_INPUT))
+        return 0.0;
+    row = unknown == VAR_DERIVATIVE ? unknown_index : c->nx + unknown_index;
+    col = known == VAR_INPUT ? c->nx + known_index : known_index;
+    return c->jac[(size_t)col * rows + row];
 }
 
 /* ------------------------------------------------------------------------------------ */
