@@ -16,7 +16,7 @@ FMUs twice, and either way alone gives the same reach:
   (``fmpy.ssp.simulate_ssp(..., parameter_set=...)``);
 - as the start values in the modelDescription.xml of the FMU copies, for tools that ignore
   bindings (fmpy without ``parameter_set``, fmucontainer). The FMI layer takes its start
-  values from that description (``fmu/src/fmi2_start.c``), so the copies keep the GUID and the
+  values from that description (``fmu/src/layer_start.c``), so the copies keep the GUID and the
   binary of the built FMUs; a bound parameter (``l0`` from ``theta0``) is written as its binding
   gives it and keeps following it.
 
