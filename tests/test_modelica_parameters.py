@@ -91,7 +91,7 @@ def _reach(fmu, parameters, t_end=5.0):
         assert sol.success, sol.message
         lo = np.array(list(me.get_by_name(RANGE[:3]).values()))
         hi = np.array(list(me.get_by_name(RANGE[3:]).values()))
-        last = me.outputs(sol.y[:, -1], [], ["x[1]", "x[2]", "tauLimit[1]", "tauLimit[2]", "tauLimit[3]"])
+        last = me.outputs(sol.y[:, -1], [], ["x[1]", "x[2]"])
     theta = sol.y[:3]
     excursion = np.maximum(theta - hi[:, None], 0.0) + np.maximum(lo[:, None] - theta, 0.0)
     return theta, excursion, last
@@ -104,9 +104,27 @@ def test_joint_limits_push_a_reach_back_into_the_range_of_motion(closed_loop_fmu
     theta, excursion, last = _reach(closed_loop_fmu, MIDDLE_KE5)
     assert np.degrees(theta[2, -1]) < -150.0
     assert np.degrees(excursion[2].max()) > 80.0
-    assert [last[f"tauLimit[{i}]"] for i in (1, 2, 3)] == [0.0, 0.0, 0.0]  # off by default
 
     theta, excursion, last = _reach(closed_loop_fmu, {**MIDDLE_KE5, "kLimit": 20.0, "dLimit": 1.0})
     assert np.degrees(excursion.max()) < 6.0
     assert -70.0 - 3.0 < np.degrees(theta[2, -1]) < 70.0
     assert np.hypot(last["x[1]"] + 0.40, last["x[2]"] - 0.20) < 5e-3
+
+
+def test_the_joint_limit_torque_is_a_one_sided_spring_damper(closed_loop_fmu):
+    """Outside the range the limits add H^-1 (-kLimit e - dLimit omega) to der(omega) (the
+    controller's inputs do not depend on them), inside the range nothing."""
+    k, d = 20.0, 1.5
+    H = [f"H[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]
+    with ModelExchange(closed_loop_fmu) as off, ModelExchange(closed_loop_fmu, parameters={"kLimit": k, "dLimit": d}) as on:
+        lo = np.array(list(on.get_by_name(RANGE[:3]).values()))
+        hi = np.array(list(on.get_by_name(RANGE[3:]).values()))
+        omega = np.array([0.4, -0.9, 1.3])
+        inside = np.r_[off.initial_state()[:3], omega]
+        np.testing.assert_array_equal(on.derivatives(inside, []), off.derivatives(inside, []))
+        outside = np.r_[hi[0] + 0.2, lo[1] - 0.1, lo[2] - 0.5, omega]  # shoulder above, elbow and wrist below
+        excess = np.array([0.2, -0.1, -0.5])
+        h = np.array(list(off.outputs(outside, [], H).values())).reshape(3, 3)
+        gained = on.derivatives(outside, []) - off.derivatives(outside, [])
+    np.testing.assert_allclose(gained[:3], 0.0, atol=1e-15)  # der(theta) = omega either way
+    np.testing.assert_allclose(h @ gained[3:], -k * excess - d * omega, rtol=1e-9, atol=1e-12)

@@ -1,9 +1,9 @@
 within ReachingArm.Controllers;
 block TaskSpaceController "Task-space feedback with internal forces, Eq. (14), and the virtual spring-damper, Eq. (43)"
-  parameter Real k(unit = "N/m") = 10 "Virtual spring stiffness, K = k I2";
+  parameter Real k(unit = "N/m", min = 1e-9) = 10 "Virtual spring stiffness, K = k I2";
   parameter Real ke[9](each unit = "N") = {25, 25, 25, 25, 25, 25, 25, 25, 25} "Internal-force vector";
-  parameter Real zeta(unit = "1") = 0 "Virtual damper ratio: task-space damping zeta*sqrt(k*mRef) (Eq. 43)";
-  parameter Real mRef(unit = "kg") = 1 "Reference mass that makes Eq. (43)'s zeta sqrt(k) a damping coefficient";
+  parameter Real zeta(unit = "1", min = 0) = 0 "Virtual damper ratio: task-space damping zeta*sqrt(k*mRef) (Eq. 43)";
+  parameter Real mRef(unit = "kg", min = 1e-9) = 1 "Reference mass that makes Eq. (43)'s zeta sqrt(k) a damping coefficient";
   parameter Real xd[2](each unit = "m") = {-0.40, 0.20} "Desired end point";
   ReachingArm.Interfaces.RealInput x[2](each unit = "m") "End point";
   ReachingArm.Interfaces.RealInput v[2](each unit = "m/s") "End-point velocity";
@@ -22,7 +22,7 @@ protected
   // means no outputs yet; then Wbar = 0, whose pseudo-inverse is 0, and Eq. (14) gives
   // abar = ke: a regular stand-in for the zero Wbar Wbar' gives exactly that. A singular
   // Wbar Wbar' of an actual arm posture stays an error.
-  parameter Real aZero(unit = "m2") = 1 "Stands in for Wbar Wbar' while p = 0 (no plant outputs yet)";
+  parameter Real aZero(unit = "m2", min = 1e-9) = 1 "Stands in for Wbar Wbar' while p = 0 (no plant outputs yet)";
 equation
   for j in 1:9 loop
     Wbar[:, j] = W[:, j]*p[j];

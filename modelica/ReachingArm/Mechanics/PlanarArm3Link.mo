@@ -1,15 +1,15 @@
 within ReachingArm.Mechanics;
 model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equations (Eq. 15) implicit in der(omega)"
-  parameter Real L[3](each unit = "m") = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
-  parameter Real m[3](each unit = "kg") = {1.93, 1.32, 0.35} "Link masses (Table 1)";
-  parameter Real Ic[3](each unit = "kg.m2") = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
-  parameter Real lg[3](each unit = "m") = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
-  parameter Real theta0[3](each unit = "rad") = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles";
+  parameter Real L[3](each unit = "m", each min = 1e-9) = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
+  parameter Real m[3](each unit = "kg", each min = 0) = {1.93, 1.32, 0.35} "Link masses (Table 1)";
+  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
+  parameter Real lg[3](each unit = "m", each min = 1e-9) = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
+  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
-  parameter Real thetaMin[3](each unit = "rad") = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion";
-  parameter Real thetaMax[3](each unit = "rad") = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion";
-  parameter Real kLimit(unit = "N.m/rad") = 0 "Stiffness of the joint limits outside [thetaMin, thetaMax] (0: no limits, the paper's arm)";
-  parameter Real dLimit(unit = "N.m.s/rad") = 0 "Damping of the joint limits outside [thetaMin, thetaMax]";
+  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion";
+  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion";
+  parameter Real kLimit(unit = "N.m/rad", min = 0) = 0 "Stiffness of the joint limits outside [thetaMin, thetaMax] (0: no limits, the paper's arm)";
+  parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the joint limits outside [thetaMin, thetaMax]";
   ReachingArm.Interfaces.JointFlange shoulder "Shoulder joint (theta1)";
   ReachingArm.Interfaces.JointFlange elbow "Elbow joint (theta2)";
   ReachingArm.Interfaces.JointFlange wrist "Wrist joint (theta3)";

@@ -1,9 +1,9 @@
 within ReachingArm.Muscles;
 model BiArticularPath "Straight muscle path across two adjacent joints a and b, Eq. (1)"
-  parameter Real w1(unit = "m") = 0.04 "Distance of the origin from joint a, along the link before it";
-  parameter Real w2(unit = "m") = 0.04 "Distance of the insertion from joint b, along the link after it";
-  parameter Real Lb(unit = "m") = 0.3 "Length of the link between joints a and b";
-  parameter Real sigma(unit = "1") = 1 "Side of the joints, the sign of Eq. (1): +1 both attachments on their links, -1 both across the joints";
+  parameter Real w1(unit = "m", min = 1e-9) = 0.04 "Distance of the origin from joint a, along the link before it";
+  parameter Real w2(unit = "m", min = 1e-9) = 0.04 "Distance of the insertion from joint b, along the link after it";
+  parameter Real Lb(unit = "m", min = 1e-9) = 0.3 "Length of the link between joints a and b";
+  parameter Real sigma(unit = "1", min = -1, max = 1) = 1 "Side of the joints, the sign of Eq. (1): +1 both attachments on their links, -1 both across the joints";
   ReachingArm.Interfaces.JointFlange flange_a "Proximal joint";
   ReachingArm.Interfaces.JointFlange flange_b "Distal joint";
   ReachingArm.Interfaces.MusclePort port "Connection to the contractile element";

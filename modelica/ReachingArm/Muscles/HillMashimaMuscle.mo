@@ -1,8 +1,8 @@
 within ReachingArm.Muscles;
 model HillMashimaMuscle "Contractile element with the Hill-Mashima force-velocity law (Eq. 12-13)"
-  parameter Real l0(unit = "m") = 0.1 "Intrinsic rest length";
-  parameter Real c0(unit = "N.s/m") = 0.2 "Intrinsic viscosity";
-  parameter Real bRate(unit = "1/s") = 0.9 "Rate constant b per unit rest length, b = bRate*l0 (Mashima et al. 1972: b = 0.9 l0, per second)";
+  parameter Real l0(unit = "m", min = 0) = 0.1 "Intrinsic rest length";
+  parameter Real c0(unit = "N.s/m", min = 0) = 0.2 "Intrinsic viscosity";
+  parameter Real bRate(unit = "1/s", min = 1e-9) = 0.9 "Rate constant b per unit rest length, b = bRate*l0 (Mashima et al. 1972: b = 0.9 l0, per second)";
   ReachingArm.Interfaces.RealInput abar(unit = "N") "Control input abar = f0*alpha; negative values are clamped to 0";
   ReachingArm.Interfaces.RealInput vm(unit = "m/s") "Shortening velocity of the path (positive when the muscle shortens)";
   ReachingArm.Interfaces.MusclePort port "Muscle path the element pulls on";

@@ -1,9 +1,9 @@
 within ReachingArm.Muscles;
 model MonoArticularPath "Straight muscle path across one joint, Eq. (1): l = sqrt(r^2 + s^2 + 2 sigma r s cos(phi))"
-  parameter Real dProximal(unit = "m") = 0.05 "Distance of the origin from the joint, along the proximal link";
-  parameter Real dDistal(unit = "m") = 0.05 "Distance of the insertion from the joint, along the distal link";
-  parameter Real sideProximal(unit = "1") = 1 "+1: origin on the proximal link; -1: on its extension across the joint";
-  parameter Real sideDistal(unit = "1") = 1 "+1: insertion on the distal link; -1: on its extension behind the joint";
+  parameter Real dProximal(unit = "m", min = 1e-9) = 0.05 "Distance of the origin from the joint, along the proximal link";
+  parameter Real dDistal(unit = "m", min = 1e-9) = 0.05 "Distance of the insertion from the joint, along the distal link";
+  parameter Real sideProximal(unit = "1", min = -1, max = 1) = 1 "+1: origin on the proximal link; -1: on its extension across the joint";
+  parameter Real sideDistal(unit = "1", min = -1, max = 1) = 1 "+1: insertion on the distal link; -1: on its extension behind the joint";
   ReachingArm.Interfaces.JointFlange flange "The joint the muscle spans";
   ReachingArm.Interfaces.MusclePort port "Connection to the contractile element";
   ReachingArm.Interfaces.RealInput w(unit = "rad/s") "Angular velocity of the joint";
@@ -16,7 +16,7 @@ model MonoArticularPath "Straight muscle path across one joint, Eq. (1): l = sqr
   Real origin[2](each unit = "m") "Attachment point on the proximal side";
   Real insertion[2](each unit = "m") "Attachment point on the distal side";
 protected
-  parameter Real sigma(unit = "1") = sideProximal*sideDistal "Side of the joint: the sign of Eq. (1)";
+  parameter Real sigma(unit = "1", min = -1, max = 1) = sideProximal*sideDistal "Side of the joint: the sign of Eq. (1)";
 equation
   l = ReachingArm.Muscles.Functions.monoArticularLength(dProximal, dDistal, sigma, flange.phi);
   W = sigma*dProximal*dDistal*sin(flange.phi)/l;
