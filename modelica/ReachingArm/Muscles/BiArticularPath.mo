@@ -1,29 +1,22 @@
 within ReachingArm.Muscles;
 model BiArticularPath "Straight muscle path across two adjacent joints a and b, Eq. (1)"
+  extends ReachingArm.Interfaces.PartialMusclePath;
   parameter Real w1(unit = "m", min = 1e-9) = 0.04 "Distance of the origin from joint a, along the link before it";
   parameter Real w2(unit = "m", min = 1e-9) = 0.04 "Distance of the insertion from joint b, along the link after it";
   parameter Real Lb(unit = "m", min = 1e-9) = 0.3 "Length of the link between joints a and b";
   parameter Real sigma(unit = "1", min = -1, max = 1) = 1 "Side of the joints, the sign of Eq. (1): +1 both attachments on their links, -1 both across the joints";
   ReachingArm.Interfaces.JointFlange flange_a "Proximal joint";
   ReachingArm.Interfaces.JointFlange flange_b "Distal joint";
-  ReachingArm.Interfaces.MusclePort port "Connection to the contractile element";
   ReachingArm.Interfaces.RealInput w_a(unit = "rad/s") "Angular velocity of joint a";
   ReachingArm.Interfaces.RealInput w_b(unit = "rad/s") "Angular velocity of joint b";
   ReachingArm.Interfaces.RealInput position_a[2](each unit = "m") "Position of joint a";
   ReachingArm.Interfaces.RealInput position_b[2](each unit = "m") "Position of joint b";
-  ReachingArm.Interfaces.RealInput eProximal[2](each unit = "1") "Unit vector along the link before joint a, towards it";
-  ReachingArm.Interfaces.RealInput eDistal[2](each unit = "1") "Unit vector along the link after joint b, away from it";
-  ReachingArm.Interfaces.RealOutput vm(unit = "m/s") "Shortening velocity vm = Wa w_a + Wb w_b (Eq. 2)";
-  Real l(unit = "m") "Path length, Eq. (1)";
   Real Wa(unit = "m") "Moment arm about joint a, -dl/dphi_a";
   Real Wb(unit = "m") "Moment arm about joint b, -dl/dphi_b";
-  Real origin[2](each unit = "m") "Attachment point before joint a";
-  Real insertion[2](each unit = "m") "Attachment point after joint b";
 equation
   l = ReachingArm.Muscles.Functions.biArticularLength(w1, w2, Lb, sigma, flange_a.phi, flange_b.phi);
   Wa = (sigma*w1*Lb*sin(flange_a.phi) + w1*w2*sin(flange_a.phi + flange_b.phi))/l;
   Wb = (sigma*w2*Lb*sin(flange_b.phi) + w1*w2*sin(flange_a.phi + flange_b.phi))/l;
-  port.l = l;
   vm = Wa*w_a + Wb*w_b;
   flange_a.tau = -Wa*port.f;
   flange_b.tau = -Wb*port.f;
