@@ -1,66 +1,47 @@
 within ReachingArm;
 model MusculoskeletalArm "Planar 3-link arm with 6 mono- and 3 bi-articular Hill-Mashima muscles; inputs abar (N)"
-  parameter Real L[3](each unit = "m", each min = 1e-9) = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
-  parameter Real m[3](each unit = "kg", each min = 0) = {1.93, 1.32, 0.35} "Link masses (Table 1)";
-  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
-  parameter Real lg[3](each unit = "m", each min = 1e-9) = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
-  parameter Real r1(unit = "m", min = 1e-9) = 0.055 "Mono-articular muscle l1 (shoulder): distance r1 on the trunk (Table 2)";
-  parameter Real s1(unit = "m", min = 1e-9) = 0.080 "Mono-articular muscle l1 (shoulder): distance s1 on the upper arm (Table 2)";
-  parameter Real r2(unit = "m", min = 1e-9) = 0.055 "Mono-articular muscle l2 (shoulder): distance r2 on the trunk (Table 2)";
-  parameter Real s2(unit = "m", min = 1e-9) = 0.080 "Mono-articular muscle l2 (shoulder): distance s2 on the upper arm (Table 2)";
-  parameter Real r3(unit = "m", min = 1e-9) = 0.030 "Mono-articular muscle l3 (elbow): distance r3 on the forearm (Table 2)";
-  parameter Real s3(unit = "m", min = 1e-9) = 0.120 "Mono-articular muscle l3 (elbow): distance s3 on the upper arm (Table 2)";
-  parameter Real r4(unit = "m", min = 1e-9) = 0.030 "Mono-articular muscle l4 (elbow): distance r4 behind the elbow, on the forearm line (Table 2)";
-  parameter Real s4(unit = "m", min = 1e-9) = 0.120 "Mono-articular muscle l4 (elbow): distance s4 on the upper arm (Table 2)";
-  parameter Real w51(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder on the trunk (Table 2)";
-  parameter Real w52(unit = "m", min = 1e-9) = 0.045 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow on the forearm (Table 2)";
-  parameter Real w61(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder on the trunk line (Table 2)";
-  parameter Real w62(unit = "m", min = 1e-9) = 0.045 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow behind it, on the forearm line (Table 2)";
-  parameter Real r7(unit = "m", min = 1e-9) = 0.035 "Mono-articular muscle l7 (wrist): distance r7 on the hand (Table 2)";
-  parameter Real s7(unit = "m", min = 1e-9) = 0.220 "Mono-articular muscle l7 (wrist): distance s7 on the forearm (Table 2)";
-  parameter Real r8(unit = "m", min = 1e-9) = 0.050 "Mono-articular muscle l8 (wrist): distance r8 behind the wrist, on the hand line (Table 2)";
-  parameter Real s8(unit = "m", min = 1e-9) = 0.250 "Mono-articular muscle l8 (wrist): distance s8 on the forearm (Table 2)";
-  parameter Real w91(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
-  parameter Real w92(unit = "m", min = 1e-9) = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
+  parameter Real L[3](each unit = "m", each min = 1e-9) = data.L "Link lengths (Table 1)";
+  parameter Real m[3](each unit = "kg", each min = 0) = data.m "Link masses (Table 1)";
+  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = data.Ic "Link inertias about their mass centres (Table 1)";
+  parameter Real lg[3](each unit = "m", each min = 1e-9) = data.lg "Joint to mass-centre distances (Table 1)";
+  parameter Real r1(unit = "m", min = 1e-9) = data.r1 "Mono-articular muscle l1 (shoulder): distance r1 on the trunk (Table 2)";
+  parameter Real s1(unit = "m", min = 1e-9) = data.s1 "Mono-articular muscle l1 (shoulder): distance s1 on the upper arm (Table 2)";
+  parameter Real r2(unit = "m", min = 1e-9) = data.r2 "Mono-articular muscle l2 (shoulder): distance r2 on the trunk (Table 2)";
+  parameter Real s2(unit = "m", min = 1e-9) = data.s2 "Mono-articular muscle l2 (shoulder): distance s2 on the upper arm (Table 2)";
+  parameter Real r3(unit = "m", min = 1e-9) = data.r3 "Mono-articular muscle l3 (elbow): distance r3 on the forearm (Table 2)";
+  parameter Real s3(unit = "m", min = 1e-9) = data.s3 "Mono-articular muscle l3 (elbow): distance s3 on the upper arm (Table 2)";
+  parameter Real r4(unit = "m", min = 1e-9) = data.r4 "Mono-articular muscle l4 (elbow): distance r4 behind the elbow, on the forearm line (Table 2)";
+  parameter Real s4(unit = "m", min = 1e-9) = data.s4 "Mono-articular muscle l4 (elbow): distance s4 on the upper arm (Table 2)";
+  parameter Real w51(unit = "m", min = 1e-9) = data.w51 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder on the trunk (Table 2)";
+  parameter Real w52(unit = "m", min = 1e-9) = data.w52 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow on the forearm (Table 2)";
+  parameter Real w61(unit = "m", min = 1e-9) = data.w61 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder on the trunk line (Table 2)";
+  parameter Real w62(unit = "m", min = 1e-9) = data.w62 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow behind it, on the forearm line (Table 2)";
+  parameter Real r7(unit = "m", min = 1e-9) = data.r7 "Mono-articular muscle l7 (wrist): distance r7 on the hand (Table 2)";
+  parameter Real s7(unit = "m", min = 1e-9) = data.s7 "Mono-articular muscle l7 (wrist): distance s7 on the forearm (Table 2)";
+  parameter Real r8(unit = "m", min = 1e-9) = data.r8 "Mono-articular muscle l8 (wrist): distance r8 behind the wrist, on the hand line (Table 2)";
+  parameter Real s8(unit = "m", min = 1e-9) = data.s8 "Mono-articular muscle l8 (wrist): distance s8 on the forearm (Table 2)";
+  parameter Real w91(unit = "m", min = 1e-9) = data.w91 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
+  parameter Real w92(unit = "m", min = 1e-9) = data.w92 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
   parameter Real l0[9](each unit = "m", each min = 0) = {l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(r1, s1, 1, theta0[1]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(r2, s2, -1, theta0[1]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s3, r3, 1, theta0[2]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s4, r4, -1, theta0[2]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w51, w52, L[1], 1, theta0[1], theta0[2]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w61, w62, L[1], -1, theta0[1], theta0[2]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s7, r7, 1, theta0[3]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s8, r8, -1, theta0[3]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w91, w92, L[2], 1, theta0[2], theta0[3])} "Muscle rest lengths (default: l0Scale times each muscle's length at theta0, Eq. (1))";
   parameter Real l0Scale(unit = "1", min = 1e-9) = 1 "Scale of the default rest lengths l0 (used where l0 is not set)";
   parameter Real c0(unit = "N.s/m", min = 0) = 0.2 "Intrinsic muscle viscosity";
-  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles (51.357, 56.431, 30 deg: end point (0, 0.60) m)";
+  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.theta0 "Initial joint angles (51.357, 56.431, 30 deg: end point (0, 0.60) m)";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
-  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
-  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
-  parameter Real Fmax[9](each unit = "N", each min = 1e-9) = {2412.97, 1824.97, 1248.59, 1598.6, 1059.86, 798.52, 128.93, 498.58, 100.68} "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
+  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMin "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMax "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real Fmax[9](each unit = "N", each min = 1e-9) = data.Fmax "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
   parameter Real kLimit(unit = "N.m/rad", min = 0) = 0 "Stiffness of the optional joint limits outside [thetaMin, thetaMax] (default 0: no limits, the paper's arm)";
   parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
-  final parameter ReachingArm.Data.ArmData data(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, r1 = distanceR1, s1 = distanceS1, r2 = distanceR2, s2 = distanceS2, r3 = distanceR3, s3 = distanceS3, r4 = distanceR4, s4 = distanceS4, w51 = distanceW51, w52 = distanceW52, w61 = distanceW61, w62 = distanceW62, r7 = distanceR7, s7 = distanceS7, r8 = distanceR8, s8 = distanceS8, w91 = distanceW91, w92 = distanceW92, thetaMin = jointMin, thetaMax = jointMax, Fmax = maxForce) "Arm data (Tables 1 and 2) the components take their parameters from";
 protected
-  // Aliases for the modifiers, because of two pymoca 0.12 flattening bugs: a modifier's
-  // right-hand side is looked up in the component's own scope when the names clash
-  // (data(L = L) binds data.L to itself), and a binding that is an array element loses
-  // its index (a = l0[1] becomes a = l0; 1*l0[1] keeps it, data.L[1] loses it anyway,
-  // hence the link lengths of the bi-articular paths are taken from L, not from data).
+  parameter ReachingArm.Data.ArmData data "Defaults of the parameters above: the paper's Tables 1 and 2, the start posture, the human range of motion and maximum forces";
+  // Aliases for the modifiers, for two pymoca 0.12 flattening bugs (modelica/README.md,
+  // "pymoca workarounds"): a modifier's value is looked up in the component's own scope
+  // when the names clash (arm(L = L) binds arm.L to itself), and a modifier or binding that
+  // is an array element loses its index (a = l0[1] becomes a = l0; 1*l0[1] keeps it).
   parameter Real linkLength[3](each unit = "m") = L "Alias of L";
   parameter Real linkMass[3](each unit = "kg") = m "Alias of m";
   parameter Real linkInertia[3](each unit = "kg.m2") = Ic "Alias of Ic";
   parameter Real linkCentre[3](each unit = "m") = lg "Alias of lg";
-  parameter Real distanceR1(unit = "m") = r1 "Alias of r1";
-  parameter Real distanceS1(unit = "m") = s1 "Alias of s1";
-  parameter Real distanceR2(unit = "m") = r2 "Alias of r2";
-  parameter Real distanceS2(unit = "m") = s2 "Alias of s2";
-  parameter Real distanceR3(unit = "m") = r3 "Alias of r3";
-  parameter Real distanceS3(unit = "m") = s3 "Alias of s3";
-  parameter Real distanceR4(unit = "m") = r4 "Alias of r4";
-  parameter Real distanceS4(unit = "m") = s4 "Alias of s4";
-  parameter Real distanceW51(unit = "m") = w51 "Alias of w51";
-  parameter Real distanceW52(unit = "m") = w52 "Alias of w52";
-  parameter Real distanceW61(unit = "m") = w61 "Alias of w61";
-  parameter Real distanceW62(unit = "m") = w62 "Alias of w62";
-  parameter Real distanceR7(unit = "m") = r7 "Alias of r7";
-  parameter Real distanceS7(unit = "m") = s7 "Alias of s7";
-  parameter Real distanceR8(unit = "m") = r8 "Alias of r8";
-  parameter Real distanceS8(unit = "m") = s8 "Alias of s8";
-  parameter Real distanceW91(unit = "m") = w91 "Alias of w91";
-  parameter Real distanceW92(unit = "m") = w92 "Alias of w92";
   parameter Real upperArmLength(unit = "m") = 1*L[1] "Alias of L[1]";
   parameter Real forearmLength(unit = "m") = 1*L[2] "Alias of L[2]";
   parameter Real initialAngles[3](each unit = "rad") = theta0 "Alias of theta0";
@@ -77,7 +58,6 @@ protected
   parameter Real viscosity(unit = "N.s/m") = c0 "Alias of c0";
   parameter Real jointMin[3](each unit = "rad") = thetaMin "Alias of thetaMin";
   parameter Real jointMax[3](each unit = "rad") = thetaMax "Alias of thetaMax";
-  parameter Real maxForce[9](each unit = "N") = Fmax "Alias of Fmax";
   parameter Real limitStiffness(unit = "N.m/rad") = kLimit "Alias of kLimit";
   parameter Real limitDamping(unit = "N.m.s/rad") = dLimit "Alias of dLimit";
   Real Wd[3, 9](each unit = "N.s") "W P (A C + C0): column i of W times damping[i]";
@@ -108,21 +88,21 @@ public
   ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
   ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
   ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
-  ReachingArm.Mechanics.PlanarArm3Link arm(L = data.L, m = data.m, Ic = data.Ic, lg = data.lg, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = data.thetaMin, thetaMax = data.thetaMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega";
+  ReachingArm.Mechanics.PlanarArm3Link arm(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = jointMin, thetaMax = jointMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega";
   // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
   // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
   // Side -1 (across the joint) puts l2 and l6 on the +x side of the shoulder, the trunk
   // being the -x axis, and l4, l6, l8 behind the elbow or wrist. Only the drawing depends on
   // these choices: lengths and moment arms depend on r, s and the sign sigma of Eq. (1).
-  ReachingArm.Muscles.MonoArticularPath path1(dProximal = data.r1, dDistal = data.s1) "Path of mono-articular muscle l1 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path2(dProximal = data.r2, dDistal = data.s2, sideProximal = -1) "Path of mono-articular muscle l2 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path3(dProximal = data.s3, dDistal = data.r3) "Path of mono-articular muscle l3 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path4(dProximal = data.s4, dDistal = data.r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path7(dProximal = data.s7, dDistal = data.r7) "Path of mono-articular muscle l7 (wrist)";
-  ReachingArm.Muscles.MonoArticularPath path8(dProximal = data.s8, dDistal = data.r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)";
-  ReachingArm.Muscles.BiArticularPath path5(w1 = data.w51, w2 = data.w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path6(w1 = data.w61, w2 = data.w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path9(w1 = data.w91, w2 = data.w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)";
+  ReachingArm.Muscles.MonoArticularPath path1(dProximal = r1, dDistal = s1) "Path of mono-articular muscle l1 (shoulder)";
+  ReachingArm.Muscles.MonoArticularPath path2(dProximal = r2, dDistal = s2, sideProximal = -1) "Path of mono-articular muscle l2 (shoulder)";
+  ReachingArm.Muscles.MonoArticularPath path3(dProximal = s3, dDistal = r3) "Path of mono-articular muscle l3 (elbow)";
+  ReachingArm.Muscles.MonoArticularPath path4(dProximal = s4, dDistal = r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)";
+  ReachingArm.Muscles.MonoArticularPath path7(dProximal = s7, dDistal = r7) "Path of mono-articular muscle l7 (wrist)";
+  ReachingArm.Muscles.MonoArticularPath path8(dProximal = s8, dDistal = r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)";
+  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)";
+  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)";
+  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)";
   ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = restLength1, c0 = viscosity) "Contractile element of muscle l1";
   ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = restLength2, c0 = viscosity) "Contractile element of muscle l2";
   ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = restLength3, c0 = viscosity) "Contractile element of muscle l3";

@@ -4,38 +4,38 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   parameter Real k(unit = "N/m", min = 1e-9) = 10 "Virtual spring stiffness";
   parameter Real ke[9](each unit = "N", each min = 0) = {25, 25, 25, 25, 25, 25, 25, 25, 25} "Internal-force vector";
   parameter Real zeta(unit = "1", min = 0) = 0 "Virtual damper ratio (Eq. 43)";
-  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles";
+  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.theta0 "Initial joint angles";
   parameter Real l0[9](each unit = "m", each min = 0) = {l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(r1, s1, 1, theta0[1]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(r2, s2, -1, theta0[1]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s3, r3, 1, theta0[2]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s4, r4, -1, theta0[2]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w51, w52, L[1], 1, theta0[1], theta0[2]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w61, w62, L[1], -1, theta0[1], theta0[2]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s7, r7, 1, theta0[3]), l0Scale*ReachingArm.Muscles.Functions.monoArticularLength(s8, r8, -1, theta0[3]), l0Scale*ReachingArm.Muscles.Functions.biArticularLength(w91, w92, L[2], 1, theta0[2], theta0[3])} "Muscle rest lengths (default: l0Scale times each muscle's length at theta0, Eq. (1))";
   parameter Real l0Scale(unit = "1", min = 1e-9) = 1 "Scale of the default rest lengths l0 (used where l0 is not set)";
   parameter Real c0(unit = "N.s/m", min = 0) = 0.2 "Intrinsic muscle viscosity";
   // The rest of the plant's parameters, under the plant FMU's names, so that one
   // closed-loop run can take any arm.
-  parameter Real L[3](each unit = "m", each min = 1e-9) = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
-  parameter Real m[3](each unit = "kg", each min = 0) = {1.93, 1.32, 0.35} "Link masses (Table 1)";
-  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
-  parameter Real lg[3](each unit = "m", each min = 1e-9) = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
-  parameter Real r1(unit = "m", min = 1e-9) = 0.055 "Mono-articular muscle l1 (shoulder): distance r1 on the trunk (Table 2)";
-  parameter Real s1(unit = "m", min = 1e-9) = 0.080 "Mono-articular muscle l1 (shoulder): distance s1 on the upper arm (Table 2)";
-  parameter Real r2(unit = "m", min = 1e-9) = 0.055 "Mono-articular muscle l2 (shoulder): distance r2 on the trunk (Table 2)";
-  parameter Real s2(unit = "m", min = 1e-9) = 0.080 "Mono-articular muscle l2 (shoulder): distance s2 on the upper arm (Table 2)";
-  parameter Real r3(unit = "m", min = 1e-9) = 0.030 "Mono-articular muscle l3 (elbow): distance r3 on the forearm (Table 2)";
-  parameter Real s3(unit = "m", min = 1e-9) = 0.120 "Mono-articular muscle l3 (elbow): distance s3 on the upper arm (Table 2)";
-  parameter Real r4(unit = "m", min = 1e-9) = 0.030 "Mono-articular muscle l4 (elbow): distance r4 behind the elbow, on the forearm line (Table 2)";
-  parameter Real s4(unit = "m", min = 1e-9) = 0.120 "Mono-articular muscle l4 (elbow): distance s4 on the upper arm (Table 2)";
-  parameter Real w51(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder on the trunk (Table 2)";
-  parameter Real w52(unit = "m", min = 1e-9) = 0.045 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow on the forearm (Table 2)";
-  parameter Real w61(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder on the trunk line (Table 2)";
-  parameter Real w62(unit = "m", min = 1e-9) = 0.045 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow behind it, on the forearm line (Table 2)";
-  parameter Real r7(unit = "m", min = 1e-9) = 0.035 "Mono-articular muscle l7 (wrist): distance r7 on the hand (Table 2)";
-  parameter Real s7(unit = "m", min = 1e-9) = 0.220 "Mono-articular muscle l7 (wrist): distance s7 on the forearm (Table 2)";
-  parameter Real r8(unit = "m", min = 1e-9) = 0.050 "Mono-articular muscle l8 (wrist): distance r8 behind the wrist, on the hand line (Table 2)";
-  parameter Real s8(unit = "m", min = 1e-9) = 0.250 "Mono-articular muscle l8 (wrist): distance s8 on the forearm (Table 2)";
-  parameter Real w91(unit = "m", min = 1e-9) = 0.040 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
-  parameter Real w92(unit = "m", min = 1e-9) = 0.030 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
+  parameter Real L[3](each unit = "m", each min = 1e-9) = data.L "Link lengths (Table 1)";
+  parameter Real m[3](each unit = "kg", each min = 0) = data.m "Link masses (Table 1)";
+  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = data.Ic "Link inertias about their mass centres (Table 1)";
+  parameter Real lg[3](each unit = "m", each min = 1e-9) = data.lg "Joint to mass-centre distances (Table 1)";
+  parameter Real r1(unit = "m", min = 1e-9) = data.r1 "Mono-articular muscle l1 (shoulder): distance r1 on the trunk (Table 2)";
+  parameter Real s1(unit = "m", min = 1e-9) = data.s1 "Mono-articular muscle l1 (shoulder): distance s1 on the upper arm (Table 2)";
+  parameter Real r2(unit = "m", min = 1e-9) = data.r2 "Mono-articular muscle l2 (shoulder): distance r2 on the trunk (Table 2)";
+  parameter Real s2(unit = "m", min = 1e-9) = data.s2 "Mono-articular muscle l2 (shoulder): distance s2 on the upper arm (Table 2)";
+  parameter Real r3(unit = "m", min = 1e-9) = data.r3 "Mono-articular muscle l3 (elbow): distance r3 on the forearm (Table 2)";
+  parameter Real s3(unit = "m", min = 1e-9) = data.s3 "Mono-articular muscle l3 (elbow): distance s3 on the upper arm (Table 2)";
+  parameter Real r4(unit = "m", min = 1e-9) = data.r4 "Mono-articular muscle l4 (elbow): distance r4 behind the elbow, on the forearm line (Table 2)";
+  parameter Real s4(unit = "m", min = 1e-9) = data.s4 "Mono-articular muscle l4 (elbow): distance s4 on the upper arm (Table 2)";
+  parameter Real w51(unit = "m", min = 1e-9) = data.w51 "Bi-articular muscle l5 (shoulder, elbow): distance from the shoulder on the trunk (Table 2)";
+  parameter Real w52(unit = "m", min = 1e-9) = data.w52 "Bi-articular muscle l5 (shoulder, elbow): distance from the elbow on the forearm (Table 2)";
+  parameter Real w61(unit = "m", min = 1e-9) = data.w61 "Bi-articular muscle l6 (shoulder, elbow): distance from the shoulder on the trunk line (Table 2)";
+  parameter Real w62(unit = "m", min = 1e-9) = data.w62 "Bi-articular muscle l6 (shoulder, elbow): distance from the elbow behind it, on the forearm line (Table 2)";
+  parameter Real r7(unit = "m", min = 1e-9) = data.r7 "Mono-articular muscle l7 (wrist): distance r7 on the hand (Table 2)";
+  parameter Real s7(unit = "m", min = 1e-9) = data.s7 "Mono-articular muscle l7 (wrist): distance s7 on the forearm (Table 2)";
+  parameter Real r8(unit = "m", min = 1e-9) = data.r8 "Mono-articular muscle l8 (wrist): distance r8 behind the wrist, on the hand line (Table 2)";
+  parameter Real s8(unit = "m", min = 1e-9) = data.s8 "Mono-articular muscle l8 (wrist): distance s8 on the forearm (Table 2)";
+  parameter Real w91(unit = "m", min = 1e-9) = data.w91 "Bi-articular muscle l9 (elbow, wrist): distance from the elbow on the upper arm (Table 2)";
+  parameter Real w92(unit = "m", min = 1e-9) = data.w92 "Bi-articular muscle l9 (elbow, wrist): distance from the wrist on the hand (Table 2)";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
-  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
-  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
-  parameter Real Fmax[9](each unit = "N", each min = 1e-9) = {2412.97, 1824.97, 1248.59, 1598.6, 1059.86, 798.52, 128.93, 498.58, 100.68} "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
+  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMin "Lower ends of the joints' range of motion: shoulder -90, elbow 0, wrist -70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMax "Upper ends of the joints' range of motion: shoulder 130, elbow 130, wrist 70 deg (Holzbaur et al. 2005; docs/model.md)";
+  parameter Real Fmax[9](each unit = "N", each min = 1e-9) = data.Fmax "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
   parameter Real kLimit(unit = "N.m/rad", min = 0) = 0 "Stiffness of the optional joint limits outside [thetaMin, thetaMax] (default 0: no limits, the paper's arm)";
   parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
   ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point";
@@ -64,6 +64,7 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities, thetaMin = plantThetaMin, thetaMax = plantThetaMax, Fmax = plantFmax, kLimit = plantKLimit, dLimit = plantDLimit) "Arm and muscles";
   ReachingArm.Controllers.TaskSpaceController controller(k = springStiffness, ke = internalForceVector, zeta = damperZeta, xd = targetPoint) "Eq. (14) with Eq. (43)";
 protected
+  parameter ReachingArm.Data.ArmData data "Defaults of the arm's parameters above (Tables 1 and 2, start posture, range of motion, maximum forces)";
   // Aliases with names found nowhere inside the components, the plant's own aliases
   // included: pymoca 0.12 looks up a modifier's value in the component's own scope first
   // (see MusculoskeletalArm).

@@ -1,13 +1,13 @@
 within ReachingArm.Mechanics;
 model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equations (Eq. 15) implicit in der(omega)"
-  parameter Real L[3](each unit = "m", each min = 1e-9) = {0.31, 0.27, 0.15} "Link lengths (Table 1)";
-  parameter Real m[3](each unit = "kg", each min = 0) = {1.93, 1.32, 0.35} "Link masses (Table 1)";
-  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = {0.0141, 0.0120, 0.0010} "Link inertias about their mass centres (Table 1)";
-  parameter Real lg[3](each unit = "m", each min = 1e-9) = {0.165, 0.135, 0.075} "Joint to mass-centre distances (Table 1)";
-  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {0.8963487439467278, 0.9849067501929201, 0.5235987755982988} "Initial joint angles";
+  parameter Real L[3](each unit = "m", each min = 1e-9) = data.L "Link lengths (Table 1)";
+  parameter Real m[3](each unit = "kg", each min = 0) = data.m "Link masses (Table 1)";
+  parameter Real Ic[3](each unit = "kg.m2", each min = 0) = data.Ic "Link inertias about their mass centres (Table 1)";
+  parameter Real lg[3](each unit = "m", each min = 1e-9) = data.lg "Joint to mass-centre distances (Table 1)";
+  parameter Real theta0[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.theta0 "Initial joint angles";
   parameter Real omega0[3](each unit = "rad/s") = {0.0, 0.0, 0.0} "Initial joint angular velocities (default: at rest)";
-  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {-1.5707963267948966, 0.0, -1.2217304763960306} "Lower ends of the joints' range of motion";
-  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = {2.2689280275926285, 2.2689280275926285, 1.2217304763960306} "Upper ends of the joints' range of motion";
+  parameter Real thetaMin[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMin "Lower ends of the joints' range of motion";
+  parameter Real thetaMax[3](each unit = "rad", each min = -3.141592653589793, each max = 3.141592653589793) = data.thetaMax "Upper ends of the joints' range of motion";
   parameter Real kLimit(unit = "N.m/rad", min = 0) = 0 "Stiffness of the joint limits outside [thetaMin, thetaMax] (0: no limits, the paper's arm)";
   parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the joint limits outside [thetaMin, thetaMax]";
   ReachingArm.Interfaces.JointFlange shoulder "Shoulder joint (theta1)";
@@ -31,6 +31,7 @@ model PlanarArm3Link "Three rigid links in the horizontal plane; Lagrange equati
   Real dT[3](each unit = "N.m") "Partial derivative of the kinetic energy with respect to theta";
   Real linkAngle[3](each unit = "rad") "Absolute link angles from +x: upper arm, forearm, hand";
 protected
+  parameter ReachingArm.Data.ArmData data "Defaults of the parameters above";
   parameter Real a(unit = "kg.m2") = m[2]*L[1]*lg[2] + m[3]*L[1]*L[2] "Coupling coefficient of cos(theta2)";
   parameter Real b(unit = "kg.m2") = m[3]*L[1]*lg[3] "Coupling coefficient of cos(theta2 + theta3)";
   parameter Real d(unit = "kg.m2") = m[3]*L[2]*lg[3] "Coupling coefficient of cos(theta3)";

@@ -11,10 +11,11 @@ module causalises it:
    system ``H der(omega) = ...``); a block that is not gets a :class:`ModelicaError` naming
    its equations;
 3. dependent parameters (bindings such as ``b = 0.9*l0`` inside components, protected
-   aliases) are substituted until only the model's top-level public parameters remain. Those
-   with a literal value are free; those bound to an expression (``l0 = f(theta0)``) stay FMU
-   parameters too, "bound": settable, and computed from the others while the host has not
-   set them (``bound_defaults`` of ``fmu/src/model_interface.h``).
+   aliases, the defaults record ``data``) are substituted until only the model's top-level
+   public parameters remain. Those with a literal value, or bound to a constant
+   (``L = data.L``), are free; those bound to an expression of other parameters
+   (``l0 = f(theta0)``) stay FMU parameters too, "bound": settable, and computed from the
+   others while the host has not set them (``bound_defaults`` of ``fmu/src/model_interface.h``).
 
 The result is turned into dependency-free C by casadi's ``CodeGenerator`` (right-hand side,
 outputs, their dense Jacobian for directional derivatives, and the initial state), plus a
@@ -437,8 +438,14 @@ def _bound_parameters(fmu_params, mx_p, mx_p_dep, dep_values, p: ca.SX, names: l
         if value is None:
             expr = ca.substitute([_as_mx(v.value, v.symbol)], mx_p_dep, dep_values)[0]
             f = ca.Function("bind", [ca.veccat(*mx_p)], [ca.vec(expr)]).expand()
+            binding = f(p)
+            if not ca.depends_on(binding, p):
+                # bound to a constant (L = data.L, the defaults record): a free parameter
+                literal += [float(a) for a in np.array(ca.evalf(binding)).ravel()]
+                offset += n
+                continue
             bound += range(offset, offset + n)
-            bindings.append(f(p))
+            bindings.append(binding)
             literal += [np.nan] * n
         else:
             literal += [float(a) for a in np.broadcast_to(value, (n,))]
