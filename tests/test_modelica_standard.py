@@ -138,9 +138,30 @@ def test_every_class_and_declaration_has_a_description_and_real_a_unit():
             if not m or line.strip().startswith(("connect(", "//")):
                 continue
             typ, name, rest = m.groups()
+            rest = re.sub(r"\s+annotation\(.*\)$", "", rest)  # a Placement follows the description
             assert re.search(r'"[^"]+"\s*$', rest), f"{path}: {name} has no description"
             if typ in ("Real", ) or typ.endswith(("RealInput", "RealOutput")):
                 assert "unit" in rest, f"{path}: {name} has no unit"
+
+
+
+def test_the_arm_and_the_closed_loop_draw_as_diagrams_in_a_graphical_editor():
+    """Every model, block, connector and record has an Icon; every component and connector
+    instance declared in a model or block has a Placement, so a graphical editor (OMEdit,
+    Dymola) draws MusculoskeletalArm and ClosedLoopReach as diagrams of their parts."""
+    instance = re.compile(r"^\s+ReachingArm\.[\w.]+\s+(\w+)\b.*;\s*$")
+    by_name = {q: path for path, _, q in CLASSES}
+    for path, kind, qualified in CLASSES:
+        if kind in ("package", "function"):
+            continue
+        text = path.read_text(encoding="utf-8")
+        bases = re.findall(r"^\s+extends\s+([\w.]+)", text, re.M)  # an Icon is inherited, as in the MSL
+        assert "Icon(" in text or any("Icon(" in by_name[b].read_text(encoding="utf-8") for b in bases), (
+            f"{path}: {qualified} has no Icon annotation")
+        for line in text.splitlines():
+            m = instance.match(line)
+            if m and not line.strip().startswith(("parameter", "protected", "//")):
+                assert "Placement(" in line, f"{path}: {m.group(1)} has no Placement annotation"
 
 
 # ------------------------------------------------------------------ a second compiler

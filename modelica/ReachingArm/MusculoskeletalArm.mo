@@ -70,48 +70,48 @@ protected
   Real Z[2, 3](each unit = "1/m") "(J')+ = (J J')+ J, so that J+ = Z'";
   Real ZK[2, 3](each unit = "N.s") "Z K";
 public
-  ReachingArm.Interfaces.RealInput abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle";
-  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)";
-  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity, Eq. (6)";
-  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
-  ReachingArm.Interfaces.RealOutput W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)";
-  ReachingArm.Interfaces.RealOutput p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)";
-  ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)";
-  ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities";
-  ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces, Eq. (12)";
-  ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
-  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega";
-  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
-  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
-  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint";
-  ReachingArm.Interfaces.RealOutput origin[9, 2](each unit = "m") "Proximal attachment point of each muscle; |insertion - origin| = lm";
-  ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
-  ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
-  ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
-  ReachingArm.Mechanics.PlanarArm3Link arm(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = jointMin, thetaMax = jointMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega";
+  ReachingArm.Interfaces.RealInput abar[9](each unit = "N") "Muscle control inputs abar = f0*alpha, clamped to >= 0 by each muscle" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-120, 0})));
+  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point, Eq. (5)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 90})));
+  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity, Eq. (6)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 79})));
+  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 68})));
+  ReachingArm.Interfaces.RealOutput W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 56})));
+  ReachingArm.Interfaces.RealOutput p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 45})));
+  ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 34})));
+  ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 22})));
+  ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces, Eq. (12)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 11})));
+  ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 0})));
+  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy 1/2 omega' H omega" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -11})));
+  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -22})));
+  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -34})));
+  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -45})));
+  ReachingArm.Interfaces.RealOutput origin[9, 2](each unit = "m") "Proximal attachment point of each muscle; |insertion - origin| = lm" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -56})));
+  ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -68})));
+  ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -79})));
+  ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -90})));
+  ReachingArm.Mechanics.PlanarArm3Link arm(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = jointMin, thetaMax = jointMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega" annotation(Placement(transformation(extent = {{-20, -80}, {20, 80}}, origin = {-60, 0})));
   // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
   // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
   // Side -1 (across the joint) puts l2 and l6 on the +x side of the shoulder, the trunk
   // being the -x axis, and l4, l6, l8 behind the elbow or wrist. Only the drawing depends on
   // these choices: lengths and moment arms depend on r, s and the sign sigma of Eq. (1).
-  ReachingArm.Muscles.MonoArticularPath path1(dProximal = r1, dDistal = s1) "Path of mono-articular muscle l1 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path2(dProximal = r2, dDistal = s2, sideProximal = -1) "Path of mono-articular muscle l2 (shoulder)";
-  ReachingArm.Muscles.MonoArticularPath path3(dProximal = s3, dDistal = r3) "Path of mono-articular muscle l3 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path4(dProximal = s4, dDistal = r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)";
-  ReachingArm.Muscles.MonoArticularPath path7(dProximal = s7, dDistal = r7) "Path of mono-articular muscle l7 (wrist)";
-  ReachingArm.Muscles.MonoArticularPath path8(dProximal = s8, dDistal = r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)";
-  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)";
-  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)";
-  ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = restLength1, c0 = viscosity) "Contractile element of muscle l1";
-  ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = restLength2, c0 = viscosity) "Contractile element of muscle l2";
-  ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = restLength3, c0 = viscosity) "Contractile element of muscle l3";
-  ReachingArm.Muscles.HillMashimaMuscle muscle4(l0 = restLength4, c0 = viscosity) "Contractile element of muscle l4";
-  ReachingArm.Muscles.HillMashimaMuscle muscle5(l0 = restLength5, c0 = viscosity) "Contractile element of muscle l5";
-  ReachingArm.Muscles.HillMashimaMuscle muscle6(l0 = restLength6, c0 = viscosity) "Contractile element of muscle l6";
-  ReachingArm.Muscles.HillMashimaMuscle muscle7(l0 = restLength7, c0 = viscosity) "Contractile element of muscle l7";
-  ReachingArm.Muscles.HillMashimaMuscle muscle8(l0 = restLength8, c0 = viscosity) "Contractile element of muscle l8";
-  ReachingArm.Muscles.HillMashimaMuscle muscle9(l0 = restLength9, c0 = viscosity) "Contractile element of muscle l9";
+  ReachingArm.Muscles.MonoArticularPath path1(dProximal = r1, dDistal = s1) "Path of mono-articular muscle l1 (shoulder)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 80})));
+  ReachingArm.Muscles.MonoArticularPath path2(dProximal = r2, dDistal = s2, sideProximal = -1) "Path of mono-articular muscle l2 (shoulder)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 60})));
+  ReachingArm.Muscles.MonoArticularPath path3(dProximal = s3, dDistal = r3) "Path of mono-articular muscle l3 (elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 40})));
+  ReachingArm.Muscles.MonoArticularPath path4(dProximal = s4, dDistal = r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 20})));
+  ReachingArm.Muscles.MonoArticularPath path7(dProximal = s7, dDistal = r7) "Path of mono-articular muscle l7 (wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -40})));
+  ReachingArm.Muscles.MonoArticularPath path8(dProximal = s8, dDistal = r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -60})));
+  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 0})));
+  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -20})));
+  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -80})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = restLength1, c0 = viscosity) "Contractile element of muscle l1" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 80})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = restLength2, c0 = viscosity) "Contractile element of muscle l2" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 60})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = restLength3, c0 = viscosity) "Contractile element of muscle l3" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 40})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle4(l0 = restLength4, c0 = viscosity) "Contractile element of muscle l4" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 20})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle5(l0 = restLength5, c0 = viscosity) "Contractile element of muscle l5" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 0})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle6(l0 = restLength6, c0 = viscosity) "Contractile element of muscle l6" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -20})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle7(l0 = restLength7, c0 = viscosity) "Contractile element of muscle l7" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -40})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle8(l0 = restLength8, c0 = viscosity) "Contractile element of muscle l8" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -60})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle9(l0 = restLength9, c0 = viscosity) "Contractile element of muscle l9" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -80})));
 equation
   // joint angles and torques
   connect(arm.shoulder, path1.flange);
@@ -326,4 +326,5 @@ equation
   D[1, 2] = ZK[1, 1]*Z[2, 1] + ZK[1, 2]*Z[2, 2] + ZK[1, 3]*Z[2, 3];
   D[2, 1] = D[1, 2];
   D[2, 2] = ZK[2, 1]*Z[2, 1] + ZK[2, 2]*Z[2, 2] + ZK[2, 3]*Z[2, 3];
+  annotation(Icon(coordinateSystem(extent = {{-100, -100}, {100, 100}}), graphics = {Rectangle(extent = {{-100, 100}, {100, -100}}, lineColor = {0, 0, 0}, fillColor = {255, 255, 255}, fillPattern = FillPattern.Solid), Line(points = {{-70, -60}, {-20, 10}, {30, -10}, {70, 40}}, color = {95, 95, 95}, thickness = 1), Line(points = {{-60, -20}, {-30, 40}}, color = {200, 0, 0}), Line(points = {{0, 20}, {50, 0}}, color = {200, 0, 0}), Line(points = {{40, -20}, {60, 50}}, color = {200, 0, 0}), Text(extent = {{-150, 150}, {150, 110}}, textString = "%name", textColor = {0, 0, 255})}), Diagram(coordinateSystem(extent = {{-100, -100}, {100, 100}})));
 end MusculoskeletalArm;

@@ -38,31 +38,31 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   parameter Real Fmax[9](each unit = "N", each min = 1e-9) = data.Fmax "Physiological maximum force of each muscle (Holzbaur et al. 2005; docs/model.md): data for the host, not used by the model";
   parameter Real kLimit(unit = "N.m/rad", min = 0) = 0 "Stiffness of the optional joint limits outside [thetaMin, thetaMax] (default 0: no limits, the paper's arm)";
   parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
-  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point";
-  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity";
+  ReachingArm.Interfaces.RealOutput x[2](each unit = "m") "End point" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 90})));
+  ReachingArm.Interfaces.RealOutput v[2](each unit = "m/s") "End-point velocity" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 80})));
   output Real theta[3](each unit = "rad") "Joint angles";
   output Real omega[3](each unit = "rad/s") "Joint angular velocities";
-  ReachingArm.Interfaces.RealOutput abar[9](each unit = "N") "Muscle inputs from the controller";
-  ReachingArm.Interfaces.RealOutput abarRaw[9](each unit = "N") "Controller output before saturation (negative: that muscle is saturated at 0)";
-  ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces";
-  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy";
+  ReachingArm.Interfaces.RealOutput abar[9](each unit = "N") "Muscle inputs from the controller" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 70})));
+  ReachingArm.Interfaces.RealOutput abarRaw[9](each unit = "N") "Controller output before saturation (negative: that muscle is saturated at 0)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 60})));
+  ReachingArm.Interfaces.RealOutput F[9](each unit = "N") "Muscle forces" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 50})));
+  ReachingArm.Interfaces.RealOutput Ekin(unit = "J") "Kinetic energy" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 40})));
   output Real E(unit = "J") "Energy of Eq. (19): kinetic energy plus virtual spring energy";
   // every other output of the plant, under its name there
-  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)";
-  ReachingArm.Interfaces.RealOutput W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)";
-  ReachingArm.Interfaces.RealOutput p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)";
-  ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)";
-  ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities";
-  ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)";
-  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)";
-  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega";
-  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint";
-  ReachingArm.Interfaces.RealOutput origin[9, 2](each unit = "m") "Proximal attachment point of each muscle; |insertion - origin| = lm";
-  ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle";
-  ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)";
-  ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+";
-  ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities, thetaMin = plantThetaMin, thetaMax = plantThetaMax, Fmax = plantFmax, kLimit = plantKLimit, dLimit = plantDLimit) "Arm and muscles";
-  ReachingArm.Controllers.TaskSpaceController controller(k = springStiffness, ke = internalForceVector, zeta = damperZeta, xd = targetPoint) "Eq. (14) with Eq. (43)";
+  ReachingArm.Interfaces.RealOutput J[2, 3](each unit = "m") "Task Jacobian, Eq. (6)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 30})));
+  ReachingArm.Interfaces.RealOutput W[3, 9](each unit = "m") "Moment-arm matrix W = -(dl/dtheta)', tau = W F, vm = W' omega (Eq. 2-3)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 20})));
+  ReachingArm.Interfaces.RealOutput p[9](each unit = "1") "Diagonal of P, p = b/(b + |vm|) (Eq. 12)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 10})));
+  ReachingArm.Interfaces.RealOutput lm[9](each unit = "m") "Muscle lengths, Eq. (1)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, 0})));
+  ReachingArm.Interfaces.RealOutput vm[9](each unit = "m/s") "Muscle shortening velocities" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -10})));
+  ReachingArm.Interfaces.RealOutput tau[3](each unit = "N.m") "Joint torques tau = W F, Eq. (3)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -20})));
+  ReachingArm.Interfaces.RealOutput H[3, 3](each unit = "kg.m2") "Inertia matrix H(theta) of Eq. (15)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -30})));
+  ReachingArm.Interfaces.RealOutput momentum[3](each unit = "N.m.s") "Generalised momentum H omega" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -40})));
+  ReachingArm.Interfaces.RealOutput joints[4, 2](each unit = "m") "Positions of shoulder (origin), elbow, wrist and end point; row = joint" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -50})));
+  ReachingArm.Interfaces.RealOutput origin[9, 2](each unit = "m") "Proximal attachment point of each muscle; |insertion - origin| = lm" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -60})));
+  ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -70})));
+  ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -80})));
+  ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -90})));
+  ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities, thetaMin = plantThetaMin, thetaMax = plantThetaMax, Fmax = plantFmax, kLimit = plantKLimit, dLimit = plantDLimit) "Arm and muscles" annotation(Placement(transformation(extent = {{-30, -60}, {30, 60}}, origin = {-40, 0})));
+  ReachingArm.Controllers.TaskSpaceController controller(k = springStiffness, ke = internalForceVector, zeta = damperZeta, xd = targetPoint) "Eq. (14) with Eq. (43)" annotation(Placement(transformation(extent = {{-30, -40}, {30, 40}}, origin = {40, 0})));
 protected
   parameter ReachingArm.Data.ArmData data "Defaults of the arm's parameters above (Tables 1 and 2, start posture, range of motion, maximum forces)";
   // Aliases with names found nowhere inside the components, the plant's own aliases
@@ -135,4 +135,5 @@ equation
   theta = plant.arm.theta;
   omega = plant.arm.omega;
   E = Ekin + 0.5*k*((x[1] - xd[1])^2 + (x[2] - xd[2])^2);
+  annotation(Icon(coordinateSystem(extent = {{-100, -100}, {100, 100}}), graphics = {Rectangle(extent = {{-100, 100}, {100, -100}}, lineColor = {0, 0, 0}, fillColor = {255, 255, 255}, fillPattern = FillPattern.Solid), Line(points = {{-70, -60}, {-20, 10}, {30, -10}, {70, 40}}, color = {95, 95, 95}, thickness = 1), Text(extent = {{-90, -40}, {90, -80}}, textString = "reach"), Text(extent = {{-150, 150}, {150, 110}}, textString = "%name", textColor = {0, 0, 255})}), Diagram(coordinateSystem(extent = {{-100, -100}, {100, 100}})));
 end ClosedLoopReach;

@@ -1,2 +1,2 @@
 within ReachingArm.Interfaces;
-connector RealOutput = output Real "'output Real' as connector, as Modelica.Blocks.Interfaces.RealOutput";
+connector RealOutput = output Real "'output Real' as connector, as Modelica.Blocks.Interfaces.RealOutput" annotation(defaultComponentName = "y", Icon(coordinateSystem(extent = {{-100, -100}, {100, 100}}), graphics = {Polygon(points = {{-100, 100}, {100, 0}, {-100, -100}, {-100, 100}}, lineColor = {0, 0, 127}, fillColor = {255, 255, 255}, fillPattern = FillPattern.Solid)}));

@@ -5,12 +5,12 @@ model BiArticularPath "Straight muscle path across two adjacent joints a and b, 
   parameter Real w2(unit = "m", min = 1e-9) = 0.04 "Distance of the insertion from joint b, along the link after it";
   parameter Real Lb(unit = "m", min = 1e-9) = 0.3 "Length of the link between joints a and b";
   parameter Real sigma(unit = "1", min = -1, max = 1) = 1 "Side of the joints, the sign of Eq. (1): +1 both attachments on their links, -1 both across the joints";
-  ReachingArm.Interfaces.JointFlange flange_a "Proximal joint";
-  ReachingArm.Interfaces.JointFlange flange_b "Distal joint";
-  ReachingArm.Interfaces.RealInput w_a(unit = "rad/s") "Angular velocity of joint a";
-  ReachingArm.Interfaces.RealInput w_b(unit = "rad/s") "Angular velocity of joint b";
-  ReachingArm.Interfaces.RealInput position_a[2](each unit = "m") "Position of joint a";
-  ReachingArm.Interfaces.RealInput position_b[2](each unit = "m") "Position of joint b";
+  ReachingArm.Interfaces.JointFlange flange_a "Proximal joint" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-100, 90})));
+  ReachingArm.Interfaces.JointFlange flange_b "Distal joint" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-100, 65})));
+  ReachingArm.Interfaces.RealInput w_a(unit = "rad/s") "Angular velocity of joint a" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, 40})));
+  ReachingArm.Interfaces.RealInput w_b(unit = "rad/s") "Angular velocity of joint b" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, 20})));
+  ReachingArm.Interfaces.RealInput position_a[2](each unit = "m") "Position of joint a" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, 0})));
+  ReachingArm.Interfaces.RealInput position_b[2](each unit = "m") "Position of joint b" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, -20})));
   Real Wa(unit = "m") "Moment arm about joint a, -dl/dphi_a";
   Real Wb(unit = "m") "Moment arm about joint b, -dl/dphi_b";
 equation

@@ -5,9 +5,9 @@ model MonoArticularPath "Straight muscle path across one joint, Eq. (1): l = sqr
   parameter Real dDistal(unit = "m", min = 1e-9) = 0.05 "Distance of the insertion from the joint, along the distal link";
   parameter Real sideProximal(unit = "1", min = -1, max = 1) = 1 "+1: origin on the proximal link; -1: on its extension across the joint";
   parameter Real sideDistal(unit = "1", min = -1, max = 1) = 1 "+1: insertion on the distal link; -1: on its extension behind the joint";
-  ReachingArm.Interfaces.JointFlange flange "The joint the muscle spans";
-  ReachingArm.Interfaces.RealInput w(unit = "rad/s") "Angular velocity of the joint";
-  ReachingArm.Interfaces.RealInput position[2](each unit = "m") "Position of the joint";
+  ReachingArm.Interfaces.JointFlange flange "The joint the muscle spans" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-100, 80})));
+  ReachingArm.Interfaces.RealInput w(unit = "rad/s") "Angular velocity of the joint" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, 40})));
+  ReachingArm.Interfaces.RealInput position[2](each unit = "m") "Position of the joint" annotation(Placement(transformation(extent = {{-10, -10}, {10, 10}}, origin = {-110, 0})));
   Real W(unit = "m") "Moment arm -dl/dphi: joint torque W*F (Eq. 3)";
 protected
   parameter Real sigma(unit = "1", min = -1, max = 1) = sideProximal*sideDistal "Side of the joint: the sign of Eq. (1)";
