@@ -64,3 +64,32 @@ def test_signal_connector_qualified_names_come_from_the_within_clause():
     assert mc._signal_connectors(text) == {"A.B.RealInput": "input"}
     assert mc._signal_connectors("connector RealOutput = output Real;\n") == {"RealOutput": "output"}
     assert mc._signal_connectors("connector Pin\n  Real v;\n  flow Real i;\nend Pin;\n") == {}
+
+
+DEFAULTS = {
+    "package.mo": 'within;\npackage Def "Defaults from a record"\nend Def;\n',
+    "package.order": "Data\nTop\n",
+    "Data.mo": ('within Def;\nrecord Data "Defaults"\n  parameter Real L[2](each unit = "m") = {0.3, 0.2} "Lengths";\n'
+                '  parameter Real c(unit = "1") = 4 "Factor";\nend Data;\n'),
+    "Top.mo": ('within Def;\nmodel Top "Parameters whose defaults come from the record"\n'
+               '  parameter Real L[2](each unit = "m", each min = 0) = data.L "Lengths";\n'
+               '  parameter Real c(unit = "1") = data.c "Factor";\n'
+               '  parameter Real l(unit = "m") = c*L[1] "Bound to other parameters";\n'
+               '  output Real y(unit = "m") "Output";\nprotected\n'
+               '  parameter Def.Data data "Defaults";\nequation\n  y = l + L[2];\nend Top;\n'),
+}
+
+
+def test_a_parameter_bound_to_a_constant_is_free_with_that_value(tmp_path):
+    """``L = data.L`` (the defaults record) gives a free FMU parameter with the record's value;
+    ``l = c*L[1]`` stays bound, computed from the others unless set."""
+    root = tmp_path / "Def"
+    root.mkdir()
+    for name, text in DEFAULTS.items():
+        (root / name).write_text(text)
+    flat, tree = mc.flatten(tmp_path, "Def.Top")
+    cm = mc.causalise(flat, tree, "Def.Top")
+    assert cm.parameter_names == ["L[1]", "L[2]", "c", "l"]
+    assert cm.parameter_values == [0.3, 0.2, 4.0, 4.0 * 0.3]
+    assert [cm.parameter_names[i] for i in cm.bound] == ["l"]
+    assert cm.computed_from == {"l": ("L[1]", "c")} and cm.bounds["L[1]"] == (0.0, None)
