@@ -93,3 +93,44 @@ def test_a_parameter_bound_to_a_constant_is_free_with_that_value(tmp_path):
     assert cm.parameter_values == [0.3, 0.2, 4.0, 4.0 * 0.3]
     assert [cm.parameter_names[i] for i in cm.bound] == ["l"]
     assert cm.computed_from == {"l": ("L[1]", "c")} and cm.bounds["L[1]"] == (0.0, None)
+
+
+NESTED = {
+    "package.mo": 'within;\npackage Nest "Modifiers that name the component\'s own parameters"\nend Nest;\n',
+    "package.order": "Inner\nMid\nTop\n",
+    "Inner.mo": ('within Nest;\nmodel Inner "A parameter vector and a scalar"\n'
+                 '  parameter Real L[3](each unit = "m") = {1, 1, 1} "Lengths";\n'
+                 '  parameter Real a(unit = "m") = 1 "Scalar";\n'
+                 '  parameter Real b(unit = "m") = 0.9*a "Bound inside the component";\n'
+                 '  output Real y[3](each unit = "m") "Lengths";\n  output Real z(unit = "m") "a and b";\n'
+                 'equation\n  y = L;\n  z = a + 1000*b;\nend Inner;\n'),
+    "Mid.mo": ('within Nest;\nmodel Mid "Passes its parameters on, under the same names"\n'
+               '  parameter Real L[3](each unit = "m") = {2, 2, 2} "Lengths";\n'
+               '  parameter Real a(unit = "m") = 2 "Scalar";\n'
+               '  Nest.Inner sub(L = L, a = a) "Inner";\n'
+               '  output Real y[3](each unit = "m") "Lengths";\n  output Real z(unit = "m") "a and b";\n'
+               'equation\n  y = sub.y;\n  z = sub.z;\nend Mid;\n'),
+    "Top.mo": ('within Nest;\nmodel Top "Same-named and indexed modifiers, two levels deep"\n'
+               '  parameter Real L[3](each unit = "m") = {3, 4, 5} "Lengths";\n'
+               '  Nest.Mid mid(L = L, a = L[3]) "Two levels";\n  Nest.Inner c(L = L, a = L[2]) "One level";\n'
+               '  output Real y[3](each unit = "m") "Lengths, two levels down";\n'
+               '  output Real z(unit = "m") "a and b, two levels down";\n  output Real zc(unit = "m") "a and b, one level down";\n'
+               'equation\n  y = mid.y;\n  z = mid.z;\n  zc = c.z;\nend Top;\n'),
+}
+
+
+def test_same_named_and_indexed_modifiers_reach_the_components(tmp_path):
+    """pymoca 0.12 alone binds ``c.L`` to itself (``c(L = L)``: cyclic bindings) and drops the
+    index of ``a = L[3]``; the build moves such values into aliases of the enclosing class."""
+    root = tmp_path / "Nest"
+    root.mkdir()
+    for name, text in NESTED.items():
+        (root / name).write_text(text)
+    flat, tree = mc.flatten(tmp_path, "Nest.Top")
+    cm = mc.causalise(flat, tree, "Nest.Top")
+    assert cm.parameter_names == ["L[1]", "L[2]", "L[3]"]
+    y = ca.Function("y", [cm.x, cm.u, cm.p], [cm.y])(ca.DM(), ca.DM(), [3.0, 4.0, 6.0])
+    got = dict(zip(cm.output_names, np.array(y).ravel()))
+    assert [got[f"y[{i}]"] for i in (1, 2, 3)] == [3.0, 4.0, 6.0]  # L reaches mid.sub.L
+    assert got["z"] == pytest.approx(6.0 + 1000 * 0.9 * 6.0)  # a = L[3], its index kept
+    assert got["zc"] == pytest.approx(4.0 + 1000 * 0.9 * 4.0)

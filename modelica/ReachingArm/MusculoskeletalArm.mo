@@ -34,32 +34,6 @@ model MusculoskeletalArm "Planar 3-link arm with 6 mono- and 3 bi-articular Hill
   parameter Real dLimit(unit = "N.m.s/rad", min = 0) = 0 "Damping of the optional joint limits outside [thetaMin, thetaMax] (default 0)";
 protected
   parameter ReachingArm.Data.ArmData data "Defaults of the parameters above: the paper's Tables 1 and 2, the start posture, the human range of motion and maximum forces";
-  // Aliases for the modifiers, for two pymoca 0.12 flattening bugs (modelica/README.md,
-  // "pymoca workarounds"): a modifier's value is looked up in the component's own scope
-  // when the names clash (arm(L = L) binds arm.L to itself), and a modifier or binding that
-  // is an array element loses its index (a = l0[1] becomes a = l0; 1*l0[1] keeps it).
-  parameter Real linkLength[3](each unit = "m") = L "Alias of L";
-  parameter Real linkMass[3](each unit = "kg") = m "Alias of m";
-  parameter Real linkInertia[3](each unit = "kg.m2") = Ic "Alias of Ic";
-  parameter Real linkCentre[3](each unit = "m") = lg "Alias of lg";
-  parameter Real upperArmLength(unit = "m") = 1*L[1] "Alias of L[1]";
-  parameter Real forearmLength(unit = "m") = 1*L[2] "Alias of L[2]";
-  parameter Real initialAngles[3](each unit = "rad") = theta0 "Alias of theta0";
-  parameter Real initialVelocities[3](each unit = "rad/s") = omega0 "Alias of omega0";
-  parameter Real restLength1(unit = "m") = 1*l0[1] "Alias of l0[1]";
-  parameter Real restLength2(unit = "m") = 1*l0[2] "Alias of l0[2]";
-  parameter Real restLength3(unit = "m") = 1*l0[3] "Alias of l0[3]";
-  parameter Real restLength4(unit = "m") = 1*l0[4] "Alias of l0[4]";
-  parameter Real restLength5(unit = "m") = 1*l0[5] "Alias of l0[5]";
-  parameter Real restLength6(unit = "m") = 1*l0[6] "Alias of l0[6]";
-  parameter Real restLength7(unit = "m") = 1*l0[7] "Alias of l0[7]";
-  parameter Real restLength8(unit = "m") = 1*l0[8] "Alias of l0[8]";
-  parameter Real restLength9(unit = "m") = 1*l0[9] "Alias of l0[9]";
-  parameter Real viscosity(unit = "N.s/m") = c0 "Alias of c0";
-  parameter Real jointMin[3](each unit = "rad") = thetaMin "Alias of thetaMin";
-  parameter Real jointMax[3](each unit = "rad") = thetaMax "Alias of thetaMax";
-  parameter Real limitStiffness(unit = "N.m/rad") = kLimit "Alias of kLimit";
-  parameter Real limitDamping(unit = "N.m.s/rad") = dLimit "Alias of dLimit";
   Real Wd[3, 9](each unit = "N.s") "W P (A C + C0): column i of W times damping[i]";
   Real K[3, 3](each unit = "N.m.s") "Joint damping matrix W P (A C + C0) W' of Eq. (39)";
   Real G[2, 2](each unit = "m2") "J J'";
@@ -88,7 +62,7 @@ public
   ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -68})));
   ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -79})));
   ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -90})));
-  ReachingArm.Mechanics.PlanarArm3Link arm(L = linkLength, m = linkMass, Ic = linkInertia, lg = linkCentre, theta0 = initialAngles, omega0 = initialVelocities, thetaMin = jointMin, thetaMax = jointMax, kLimit = limitStiffness, dLimit = limitDamping) "Skeleton: three links, joint states theta and omega" annotation(Placement(transformation(extent = {{-20, -80}, {20, 80}}, origin = {-60, 0})));
+  ReachingArm.Mechanics.PlanarArm3Link arm(L = L, m = m, Ic = Ic, lg = lg, theta0 = theta0, omega0 = omega0, thetaMin = thetaMin, thetaMax = thetaMax, kLimit = kLimit, dLimit = dLimit) "Skeleton: three links, joint states theta and omega" annotation(Placement(transformation(extent = {{-20, -80}, {20, 80}}, origin = {-60, 0})));
   // Paths. Table 2's r and s of the elbow and wrist muscles: the short distance lies on the
   // distal link, the long one on the proximal link (s7 = 0.22 m exceeds the hand's 0.15 m).
   // Side -1 (across the joint) puts l2 and l6 on the +x side of the shoulder, the trunk
@@ -100,18 +74,18 @@ public
   ReachingArm.Muscles.MonoArticularPath path4(dProximal = s4, dDistal = r4, sideDistal = -1) "Path of mono-articular muscle l4 (elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 20})));
   ReachingArm.Muscles.MonoArticularPath path7(dProximal = s7, dDistal = r7) "Path of mono-articular muscle l7 (wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -40})));
   ReachingArm.Muscles.MonoArticularPath path8(dProximal = s8, dDistal = r8, sideDistal = -1) "Path of mono-articular muscle l8 (wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -60})));
-  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = upperArmLength, sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 0})));
-  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = upperArmLength, sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -20})));
-  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = forearmLength, sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -80})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = restLength1, c0 = viscosity) "Contractile element of muscle l1" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 80})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = restLength2, c0 = viscosity) "Contractile element of muscle l2" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 60})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = restLength3, c0 = viscosity) "Contractile element of muscle l3" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 40})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle4(l0 = restLength4, c0 = viscosity) "Contractile element of muscle l4" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 20})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle5(l0 = restLength5, c0 = viscosity) "Contractile element of muscle l5" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 0})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle6(l0 = restLength6, c0 = viscosity) "Contractile element of muscle l6" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -20})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle7(l0 = restLength7, c0 = viscosity) "Contractile element of muscle l7" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -40})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle8(l0 = restLength8, c0 = viscosity) "Contractile element of muscle l8" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -60})));
-  ReachingArm.Muscles.HillMashimaMuscle muscle9(l0 = restLength9, c0 = viscosity) "Contractile element of muscle l9" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -80})));
+  ReachingArm.Muscles.BiArticularPath path5(w1 = w51, w2 = w52, Lb = L[1], sigma = 1) "Path of bi-articular muscle l5 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, 0})));
+  ReachingArm.Muscles.BiArticularPath path6(w1 = w61, w2 = w62, Lb = L[1], sigma = -1) "Path of bi-articular muscle l6 (shoulder and elbow)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -20})));
+  ReachingArm.Muscles.BiArticularPath path9(w1 = w91, w2 = w92, Lb = L[2], sigma = 1) "Path of bi-articular muscle l9 (elbow and wrist)" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {-10, -80})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle1(l0 = l0[1], c0 = c0) "Contractile element of muscle l1" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 80})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle2(l0 = l0[2], c0 = c0) "Contractile element of muscle l2" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 60})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle3(l0 = l0[3], c0 = c0) "Contractile element of muscle l3" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 40})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle4(l0 = l0[4], c0 = c0) "Contractile element of muscle l4" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 20})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle5(l0 = l0[5], c0 = c0) "Contractile element of muscle l5" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, 0})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle6(l0 = l0[6], c0 = c0) "Contractile element of muscle l6" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -20})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle7(l0 = l0[7], c0 = c0) "Contractile element of muscle l7" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -40})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle8(l0 = l0[8], c0 = c0) "Contractile element of muscle l8" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -60})));
+  ReachingArm.Muscles.HillMashimaMuscle muscle9(l0 = l0[9], c0 = c0) "Contractile element of muscle l9" annotation(Placement(transformation(extent = {{-8, -8}, {8, 8}}, origin = {40, -80})));
 equation
   // joint angles and torques
   connect(arm.shoulder, path1.flange);

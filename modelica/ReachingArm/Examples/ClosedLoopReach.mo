@@ -61,48 +61,10 @@ model ClosedLoopReach "The paper's reaching experiment: the musculo-skeletal arm
   ReachingArm.Interfaces.RealOutput insertion[9, 2](each unit = "m") "Distal attachment point of each muscle" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -70})));
   ReachingArm.Interfaces.RealOutput damping[9](each unit = "N.s/m") "Muscle damping coefficients p (a c + c0), a the clamped input, c of Eq. (13)" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -80})));
   ReachingArm.Interfaces.RealOutput D[2, 2](each unit = "N.s/m") "End-point damping matrix of Eq. (41), F_D = -D xdot: (J')+ W P (A C + C0) W' J+" annotation(Placement(transformation(extent = {{-6, -6}, {6, 6}}, origin = {110, -90})));
-  ReachingArm.MusculoskeletalArm plant(L = plantL, m = plantM, Ic = plantIc, lg = plantLg, r1 = plantR1, s1 = plantS1, r2 = plantR2, s2 = plantS2, r3 = plantR3, s3 = plantS3, r4 = plantR4, s4 = plantS4, w51 = plantW51, w52 = plantW52, w61 = plantW61, w62 = plantW62, r7 = plantR7, s7 = plantS7, r8 = plantR8, s8 = plantS8, w91 = plantW91, w92 = plantW92, l0 = muscleRestLengths, c0 = muscleViscosity, theta0 = startAngles, omega0 = startVelocities, thetaMin = plantThetaMin, thetaMax = plantThetaMax, Fmax = plantFmax, kLimit = plantKLimit, dLimit = plantDLimit) "Arm and muscles" annotation(Placement(transformation(extent = {{-30, -60}, {30, 60}}, origin = {-40, 0})));
-  ReachingArm.Controllers.TaskSpaceController controller(k = springStiffness, ke = internalForceVector, zeta = damperZeta, xd = targetPoint) "Eq. (14) with Eq. (43)" annotation(Placement(transformation(extent = {{-30, -40}, {30, 40}}, origin = {40, 0})));
+  ReachingArm.MusculoskeletalArm plant(L = L, m = m, Ic = Ic, lg = lg, r1 = r1, s1 = s1, r2 = r2, s2 = s2, r3 = r3, s3 = s3, r4 = r4, s4 = s4, w51 = w51, w52 = w52, w61 = w61, w62 = w62, r7 = r7, s7 = s7, r8 = r8, s8 = s8, w91 = w91, w92 = w92, l0 = l0, c0 = c0, theta0 = theta0, omega0 = omega0, thetaMin = thetaMin, thetaMax = thetaMax, Fmax = Fmax, kLimit = kLimit, dLimit = dLimit) "Arm and muscles" annotation(Placement(transformation(extent = {{-30, -60}, {30, 60}}, origin = {-40, 0})));
+  ReachingArm.Controllers.TaskSpaceController controller(k = k, ke = ke, zeta = zeta, xd = xd) "Eq. (14) with Eq. (43)" annotation(Placement(transformation(extent = {{-30, -40}, {30, 40}}, origin = {40, 0})));
 protected
   parameter ReachingArm.Data.ArmData data "Defaults of the arm's parameters above (Tables 1 and 2, start posture, range of motion, maximum forces)";
-  // Aliases with names found nowhere inside the components, the plant's own aliases
-  // included: pymoca 0.12 looks up a modifier's value in the component's own scope first
-  // (see MusculoskeletalArm).
-  parameter Real targetPoint[2](each unit = "m") = xd "Alias of xd";
-  parameter Real springStiffness(unit = "N/m") = k "Alias of k";
-  parameter Real internalForceVector[9](each unit = "N") = ke "Alias of ke";
-  parameter Real damperZeta(unit = "1") = zeta "Alias of zeta";
-  parameter Real startAngles[3](each unit = "rad") = theta0 "Alias of theta0";
-  parameter Real startVelocities[3](each unit = "rad/s") = omega0 "Alias of omega0";
-  parameter Real muscleRestLengths[9](each unit = "m") = l0 "Alias of l0";
-  parameter Real muscleViscosity(unit = "N.s/m") = c0 "Alias of c0";
-  parameter Real plantL[3](each unit = "m") = L "Alias of L";
-  parameter Real plantM[3](each unit = "kg") = m "Alias of m";
-  parameter Real plantIc[3](each unit = "kg.m2") = Ic "Alias of Ic";
-  parameter Real plantLg[3](each unit = "m") = lg "Alias of lg";
-  parameter Real plantR1(unit = "m") = r1 "Alias of r1";
-  parameter Real plantS1(unit = "m") = s1 "Alias of s1";
-  parameter Real plantR2(unit = "m") = r2 "Alias of r2";
-  parameter Real plantS2(unit = "m") = s2 "Alias of s2";
-  parameter Real plantR3(unit = "m") = r3 "Alias of r3";
-  parameter Real plantS3(unit = "m") = s3 "Alias of s3";
-  parameter Real plantR4(unit = "m") = r4 "Alias of r4";
-  parameter Real plantS4(unit = "m") = s4 "Alias of s4";
-  parameter Real plantW51(unit = "m") = w51 "Alias of w51";
-  parameter Real plantW52(unit = "m") = w52 "Alias of w52";
-  parameter Real plantW61(unit = "m") = w61 "Alias of w61";
-  parameter Real plantW62(unit = "m") = w62 "Alias of w62";
-  parameter Real plantR7(unit = "m") = r7 "Alias of r7";
-  parameter Real plantS7(unit = "m") = s7 "Alias of s7";
-  parameter Real plantR8(unit = "m") = r8 "Alias of r8";
-  parameter Real plantS8(unit = "m") = s8 "Alias of s8";
-  parameter Real plantW91(unit = "m") = w91 "Alias of w91";
-  parameter Real plantW92(unit = "m") = w92 "Alias of w92";
-  parameter Real plantThetaMin[3](each unit = "rad") = thetaMin "Alias of thetaMin";
-  parameter Real plantThetaMax[3](each unit = "rad") = thetaMax "Alias of thetaMax";
-  parameter Real plantFmax[9](each unit = "N") = Fmax "Alias of Fmax";
-  parameter Real plantKLimit(unit = "N.m/rad") = kLimit "Alias of kLimit";
-  parameter Real plantDLimit(unit = "N.m.s/rad") = dLimit "Alias of dLimit";
 equation
   // the loop
   connect(plant.x, controller.x);

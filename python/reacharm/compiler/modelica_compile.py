@@ -21,8 +21,10 @@ The result is turned into dependency-free C by casadi's ``CodeGenerator`` (right
 outputs, their dense Jacobian for directional derivatives, and the initial state), plus a
 small glue file implementing ``fmu/src/model_interface.h``.
 
-One module of about 650 lines on purpose: the causalisation steps below share the flattened
-model's symbols and only make sense in this order; split, each part would need all the others.
+One module of about 730 lines on purpose: the front end's pymoca workarounds and the
+causalisation steps below work on the same parsed tree and flattened symbols, in this order;
+split, each part would need the others (and the build's fingerprint in pipeline.py, which
+hashes this file by name, would have to list the new one).
 """
 
 from __future__ import annotations
@@ -111,6 +113,7 @@ def _parse_tree(model_dir: Path):
         else:
             tree.extend(parsed)
     _signals_as_reals(tree, signals)
+    _alias_modifiers(tree)
     return tree
 
 
@@ -147,6 +150,66 @@ def _signals_as_reals(tree, signals: dict[str, str]) -> None:
                     if causality not in sym.prefixes:
                         sym.prefixes = [*sym.prefixes, causality]
                     break
+
+
+# pymoca 0.12 flattens two kinds of component modifiers wrongly: a value that names a
+# parameter of the enclosing class is looked up in the component's own scope when the
+# component has one of that name too (`arm(L = L)` binds arm.L to itself), and a value that
+# is an array element loses its index (`muscle1(l0 = l0[1])` binds the whole array). A
+# declaration binding in the enclosing class is flattened right, so each such modifier value
+# is moved into a protected alias parameter there (`_arm_L = L`, `_muscle1_l0 = 1*l0[1]`:
+# `1*` keeps the index) and the modifier names the alias, which exists nowhere else.
+
+
+def _alias_modifiers(tree) -> None:
+    from pymoca import ast, parser
+
+    def classes(node):
+        for cls in node.classes.values():
+            yield cls
+            yield from classes(cls)
+
+    def names_in(cls) -> set[str]:
+        """Element names of cls, inherited ones included."""
+        out = set(cls.symbols)
+        for ext in getattr(cls, "extends", []):
+            try:
+                out |= names_in(_find_class(tree, ".".join(p.name for p in _cref_parts(ext.component))))
+            except (KeyError, AttributeError):
+                pass
+        return out
+
+    for cls in list(classes(tree)):
+        for sym in list(cls.symbols.values()):
+            try:
+                component_class = _find_class(tree, ".".join(p.name for p in _cref_parts(sym.type)))
+            except (KeyError, AttributeError):
+                continue  # a built-in type
+            inside = names_in(component_class)
+            for arg in sym.class_modification.arguments if sym.class_modification else []:
+                mod = arg.value
+                if not isinstance(mod, ast.ElementModification) or not mod.modifications:
+                    continue
+                value = mod.modifications[0]
+                if not isinstance(value, ast.ComponentRef) or value.child or value.name not in cls.symbols:
+                    continue
+                index = [i for group in value.indices for i in group if i is not None]
+                if not index and value.name not in inside:
+                    continue
+                source = cls.symbols[value.name]
+                alias = f"_{sym.name}_{mod.component.name}"
+                if index:
+                    dims, expr = "", f"1*{value.name}[{', '.join(str(i.value) for i in index)}]"
+                else:
+                    shape = [d.value for group in source.dimensions for d in group if d.value is not None]
+                    dims, expr = (f"[{', '.join(map(str, shape))}]" if shape else ""), value.name
+                declared = parser.parse(f"model A\nprotected\n  parameter Real {alias}{dims} = {expr};\nend A;\n")
+                new = declared.classes["A"].symbols[alias]
+                for binding in new.class_modification.arguments:
+                    binding.scope = cls
+                new.order = max(s.order for s in cls.symbols.values()) + 1
+                cls.symbols[alias] = new
+                mod.modifications[0] = ast.ComponentRef(name=alias)
 
 
 def _parse_quietly(parser, text: str):
