@@ -73,7 +73,9 @@ def test_shares_the_arm_fmu_defaults_and_start_point(closed_loop_fmu, fmu_engine
     """The plant inside ClosedLoopReach is the arm FMU's: every parameter under the same name
     and default, the same start."""
     assert fmu_engine.parameter_defaults == python_engine.parameter_defaults
-    assert len(fmu_engine.parameter_defaults) == 46  # Tables 1, 2 (30), l0, c0, theta0, omega0
+    # Tables 1, 2 (30), l0 (9), c0, theta0, omega0 (3 each), l0Scale, the range of motion thetaMin,
+    # thetaMax (3 each), the maximum forces Fmax (9) and the joint-limit coefficients kLimit, dLimit
+    assert len(fmu_engine.parameter_defaults) == 46 + 1 + 6 + 9 + 2
     tilted = {"theta0[3]": 0.7}
     np.testing.assert_allclose(fmu_engine.start_point(tilted), python_engine.start_point(tilted), atol=1e-12)
     np.testing.assert_allclose(fmu_engine.start_point(), [0.0, 0.60], atol=1e-4)
