@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 OUT    ?= results
 SETUP  := $(VENV)/.installed
 
-.PHONY: paper test fmu bench bench-quick setup clean
+.PHONY: paper test fmu docs bench bench-quick setup clean
 
 setup: $(SETUP)
 
@@ -33,6 +33,11 @@ paper: fmu
 	$(BIN)/reacharm stability scenarios/all_range.yaml --out $(OUT) --t-end 60
 	$(BIN)/reacharm report $(OUT)
 	$(BIN)/reacharm reproduce $(OUT)
+
+# Rewrite the numbers the docs quote (the <!-- generated:NAME --> blocks of README.md,
+# scenarios/README.md, docs/*.md) from $(OUT): run `make paper` and the workspace sweep first.
+docs: $(SETUP)
+	$(BIN)/python -m reacharm.outputs.docblocks $(OUT)
 
 # The whole test suite.
 test: fmu

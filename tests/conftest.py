@@ -5,6 +5,8 @@ Nothing is skipped when the FMU cannot be built: the tests that need it fail lou
 
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
 from pathlib import Path
 
@@ -22,3 +24,37 @@ def plant_fmu() -> Path:
     from reacharm import compiler
 
     return compiler.ensure_fmu()
+
+
+PAPER_SCENARIOS = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range")
+
+
+@pytest.fixture(scope="session")
+def paper_results(tmp_path_factory, plant_fmu) -> Path:
+    """The result files of `make paper` without its figures and reports: the paper's four files
+    on the python engine, their stability to 20 s (the ring to 60 s) on the closed-loop FMU.
+    About 30 s on 2 cores, once per session."""
+    from reacharm import cli
+
+    out = tmp_path_factory.mktemp("paper")
+    files = [str(ROOT / "scenarios" / f"{name}.yaml") for name in PAPER_SCENARIOS]
+    common = ["--out", str(out), "--jobs", "2", "--fmu-dir", str(plant_fmu.parent)]
+    assert cli.main(["run", *files, "--no-plots", *common]) == 0
+    assert cli.main(["stability", *files[:3], "--t-end", "20", *common]) == 0
+    assert cli.main(["stability", files[3], "--t-end", "60", *common]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def workspace_sweep_results(tmp_path_factory, plant_fmu) -> tuple[int, str, Path]:
+    """`reacharm run scenarios/workspace_sweep.yaml --jobs 2` (python engine, with its heat map):
+    (exit status, what it printed, results directory). The sweep's 339 runs take about 30 s on
+    2 cores: run once per session for every test that reads them."""
+    from reacharm import cli
+
+    out = tmp_path_factory.mktemp("sweep")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        rc = cli.main(["run", str(ROOT / "scenarios" / "workspace_sweep.yaml"), "--out", str(out),
+                       "--fmu", str(plant_fmu), "--jobs", "2"])
+    return rc, printed.getvalue(), out

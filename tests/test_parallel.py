@@ -370,11 +370,10 @@ def _running_in_group(pgid: int) -> list[int]:
     return pids
 
 
-def test_the_workspace_sweep_passes_its_checks_on_two_workers(tmp_path, plant_fmu, capsys):
-    out = tmp_path / "res"
-    assert run_cli(ROOT / "scenarios" / "workspace_sweep.yaml", "--out", out, "--fmu", plant_fmu,
-                   "--jobs", "2") == 0
-    assert "339 runs, 0 failed to finish; all checks pass" in capsys.readouterr().out
+def test_the_workspace_sweep_passes_its_checks_on_two_workers(workspace_sweep_results):
+    rc, printed, out = workspace_sweep_results  # tests/conftest.py: `reacharm run ... --jobs 2`
+    assert rc == 0
+    assert "339 runs, 0 failed to finish; all checks pass" in printed
     import compare_summaries
 
     reference = ROOT / "tests" / "data" / "reference_metrics.json"
