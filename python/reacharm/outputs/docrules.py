@@ -34,6 +34,7 @@ class Results:
         if not self.dir.is_dir():
             raise FileNotFoundError(f"{self.dir}: no such results directory")
         self._cache: dict[Path, dict] = {}
+        self._figures = None  # the reproduction's figures, evaluated once for every block that quotes them
 
     def _json(self, scenario: str, name: str) -> dict:
         path = self.dir / scenario / name
@@ -45,6 +46,20 @@ class Results:
             except json.JSONDecodeError as e:
                 raise ValueError(f"{path}: not valid JSON ({e})") from None
         return self._cache[path]
+
+    def targets(self, scenario: str) -> dict[str, list[float]]:
+        return self._json(scenario, "summary.json")["targets"]
+
+    def figures(self, fmu=None):
+        """reacharm reproduce's figures with their evaluated claims (Figs. 2, 3 read ``fmu``)."""
+        from . import reproduction
+
+        if self._figures is None:
+            try:
+                self._figures = reproduction.evaluate(reproduction.Results(self.dir, fmu=fmu))
+            except FileNotFoundError as e:
+                raise MissingResults(str(e)) from None
+        return self._figures
 
     def runs(self, scenario: str) -> dict[str, dict]:
         return {r["id"]: r for r in self._json(scenario, "summary.json")["runs"]}
@@ -256,13 +271,14 @@ def _ring(R: Results, zeta) -> dict[str, dict]:
 
 def _ring_angles(R: Results) -> dict[str, float]:
     """Each ring target's angle around the ring's centre (the start), deg in [0, 360)."""
-    pts = R._json("all_range", "summary.json")["targets"]
+    pts = R.targets("all_range")
     cx = statistics.fmean(p[0] for p in pts.values())
     cy = statistics.fmean(p[1] for p in pts.values())
     return {t: math.degrees(math.atan2(p[1] - cy, p[0] - cx)) % 360.0 for t, p in pts.items()}
 
 
 OVERSHOOT_M = 0.5e-3  # below this the overshoot rounds to 0 mm in the tables: no overshoot
+OVERSHOOT = "overshoot_m"
 
 
 @dataclass
@@ -309,7 +325,7 @@ def block_all_range(R: Results) -> str:
         f"- Speed peaks of F, G, H with the spring only: {', '.join(str(s[t]['speed_peaks']) for t in 'FGH')}; "
         f"with the damper: {', '.join(str(d[t]['speed_peaks']) for t in 'FGH')} (Figs. 25-27)"
         + (f"; with the damper {words(gained)} gain peaks." if gained else "."),
-        f"- Overshoot (0.5 mm or more) with the spring only: {words(f'{t} {mm(s[t][OVR])} mm' for t in over_s)}; "
+        f"- Overshoot (0.5 mm or more) with the spring only: {words(f'{t} {mm(s[t][OVERSHOOT])} mm' for t in over_s)}; "
         f"of the extension targets F, G, H: {words(ext_over)}. The damper removes the overshoot at {words(removed)}"
         + (f" and adds some at {words(added)}" if added else "") + ".",
         f"- Not settled by the end of the run: {words(unsettled_s)} with the spring only"
@@ -320,8 +336,6 @@ def block_all_range(R: Results) -> str:
     ]
     return "\n".join(lines)
 
-
-OVR = "overshoot_m"
 
 
 # ---------------------------------------------------------------------- stability (Section 3)
@@ -475,24 +489,13 @@ def block_workspace(R: Results) -> str:
 
 
 # ---------------------------------------------------------------------- the paper, figure by figure
-def _figures(R: Results, fmu):
-    from . import reproduction
-
-    if not hasattr(R, "_figures"):
-        try:
-            R._figures = reproduction.evaluate(reproduction.Results(R.dir, fmu=fmu))
-        except FileNotFoundError as e:
-            raise MissingResults(str(e)) from None
-    return R._figures
-
-
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
 def block_figures(R: Results, fmu=None) -> str:
     rows = []
-    for fig in _figures(R, fmu):
+    for fig in R.figures(fmu):
         reasons = [c.reason for c in fig.evaluated if c.reason]
         rows.append([fig.number, fig.verdict, _cell("; ".join(c.numbers for c in fig.evaluated if c.numbers)),
                      _cell("; ".join(reasons))])
@@ -500,7 +503,7 @@ def block_figures(R: Results, fmu=None) -> str:
 
 
 def block_readme_reproduction(R: Results, fmu=None) -> str:
-    figs = _figures(R, fmu)
+    figs = R.figures(fmu)
     count = {v: sum(f.verdict == v for f in figs) for v in
              ("reproduced", "partly reproduced", "not reproduced", "not comparable")}
     sh, mid = _sweep(R, "paper_short_range", "short"), _sweep(R, "paper_middle_range", "middle")
