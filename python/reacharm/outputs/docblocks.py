@@ -39,7 +39,10 @@ def wrap(text: str) -> str:
             out.append(line)
             continue
         indent = "  " if line.startswith("- ") else ""
-        out += textwrap.wrap(line, WIDTH, subsequent_indent=indent, break_on_hyphens=False, break_long_words=False)
+        # "ke = 5" stays on one line: a line that starts with "= 5" or "- 5" reads as markup
+        glued = re.sub(r" ([=\-+]) ", "\0\\1\0", line)
+        out += [part.replace("\0", " ") for part in textwrap.wrap(
+            glued, WIDTH, subsequent_indent=indent, break_on_hyphens=False, break_long_words=False)]
     return "\n".join(out)
 
 

@@ -183,7 +183,7 @@ def block_short_range(R: Results) -> str:
         "**not reproduced**. Large ke makes the muscles' damping (which grows with abar, Eq. 13) so strong "
         "that the end point creeps into the band."),
         f"- Largest deviation from the line (Fig. 6) for ke = 5 ... 30: {', '.join(dev)} mm; the straightest "
-        f"path is at ke = {ks}" + (f", beyond which the paths deviate again" if later else "") + ". "
+        f"path is at ke = {ks}" + (", beyond which the paths deviate again" if later else "") + ". "
         f"Peak speed falls from {sw[5]['peak_speed_mps']:.2f} to {sw[30]['peak_speed_mps']:.2f} m/s (Fig. 7); "
         + ("every profile is a single bell." if peaks == {1} else
            f"speed peaks {', '.join(str(sw[ke]['speed_peaks']) for ke in KES)}."),
@@ -213,8 +213,9 @@ def block_middle_range(R: Results) -> str:
         "Paper: ke = 5 and 10 are oscillatory and settle after more than 3 s; ke = 25 and 30 are",
         "smooth and settle in about 1.5 s; the fastest x is about 2.0 s at ke = 15, the fastest y",
         "about 2.0 s at ke = 25.", "",
-        f"- More than one speed peak at ke = {words(str(k) for k in osc)} "
-        f"({words(str(sw[k]['speed_peaks']) for k in osc)}); the speed settles at "
+        (f"- More than one speed peak at ke = {words(str(k) for k in osc)} "
+         f"({words(str(sw[k]['speed_peaks']) for k in osc)})" if osc else "- One speed peak at every ke")
+        + "; the speed settles at "
         f"{', '.join(secs(sw[ke]['speed_settling_time_s']) for ke in KES)} s for ke = 5 ... 30.",
         f"- The fastest x is at ke = {kx} ({tx:.2f} s), the fastest y at ke = {ky} ({ty:.2f} s); "
         f"ke = 25 settles y in {secs(sw[25]['settling_time_s']['y'])} s.",
@@ -278,7 +279,6 @@ def _ring_angles(R: Results) -> dict[str, float]:
 
 
 OVERSHOOT_M = 0.5e-3  # below this the overshoot rounds to 0 mm in the tables: no overshoot
-OVERSHOOT = "overshoot_m"
 
 
 @dataclass
@@ -318,6 +318,7 @@ def block_all_range(R: Results) -> str:
     unsettled_s, unsettled_d = g.unsettled(s), g.unsettled(d)
     left = [f"{t} {mm(s[t]['final_error_m'])} mm" for t in unsettled_s]
     ext_over = [t for t in "FGH" if t in over_s]
+    over_words = [f"{t} {mm(s[t]['overshoot_m'])} mm" for t in over_s]
     force = {name: (min(r[t]["max_force_N"] for t in RING), max(r[t]["max_force_N"] for t in RING))
              for name, r in (("d", d), ("s", s))}
     lines = [
@@ -325,17 +326,16 @@ def block_all_range(R: Results) -> str:
         f"- Speed peaks of F, G, H with the spring only: {', '.join(str(s[t]['speed_peaks']) for t in 'FGH')}; "
         f"with the damper: {', '.join(str(d[t]['speed_peaks']) for t in 'FGH')} (Figs. 25-27)"
         + (f"; with the damper {words(gained)} gain peaks." if gained else "."),
-        f"- Overshoot (0.5 mm or more) with the spring only: {words(f'{t} {mm(s[t][OVERSHOOT])} mm' for t in over_s)}; "
+        f"- Overshoot (0.5 mm or more) with the spring only: {words(over_words)}; "
         f"of the extension targets F, G, H: {words(ext_over)}. The damper removes the overshoot at {words(removed)}"
         + (f" and adds some at {words(added)}" if added else "") + ".",
         f"- Not settled by the end of the run: {words(unsettled_s)} with the spring only"
         + (f" (still {', '.join(left)} from the target)" if left else "") + f"; {words(unsettled_d)} with the damper"
-        + (f": all 8 settle within {max(settle(d[t]) for t in RING):.2f} s" if not unsettled_d else "") + ".",
+        + (f": all {len(RING)} settle within {max(settle(d[t]) for t in RING):.2f} s" if not unsettled_d else "") + ".",
         f"- Largest muscle forces {force['d'][0]:.1f}-{force['d'][1]:.1f} N with the damper (ke = 5) against "
         f"{force['s'][0]:.1f}-{force['s'][1]:.1f} N without (ke = 25).",
     ]
     return "\n".join(lines)
-
 
 
 # ---------------------------------------------------------------------- stability (Section 3)
@@ -391,7 +391,7 @@ def _pct_range(lo, hi) -> str:
 
 
 def _all(n, total) -> str:
-    return "every" if n == total else f"{n} of {total}"
+    return "every run" if n == total else f"{n} of {total} runs"
 
 
 def block_stability(R: Results) -> str:
@@ -404,21 +404,22 @@ def block_stability(R: Results) -> str:
     deg = lambda th: "(" + ", ".join(f"{a:.2f}" for a in th) + ") deg"  # noqa: E731
     return "\n".join([
         f"{f['stable']} of the {f['n']} runs of the four paper files come to rest stable on the self-motion "
-        f"manifold: one zero eigenvalue along null(J), the five others in the left half-plane. The analysis "
+        f"manifold: one zero eigenvalue along null(J), all others in the left half-plane. The analysis "
         f"continues each run on the continuous closed loop until the motion has died out and linearises at the "
         f"equilibrium it reaches (the middle range at ke = 5 is still {mm(run_end['final_error_m'])} mm from the "
-        f"target at the end of its {t_run:g} s reach; the equilibrium it comes to rest at is {deg(eq)}). Near rest the closed loop is one linear system per sign pattern of the muscle "
-        f"velocities; the analysis reports the branch the decaying motion stays in, or the averaged system "
-        f"(c = 1.25/b) when the slow mode oscillates or the motion changes cone. Decay rates of |x - x_d| [1/s]:",
+        f"target at the end of its {t_run:g} s reach; the equilibrium it comes to rest at is {deg(eq)}). Near "
+        f"rest the closed loop is one linear system per sign pattern of the muscle velocities; the analysis "
+        f"reports the branch the decaying motion stays in, or the averaged system (c = 1.25/b) when the slow "
+        f"mode oscillates or the motion changes cone. Decay rates of |x - x_d| [1/s]:",
         "",
         stability_table(R, rows, extra=True), "",
         f"Where the motion keeps one sign pattern and one mode is left ({f['kept']} of the {f['n']} runs, zeta = 1 "
         f"and the all-range runs included) the branch matches the nonlinear decay within {pct(f['kept_err'])}; the "
         f"averaged system is {_pct_range(*f['off_kept'])} off there. Where the averaged system is the prediction "
-        f"(an oscillating slow mode, a motion that changes cone) it is {_pct_range(*f['avg_err'])} off. The conditions Eq. (33)-(35) hold on the "
-        f"unsaturated tail of {_all(f['feasible'], f['n'])} run for some beta (gamma {sci(f['gamma'][0])} ... "
-        f"{sci(f['gamma'][1])} 1/s), and the measured V decays faster than that gamma in "
-        f"{_all(f['v_faster'], f['n'])} run (Eq. 38).",
+        f"(an oscillating slow mode, a motion that changes cone) it is {_pct_range(*f['avg_err'])} off. The "
+        f"conditions Eq. (33)-(35) hold on the unsaturated tail of {_all(f['feasible'], f['n'])} for some beta "
+        f"(gamma {sci(f['gamma'][0])} ... {sci(f['gamma'][1])} 1/s), and the measured V decays faster than that "
+        f"gamma in {_all(f['v_faster'], f['n'])} (Eq. 38).",
     ])
 
 
@@ -433,8 +434,9 @@ def block_readme_stability(R: Results) -> str:
         f"|x - x_d| [1/s] (`reacharm stability scenarios/paper_middle_range.yaml --out results --t-end 20`):", "",
         stability_table(R, rows, extra=False), "",
         f"{f['stable']} of the {f['n']} runs of the paper files come to rest stable on the manifold; Eq. (33)-(35) "
-        f"hold on {_all(f['feasible'], f['n'])} run for some beta (gamma from {sci(f['gamma'][0])} to "
-        f"{sci(f['gamma'][1])} 1/s), and the measured V decays faster than that gamma in {_all(f['v_faster'], f['n'])} run.",
+        f"hold on {_all(f['feasible'], f['n'])} for some beta (gamma from {sci(f['gamma'][0])} to "
+        f"{sci(f['gamma'][1])} 1/s), and the measured V decays faster than that gamma in "
+        f"{_all(f['v_faster'], f['n'])}.",
     ])
 
 
@@ -488,6 +490,22 @@ def block_workspace(R: Results) -> str:
     return "\n".join(lines)
 
 
+# ---------------------------------------------------------------------- energy (Eq. 19)
+def _paper_runs(R: Results) -> list[dict]:
+    return [r for sc in PAPER for r in R.runs(sc).values()]
+
+
+def block_energy(R: Results) -> str:
+    runs = _paper_runs(R)
+    monotone = sum(bool(r["metrics"]["energy_monotone"]["value"]) for r in runs if r.get("metrics"))
+    sat = [(r["metrics"]["saturated_fraction"], r["controller"]["ke"]) for r in runs if r.get("metrics")]
+    lo, hi = min(sat), max(sat)
+    return (f"- **Energy monotone**: E = Ekin + k/2 |x - x_d|^2 (Eq. 19) does not increase over any 1 ms step on "
+            f"which no unclamped input is negative (tolerance 1e-6 E(0)). It holds in {monotone} of the {len(runs)} "
+            f"runs below; {100 * lo[0]:.0f} to {100 * hi[0]:.0f} % of a run's steps saturate and are not checked "
+            f"(the most at ke = {hi[1]:g}).")
+
+
 # ---------------------------------------------------------------------- the paper, figure by figure
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
@@ -519,7 +537,12 @@ def block_readme_reproduction(R: Results, fmu=None) -> str:
     a = e25["major_Ns_per_m"]
     grows = a["at_peak_speed"] > a["start"]
     creep = [t for t in "FGH" if t in g.unsettled(g.s) and t not in over_s]
+    runs = [r for r in _paper_runs(R) if r.get("metrics")]
+    settled = sum(settle(r["metrics"]) is not None for r in runs)
+    monotone = sum(bool(r["metrics"]["energy_monotone"]["value"]) for r in runs)
     return "\n".join([
+        f"In {monotone} of the {len(runs)} paper runs E (Eq. 19) never increases while no input saturates, as "
+        f"Section 3 proves; {settled} of them settle within their run. "
         f"Of {len(figs)} figures, {count['reproduced']} are reproduced, {count['partly reproduced']} partly, "
         f"{count['not reproduced']} not, and {count['not comparable']} are illustrations. In short:", "",
         f"- Largest deviation from the line on the middle range {dev(mid, 5)} mm at ke = 5, {dev(mid, 30)} mm at "
@@ -560,4 +583,5 @@ BLOCKS: dict[str, Block] = {
     "figures": Block(block_figures, needs_fmu=True),
     "readme-reproduction": Block(block_readme_reproduction, needs_fmu=True),
     "readme-stability": Block(block_readme_stability),
+    "energy": Block(block_energy),
 }
