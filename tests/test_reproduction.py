@@ -1,7 +1,8 @@
 """``reacharm reproduce``: the paper figure by figure, from the results of the paper's scenarios.
 
-The paper's scenarios run once for the module (python engine, two workers), with
-``reacharm stability`` of the short range; the report is built from those files.
+The paper's scenarios run once for the session as `make paper` runs them (python engine, two
+workers, ``reacharm stability`` of every file; tests/conftest.py's ``paper_results``); the
+report is built from those files.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm import api, cli
+from reacharm import cli
 from reacharm.analysis import muscle
 from reacharm.engines.modelexchange import ModelExchange
 from reacharm.outputs import reproduction
@@ -33,15 +34,9 @@ EXPECTED = {
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory, plant_fmu):
-    out = tmp_path_factory.mktemp("paper")
-    files = [ROOT / "scenarios" / f"{name}.yaml" for name in reproduction.PAPER_SCENARIOS]
-    done = api.run(files, jobs=2, out_dir=out, plots=False, fmu=plant_fmu)
-    assert all(r.passed for r in done)
-    rc = cli.main(["stability", str(ROOT / "scenarios" / "paper_short_range.yaml"), "--out", str(out),
-                   "--t-end", "20", "--fmu", str(plant_fmu)])
-    assert rc == 0
-    return out
+def results(paper_results):
+    """The paper's files as `make paper` runs them (tests/conftest.py, shared with tests/test_docs.py)."""
+    return paper_results
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +83,9 @@ def test_claims_are_backed_by_scenario_checks(page):
 
 def test_section_3_reads_the_stability_files(page):
     section = page[page.index('id="section3"'):page.index('id="verdicts"')]
-    assert "6 of 6 runs stable on the manifold" in section
-    assert "6 of 6 runs: E never increases" in section
-    assert "the measured V decays at least at gamma in 6 of 6" in section
+    assert "41 of 41 runs stable on the manifold" in section
+    assert "41 of 41 runs: E never increases" in section
+    assert "the measured V decays at least at gamma in 41 of 41" in section
     assert re.search(r"\d runs keep one sign pattern with one mode left; their branch matches the nonlinear "
                      r"decay within 0\.\d\d %", section)
 
