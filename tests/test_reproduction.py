@@ -1,7 +1,8 @@
 """``reacharm reproduce``: the paper figure by figure, from the results of the paper's scenarios.
 
-The paper's scenarios run once for the module (python engine, two workers), with
-``reacharm stability`` of the short range; the report is built from those files.
+The paper's scenarios run once for the session as `make paper` runs them (python engine, two
+workers, ``reacharm stability`` of every file; tests/conftest.py's ``paper_results``); the
+report is built from those files.
 """
 
 from __future__ import annotations
@@ -35,21 +36,17 @@ EXPECTED = {
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory, plant_fmu):
-    out = tmp_path_factory.mktemp("paper")
-    files = [ROOT / "scenarios" / f"{name}.yaml" for name in reproduction.PAPER_SCENARIOS]
-    done = api.run(files, jobs=2, out_dir=out, plots=False, fmu=plant_fmu)
-    assert all(r.passed for r in done)
-    rc = cli.main(["stability", str(ROOT / "scenarios" / "paper_short_range.yaml"), "--out", str(out),
-                   "--t-end", "20", "--fmu", str(plant_fmu)])
-    assert rc == 0
-    # a study of the settling band alone: its samples share the six runs of the sweep
-    doc = yaml.safe_load((ROOT / "scenarios" / "study_short_range.yaml").read_text())
-    doc["study"]["parameters"].pop("l0Scale")
-    path = out / "study_band.yaml"
-    doc["name"] = "study_band"
-    path.write_text(yaml.safe_dump(doc))
-    assert cli.main(["study", str(path), "--out", str(out), "--engine", "fmu", "--jobs", "2"]) in (0, 1)
+def results(paper_results):
+    """The paper's files as `make paper` runs them (tests/conftest.py, shared with tests/test_docs.py),
+    with a study of the settling band alone (its samples share the six runs of the short-range sweep)."""
+    out = paper_results
+    if not (out / "study_band" / "study.json").is_file():
+        doc = yaml.safe_load((ROOT / "scenarios" / "study_short_range.yaml").read_text())
+        doc["study"]["parameters"].pop("l0Scale")
+        doc["name"] = "study_band"
+        path = out.parent / f"{out.name}_study_band.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        assert cli.main(["study", str(path), "--out", str(out), "--engine", "fmu", "--jobs", "2"]) in (0, 1)
     return out
 
 
@@ -119,9 +116,9 @@ def test_verdicts_say_why_from_their_numbers(page):
 
 def test_section_3_reads_the_stability_files(page):
     section = page[page.index('id="section3"'):page.index('id="verdicts"')]
-    assert "6 of 6 runs stable on the manifold" in section
-    assert "6 of 6 runs: E never increases" in section
-    assert "the measured V decays at least at gamma in 6 of 6" in section
+    assert "41 of 41 runs stable on the manifold" in section
+    assert "41 of 41 runs: E never increases" in section
+    assert "the measured V decays at least at gamma in 41 of 41" in section
     assert re.search(r"V decays at [\d.e+-]+ \.\.\. [\d.e+-]+ 1/s measured, [\d.e+-]+ to [\d.e+-]+ times the "
                      r"guaranteed rate gamma", section)
     assert re.search(r"\d runs keep one sign pattern with one mode left; their branch matches the nonlinear "
