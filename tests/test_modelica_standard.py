@@ -147,8 +147,9 @@ def test_every_class_and_declaration_has_a_description_and_real_a_unit():
 
 def test_the_arm_and_the_closed_loop_draw_as_diagrams_in_a_graphical_editor():
     """Every model, block, connector and record has an Icon; every component and connector
-    instance declared in a model or block has a Placement, so a graphical editor (OMEdit,
-    Dymola) draws MusculoskeletalArm and ClosedLoopReach as diagrams of their parts."""
+    instance declared in a model or block has a Placement and every connect() a Line, so a
+    graphical editor (OMEdit, Dymola) draws MusculoskeletalArm and ClosedLoopReach as
+    diagrams of their parts."""
     instance = re.compile(r"^\s+ReachingArm\.[\w.]+\s+(\w+)\b.*;\s*$")
     by_name = {q: path for path, _, q in CLASSES}
     for path, kind, qualified in CLASSES:
@@ -162,6 +163,8 @@ def test_the_arm_and_the_closed_loop_draw_as_diagrams_in_a_graphical_editor():
             m = instance.match(line)
             if m and not line.strip().startswith(("parameter", "protected", "//")):
                 assert "Placement(" in line, f"{path}: {m.group(1)} has no Placement annotation"
+            if line.strip().startswith("connect("):
+                assert "annotation(Line(points" in line, f"{path}: {line.strip()} is drawn nowhere"
 
 
 # ------------------------------------------------------------------ a second compiler

@@ -67,32 +67,32 @@ protected
   parameter ReachingArm.Data.ArmData data "Defaults of the arm's parameters above (Tables 1 and 2, start posture, range of motion, maximum forces)";
 equation
   // the loop
-  connect(plant.x, controller.x);
-  connect(plant.v, controller.v);
-  connect(plant.J, controller.J);
-  connect(plant.W, controller.W);
-  connect(plant.p, controller.p);
-  connect(controller.abar, plant.abar);
+  connect(plant.x, controller.x) annotation(Line(points = {{-7, 54}, {4, 32}}, color = {0, 0, 127}));
+  connect(plant.v, controller.v) annotation(Line(points = {{-7, 47.4}, {4, 16}}, color = {0, 0, 127}));
+  connect(plant.J, controller.J) annotation(Line(points = {{-7, 40.8}, {4, 0}}, color = {0, 0, 127}));
+  connect(plant.W, controller.W) annotation(Line(points = {{-7, 33.6}, {4, -16}}, color = {0, 0, 127}));
+  connect(plant.p, controller.p) annotation(Line(points = {{-7, 27}, {4, -32}}, color = {0, 0, 127}));
+  connect(controller.abar, plant.abar) annotation(Line(points = {{73, 16}, {-76, 0}}, color = {0, 0, 127}));
   // what the experiment shows
-  connect(plant.x, x);
-  connect(plant.v, v);
-  connect(controller.abar, abar);
-  connect(controller.abarRaw, abarRaw);
-  connect(plant.F, F);
-  connect(plant.Ekin, Ekin);
-  connect(plant.J, J);
-  connect(plant.W, W);
-  connect(plant.p, p);
-  connect(plant.lm, lm);
-  connect(plant.vm, vm);
-  connect(plant.tau, tau);
-  connect(plant.H, H);
-  connect(plant.momentum, momentum);
-  connect(plant.joints, joints);
-  connect(plant.origin, origin);
-  connect(plant.insertion, insertion);
-  connect(plant.damping, damping);
-  connect(plant.D, D);
+  connect(plant.x, x) annotation(Line(points = {{-7, 54}, {110, 90}}, color = {0, 0, 127}));
+  connect(plant.v, v) annotation(Line(points = {{-7, 47.4}, {110, 80}}, color = {0, 0, 127}));
+  connect(controller.abar, abar) annotation(Line(points = {{73, 16}, {110, 70}}, color = {0, 0, 127}));
+  connect(controller.abarRaw, abarRaw) annotation(Line(points = {{73, -16}, {110, 60}}, color = {0, 0, 127}));
+  connect(plant.F, F) annotation(Line(points = {{-7, 6.6}, {110, 50}}, color = {0, 0, 127}));
+  connect(plant.Ekin, Ekin) annotation(Line(points = {{-7, -6.6}, {110, 40}}, color = {0, 0, 127}));
+  connect(plant.J, J) annotation(Line(points = {{-7, 40.8}, {110, 30}}, color = {0, 0, 127}));
+  connect(plant.W, W) annotation(Line(points = {{-7, 33.6}, {110, 20}}, color = {0, 0, 127}));
+  connect(plant.p, p) annotation(Line(points = {{-7, 27}, {110, 10}}, color = {0, 0, 127}));
+  connect(plant.lm, lm) annotation(Line(points = {{-7, 20.4}, {110, 0}}, color = {0, 0, 127}));
+  connect(plant.vm, vm) annotation(Line(points = {{-7, 13.2}, {110, -10}}, color = {0, 0, 127}));
+  connect(plant.tau, tau) annotation(Line(points = {{-7, 0}, {110, -20}}, color = {0, 0, 127}));
+  connect(plant.H, H) annotation(Line(points = {{-7, -13.2}, {110, -30}}, color = {0, 0, 127}));
+  connect(plant.momentum, momentum) annotation(Line(points = {{-7, -20.4}, {110, -40}}, color = {0, 0, 127}));
+  connect(plant.joints, joints) annotation(Line(points = {{-7, -27}, {110, -50}}, color = {0, 0, 127}));
+  connect(plant.origin, origin) annotation(Line(points = {{-7, -33.6}, {110, -60}}, color = {0, 0, 127}));
+  connect(plant.insertion, insertion) annotation(Line(points = {{-7, -40.8}, {110, -70}}, color = {0, 0, 127}));
+  connect(plant.damping, damping) annotation(Line(points = {{-7, -47.4}, {110, -80}}, color = {0, 0, 127}));
+  connect(plant.D, D) annotation(Line(points = {{-7, -54}, {110, -90}}, color = {0, 0, 127}));
   // the states are the skeleton's, two levels down: equations, not connections
   theta = plant.arm.theta;
   omega = plant.arm.omega;
