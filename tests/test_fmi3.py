@@ -332,3 +332,27 @@ def test_fmu_state_round_trip_and_serialisation(unzipped) -> None:
     twin.fmu.freeFMUState(state)
     twin.free()
     other.free()
+
+
+@pytest.mark.skipif(shutil.which("nm") is None, reason="needs binutils' nm")
+def test_binary_exports_exactly_the_standards_functions(unzipped) -> None:
+    import fmpy
+
+    header = Path(fmpy.__file__).parent / "c-code" / "fmi3FunctionTypes.h"
+    standard = set(re.findall(r"\b(fmi3\w+)TYPE\b", header.read_text()))
+    library = next(Path(unzipped["MusculoskeletalArm", 3], "binaries").rglob("*.so"))
+    listing = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True,
+                             check=True).stdout
+    assert {line.split()[-1] for line in listing.splitlines() if line.strip()} == standard
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+def test_both_versions_compile_the_same_model_code(fmi2_fmus, fmi3_fmus, model) -> None:
+    def model_sources(fmu: Path) -> dict[str, bytes]:
+        with zipfile.ZipFile(fmu) as zf:
+            return {n: zf.read(n) for n in zf.namelist()
+                    if n.startswith(f"sources/{model}_") or n == "sources/model_interface.h"}
+
+    sources = model_sources(fmi3_fmus[model])
+    assert len(sources) >= 2 and sources == model_sources(fmi2_fmus[model])
+    assert read_model_description(str(fmi3_fmus[model])).guid == read_model_description(str(fmi2_fmus[model])).guid

@@ -9,7 +9,6 @@ and max (f). Then the arm FMU: every parameter that declares a range refuses a v
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 from fmi_layer.pipeline import build_test_fmu, unzip
 from test_fmi_layer import Host, expect_error
+from test_fmi_start_values import with_starts
 
 # (name, a value outside the range, the range as the message gives it, a value at its edge)
 OUTSIDE = [
@@ -108,24 +108,8 @@ def test_a_binding_that_leaves_the_range_is_an_error_until_set(unzipped) -> None
     fmu.freeInstance()
 
 
-def with_start(fmu: Path, out: Path, name: str, start: float) -> Path:
-    """A copy of ``fmu`` whose modelDescription.xml gives ``name`` another start value."""
-    with zipfile.ZipFile(fmu) as zin:
-        root = ET.fromstring(zin.read("modelDescription.xml"))
-        for sv in root.iter("ScalarVariable"):
-            if sv.get("name") == name:
-                sv.find("Real").set("start", repr(start))
-        with zipfile.ZipFile(out, "w") as zout:
-            for item in zin.infolist():
-                data = zin.read(item)
-                if item.filename == "modelDescription.xml":
-                    data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-                zout.writestr(item, data)
-    return out
-
-
 def test_a_start_value_edited_outside_the_range_refuses_instantiation(fmu: Path, tmp_path: Path) -> None:
-    unzipped = unzip(with_start(fmu, tmp_path / "edited.fmu", "zeta", 2.0))
+    unzipped = unzip(with_starts(fmu, tmp_path / "edited.fmu", zeta=2.0))
     host = Host()
     md = read_model_description(unzipped)
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="Ranges")
