@@ -5,6 +5,7 @@ and model code, rebuilt from their sources as sources/buildDescription.xml says.
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -356,3 +357,20 @@ def test_both_versions_compile_the_same_model_code(fmi2_fmus, fmi3_fmus, model) 
     sources = model_sources(fmi3_fmus[model])
     assert len(sources) >= 2 and sources == model_sources(fmi2_fmus[model])
     assert read_model_description(str(fmi3_fmus[model])).guid == read_model_description(str(fmi2_fmus[model])).guid
+
+
+@pytest.mark.skipif(not os.environ.get("FMUSIM"), reason="set FMUSIM to the fmusim program of the FMI Reference "
+                    "FMUs (a tagged release, e.g. v0.0.39, built from its fmusim/ sources) to run it as a second host")
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_fmusim_runs_the_closed_loop_as_fmpy_runs_its_fmi2_twin(unzipped, fmi3_fmus, tmp_path, interface) -> None:
+    """The Reference FMUs' own importer as a second FMI 3.0 host: the reach it computes is the
+    FMI 2.0 twin's in fmpy (CS: the same communication steps and tolerance; ME: its CVode)."""
+    out = tmp_path / "out.csv"
+    subprocess.run([os.environ["FMUSIM"], "--interface-type", interface, "--tolerance", "1e-8", "--stop-time", "5",
+                    "--output-interval", "0.01", "--output-variable", "x", "--output-file", str(out), "--solver", "cvode",
+                    "--log-level", "error", str(fmi3_fmus["ClosedLoopReach"])], check=True, timeout=300)
+    rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
+    hosted = np.array([[float(v) for v in row[1].split()] for row in rows])
+    direct = _run_cs(unzipped, "ClosedLoopReach", 2, 5.0, 0.01, ["x"])
+    assert hosted.shape == (501, 2)
+    np.testing.assert_allclose(hosted[1:], direct, rtol=1e-9 if interface == "cs" else 1e-5, atol=0)
