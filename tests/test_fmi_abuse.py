@@ -11,11 +11,15 @@ tests/fmi_layer/LayerTests/Ranges.mo.
 from __future__ import annotations
 
 import math
+import shutil
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 import pytest
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
 
 from fmi_layer.hosts import ERROR, Host
 from fmi_layer.pipeline import build_test_fmu
@@ -209,4 +213,49 @@ def test_values_outside_the_declared_range_are_refused(ranges, fmi) -> None:
     expect_error(h.set, f=11.0)
     assert "'f'" in h.last_error() and "[-10, 10]" in h.last_error()
     assert h.get("zeta", "m", "f") == [1.0, 0.5, 0.0]
+    h.fmu.freeInstance()
+
+
+def _with_fmi3_starts(unzipped: str, tmp: Path, **starts: str) -> str:
+    """A copy of an unzipped FMI 3.0 FMU whose modelDescription.xml has other start lists."""
+    copy = tmp / "edited"
+    shutil.copytree(unzipped, copy)
+    path = copy / "modelDescription.xml"
+    root = ET.parse(path).getroot()
+    for v in root.iter("Float64"):
+        if v.get("name") in starts:
+            v.set("start", starts[v.get("name")])
+    path.write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True))
+    return str(copy)
+
+
+def test_fmi3_array_starts_come_from_the_description(ranges, tmp_path) -> None:
+    h = Host(_with_fmi3_starts(ranges[3], tmp_path, k="80 40", zeta="0.25"), "Ranges", 3)
+    h.enter_initialization()
+    assert h.fmu.getFloat64([h.vr["k"], h.vr["zeta"]], 3) == [80.0, 40.0, 0.25]
+    h.fmu.freeInstance()
+
+
+@pytest.mark.parametrize("k, message", [("80", "missing (too few values)"), ("80 40 20", "more start values"),
+                                        ("80 x", "'x' of 'k[2]' is not a finite number"),
+                                        ("80 -1", "outside its declared range min 0")])
+def test_fmi3_a_bad_start_list_refuses_instantiation(ranges, tmp_path, k, message) -> None:
+    edited = _with_fmi3_starts(ranges[3], tmp_path, k=k)
+    messages = []
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        fmu = FMU3Slave(guid=read_model_description(edited, validate=False).guid, unzipDirectory=edited, modelIdentifier="Ranges",
+                        instanceName="edited")
+        fmu.instantiate(logMessage=lambda env, status, category, text: messages.append(text.decode()))
+    assert any(message in m for m in messages), messages
+
+
+def test_fmi3_array_sizes_and_time_are_checked(ranges) -> None:
+    h = Host(ranges[3], "Ranges", 3)
+    h.enter_initialization()
+    expect_error(h.fmu.getFloat64, [h.vr["k"]], 1)  # k has two elements
+    assert "nValues = 1, but the model has 2" in h.last_error()
+    expect_error(h.fmu.setFloat64, [h.vr["k"]], [1.0, 2.0, 3.0])
+    expect_error(h.fmu.setFloat64, [0], [1.0])  # time is the independent variable
+    assert "independent variable time" in h.last_error()
+    assert h.fmu.getFloat64([0, h.vr["k"]], 3) == [0.0, 100.0, 50.0]
     h.fmu.freeInstance()
