@@ -15,8 +15,8 @@
 #include "layer.h"
 
 /* The call-sequence rules of every function that takes an instance, in one table: the modes it
- * may be called in and the interfaces it belongs to (FMI 3.0, sections 3.2, 3.3 and 4.2; the
- * table itself is in fmi3_api.c). Setting a parameter only before the end of initialization
+ * may be called in and the interfaces it belongs to (the state machines of FMI 3.0's Model
+ * Exchange and Co-Simulation; the table itself is in fmi3_api.c). Setting a parameter only before the end of initialization
  * mode is a rule about variables and lives with them (layer_refuse_value). */
 #define FMI3_GET_RULES(X, name) X(fmi3Get##name, MODES_GET, FOR_BOTH)
 #define FMI3_SET_RULES(X, name) X(fmi3Set##name, MODES_SET, FOR_BOTH)
