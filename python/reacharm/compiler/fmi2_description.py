@@ -33,7 +33,7 @@ def model_description(spec: FmuSpec, guid: str, c_files: list[str]) -> bytes:
     cs = ET.SubElement(root, "CoSimulation", {
         **common,
         "canHandleVariableCommunicationStepSize": "true",
-        # first-order hold of inputs and dy/dt from the Jacobian (fmi2_cs.c)
+        # first-order hold of inputs (fmi2_cs.c) and dy/dt from the Jacobian (layer_step.c)
         "canInterpolateInputs": "true",
         "maxOutputDerivativeOrder": "1",
         "canRunAsynchronuously": "false",
