@@ -374,3 +374,15 @@ def test_fmusim_runs_the_closed_loop_as_fmpy_runs_its_fmi2_twin(unzipped, fmi3_f
     direct = _run_cs(unzipped, "ClosedLoopReach", 2, 5.0, 0.01, ["x"])
     assert hosted.shape == (501, 2)
     np.testing.assert_allclose(hosted[1:], direct, rtol=1e-9 if interface == "cs" else 1e-5, atol=0)
+
+
+def test_the_command_line_builds_fmi3_beside_fmi2(fmi3_fmus, capsys) -> None:
+    from reacharm import cli
+
+    assert cli.main(["build-fmu", "--fmi", "3", "--model", "TaskSpaceController"]) == 0  # up to date: no rebuild
+    assert capsys.readouterr().out.strip() == str(fmi3_fmus["TaskSpaceController"])
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["build-fmu", "--fmi", "4"])
+    assert exit_info.value.code == 2 and "invalid choice: 4" in capsys.readouterr().err
+    with pytest.raises(Exception, match="unknown FMI version 4"):
+        ensure_fmu("TaskSpaceController", fmi=4)
