@@ -5,6 +5,7 @@ and model code, rebuilt from their sources as sources/buildDescription.xml says.
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -332,3 +333,56 @@ def test_fmu_state_round_trip_and_serialisation(unzipped) -> None:
     twin.fmu.freeFMUState(state)
     twin.free()
     other.free()
+
+
+@pytest.mark.skipif(shutil.which("nm") is None, reason="needs binutils' nm")
+def test_binary_exports_exactly_the_standards_functions(unzipped) -> None:
+    import fmpy
+
+    header = Path(fmpy.__file__).parent / "c-code" / "fmi3FunctionTypes.h"
+    standard = set(re.findall(r"\b(fmi3\w+)TYPE\b", header.read_text()))
+    library = next(Path(unzipped["MusculoskeletalArm", 3], "binaries").rglob("*.so"))
+    listing = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True,
+                             check=True).stdout
+    assert {line.split()[-1] for line in listing.splitlines() if line.strip()} == standard
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+def test_both_versions_compile_the_same_model_code(fmi2_fmus, fmi3_fmus, model) -> None:
+    def model_sources(fmu: Path) -> dict[str, bytes]:
+        with zipfile.ZipFile(fmu) as zf:
+            return {n: zf.read(n) for n in zf.namelist()
+                    if n.startswith(f"sources/{model}_") or n == "sources/model_interface.h"}
+
+    sources = model_sources(fmi3_fmus[model])
+    assert len(sources) >= 2 and sources == model_sources(fmi2_fmus[model])
+    assert read_model_description(str(fmi3_fmus[model])).guid == read_model_description(str(fmi2_fmus[model])).guid
+
+
+@pytest.mark.skipif(not os.environ.get("FMUSIM"), reason="set FMUSIM to the fmusim program of the FMI Reference "
+                    "FMUs (a tagged release, e.g. v0.0.39, built from its fmusim/ sources) to run it as a second host")
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_fmusim_runs_the_closed_loop_as_fmpy_runs_its_fmi2_twin(unzipped, fmi3_fmus, tmp_path, interface) -> None:
+    """The Reference FMUs' own importer as a second FMI 3.0 host: the reach it computes is the
+    FMI 2.0 twin's in fmpy (CS: the same communication steps and tolerance; ME: its CVode)."""
+    out = tmp_path / "out.csv"
+    subprocess.run([os.environ["FMUSIM"], "--interface-type", interface, "--tolerance", "1e-8", "--stop-time", "5",
+                    "--output-interval", "0.01", "--output-variable", "x", "--output-file", str(out), "--solver", "cvode",
+                    "--log-level", "error", str(fmi3_fmus["ClosedLoopReach"])], check=True, timeout=300)
+    rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
+    hosted = np.array([[float(v) for v in row[1].split()] for row in rows])
+    direct = _run_cs(unzipped, "ClosedLoopReach", 2, 5.0, 0.01, ["x"])
+    assert hosted.shape == (501, 2)
+    np.testing.assert_allclose(hosted[1:], direct, rtol=1e-9 if interface == "cs" else 1e-5, atol=0)
+
+
+def test_the_command_line_builds_fmi3_beside_fmi2(fmi3_fmus, capsys) -> None:
+    from reacharm import cli
+
+    assert cli.main(["build-fmu", "--fmi", "3", "--model", "TaskSpaceController"]) == 0  # up to date: no rebuild
+    assert capsys.readouterr().out.strip() == str(fmi3_fmus["TaskSpaceController"])
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["build-fmu", "--fmi", "4"])
+    assert exit_info.value.code == 2 and "invalid choice: 4" in capsys.readouterr().err
+    with pytest.raises(Exception, match="unknown FMI version 4"):
+        ensure_fmu("TaskSpaceController", fmi=4)
