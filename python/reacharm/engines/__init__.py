@@ -53,7 +53,7 @@ class Engine(Protocol):
         (the python engine; the fmu engine's controller is continuous)."""
 
     def close(self) -> None:
-        """Free the FMU instance and its extracted files."""
+        """Free the FMU instance (its unpacked files stay in the shared cache of :mod:`.verify`)."""
 
 
 def _ensure(model: str, fmu_dir: Path | None) -> Path:

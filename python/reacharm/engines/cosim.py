@@ -64,8 +64,8 @@ def hold_samples(step: float, dt: float, t_end: float) -> int:
 class CosimEngine(FmuSession):
     """The arm FMU under the Python controller block (``engine="python"``).
 
-    Use as a context manager (or call :meth:`close`) to free the instance and delete the
-    extracted files.
+    Use as a context manager (or call :meth:`close`) to free the instance (the unpacked files
+    stay in the shared cache of :mod:`.verify`).
     """
 
     kind = "python"
