@@ -353,3 +353,17 @@ def test_an_unpacked_folder_with_files_deleted_under_it_is_unpacked_again(tmp_pa
     assert verify.unpacked(fmus["MusculoskeletalArm"]) == folder
     assert (folder / "binaries" / "linux64" / "MusculoskeletalArm.so").is_file()
     assert [p.name for p in folder.parent.iterdir()] == [folder.name]
+
+
+def test_report_leaves_out_a_summary_without_the_fields_it_shows(tmp_path, good_results):
+    import json
+
+    out = _copy(good_results, tmp_path / "res")
+    doc = json.loads((out / "two" / "summary.json").read_text())
+    del doc["runs"][1]["controller"]
+    (out / "two" / "summary.json").write_text(json.dumps(doc))
+    code, _, err = run("report", out)
+    assert code == 2 and "Traceback" not in err
+    assert (f"error: {out}: no readable */summary.json ({out}/two/summary.json: not a summary of `reacharm run`: "
+            "KeyError: 'controller')") in err
+    assert not (out / "report.html").exists()

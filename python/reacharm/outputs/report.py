@@ -173,12 +173,21 @@ def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) 
 
 
 def _render(results_dir: Path, found, problems, *, base: Path | None, embed: bool) -> str:
+    """The page; a summary whose runs lack what the page shows joins ``problems`` (and is left out)."""
     base = Path(base or results_dir)
+    bad = {p: why for p, why in problems}
+    sections, shown = [], []
+    for d, s in found:
+        try:
+            sections.append(_scenario_html(d, s, base, embed, bad))
+            shown.append((d, s))
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
+            problems.append((d / "summary.json", f"not a summary of `reacharm run`: {type(e).__name__}: {e}"))
+    found = shown
     if not found:
         listed = "; ".join(f"{p}: {why}" for p, why in problems)
         raise FileNotFoundError(f"{results_dir}: no readable */summary.json "
                                 + (f"({listed})" if listed else "(run `reacharm run` first)"))
-    bad = {p: why for p, why in problems}
     listing = ""
     if problems:
         items = "".join(f"<li>{html.escape(os.path.relpath(p, results_dir))}: {html.escape(why)}</li>"
@@ -189,7 +198,7 @@ def _render(results_dir: Path, found, problems, *, base: Path | None, embed: boo
                    f"and figures, not from its damaged file:</p><ul>{items}</ul></div>\n")
     toc = "".join(f'<li><a href="#{html.escape(s["scenario"])}">{html.escape(s["scenario"])}</a> '
                   f'{_verdict(s.get("passed", False))}</li>' for _, s in found)
-    body = "\n".join(_scenario_html(d, s, base, embed, bad) for d, s in found)
+    body = "\n".join(sections)
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>reacharm report</title>"
             f"<style>{_CSS}</style></head><body>\n<h1>reacharm results: {html.escape(str(results_dir))}</h1>\n"
             f"{listing}<ul>{toc}</ul>\n<p class=\"note\">{html.escape(found[0][1].get('notes', {}).get('settling_time_s', ''))}</p>\n"
