@@ -87,6 +87,15 @@ def test_an_fmu_of_the_wrong_kind_is_refused_before_any_run(tmp_path, fmus, comm
     assert not (tmp_path / "res").exists()
 
 
+def test_the_api_refuses_an_fmu_of_the_wrong_kind_before_any_run(tmp_path, fmus):
+    from reacharm import api
+    from reacharm.engines import FmuError
+
+    with pytest.raises(FmuError, match=r"cannot be used as the plant FMU .*abar\[1\] has causality 'output'"):
+        api.run(write(tmp_path, GOOD), fmu=fmus["ClosedLoopReach"], out_dir=tmp_path / "res")
+    assert not (tmp_path / "res").exists()
+
+
 def test_a_built_fmu_that_no_longer_matches_its_stamp_is_refused_or_rebuilt(tmp_path, fmus, monkeypatch):
     for suffix in (".fmu", ".stamp"):
         (tmp_path / f"MusculoskeletalArm{suffix}").write_bytes(fmus["MusculoskeletalArm"].with_suffix(suffix).read_bytes())

@@ -86,13 +86,19 @@ class EngineSpec:
         return cls(kind, fmu, fmu)
 
     def open(self) -> Engine:
-        """Extract and instantiate the engine (:class:`FmuError` if the FMU is unusable)."""
+        """Extract and instantiate the engine (:class:`FmuError` if an FMU is unusable or does not
+        fit its role, :func:`.roles.check_role`: before any run, not in every run)."""
+        from .roles import check_role
+
         if self.kind == "fmu":
             from .fmu_loop import FmuLoopEngine
 
+            check_role(self.fmu, "closed loop")
+            check_role(self.plant_fmu, "plant")
             return FmuLoopEngine(self.fmu, self.plant_fmu)
         from .cosim import CosimEngine
 
+        check_role(self.fmu, "plant")
         return CosimEngine(self.fmu)
 
 
