@@ -87,6 +87,15 @@ def test_an_fmu_of_the_wrong_kind_is_refused_before_any_run(tmp_path, fmus, comm
     assert not (tmp_path / "res").exists()
 
 
+def test_the_api_refuses_an_fmu_of_the_wrong_kind_before_any_run(tmp_path, fmus):
+    from reacharm import api
+    from reacharm.engines import FmuError
+
+    with pytest.raises(FmuError, match=r"cannot be used as the plant FMU .*abar\[1\] has causality 'output'"):
+        api.run(write(tmp_path, GOOD), fmu=fmus["ClosedLoopReach"], out_dir=tmp_path / "res")
+    assert not (tmp_path / "res").exists()
+
+
 def test_a_built_fmu_that_no_longer_matches_its_stamp_is_refused_or_rebuilt(tmp_path, fmus, monkeypatch):
     for suffix in (".fmu", ".stamp"):
         (tmp_path / f"MusculoskeletalArm{suffix}").write_bytes(fmus["MusculoskeletalArm"].with_suffix(suffix).read_bytes())
@@ -355,3 +364,17 @@ def test_an_unpacked_folder_with_files_deleted_under_it_is_unpacked_again(tmp_pa
     assert verify.unpacked(fmus["MusculoskeletalArm"]) == folder
     assert (folder / "binaries" / "linux64" / "MusculoskeletalArm.so").is_file()
     assert [p.name for p in folder.parent.iterdir()] == [folder.name]
+
+
+def test_report_leaves_out_a_summary_without_the_fields_it_shows(tmp_path, good_results):
+    import json
+
+    out = _copy(good_results, tmp_path / "res")
+    doc = json.loads((out / "two" / "summary.json").read_text())
+    del doc["runs"][1]["controller"]
+    (out / "two" / "summary.json").write_text(json.dumps(doc))
+    code, _, err = run("report", out)
+    assert code == 2 and "Traceback" not in err
+    assert (f"error: {out}: no readable */summary.json ({out}/two/summary.json: not a summary of `reacharm run`: "
+            "KeyError: 'controller')") in err
+    assert not (out / "report.html").exists()

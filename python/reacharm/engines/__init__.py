@@ -53,7 +53,7 @@ class Engine(Protocol):
         (the python engine; the fmu engine's controller is continuous)."""
 
     def close(self) -> None:
-        """Free the FMU instance and its extracted files."""
+        """Free the FMU instance (its unpacked files stay in the shared cache of :mod:`.verify`)."""
 
 
 def _ensure(model: str, fmu_dir: Path | None) -> Path:
@@ -86,13 +86,19 @@ class EngineSpec:
         return cls(kind, fmu, fmu)
 
     def open(self) -> Engine:
-        """Extract and instantiate the engine (:class:`FmuError` if the FMU is unusable)."""
+        """Extract and instantiate the engine (:class:`FmuError` if an FMU is unusable or does not
+        fit its role, :func:`.roles.check_role`: before any run, not in every run)."""
+        from .roles import check_role
+
         if self.kind == "fmu":
             from .fmu_loop import FmuLoopEngine
 
+            check_role(self.fmu, "closed loop")
+            check_role(self.plant_fmu, "plant")
             return FmuLoopEngine(self.fmu, self.plant_fmu)
         from .cosim import CosimEngine
 
+        check_role(self.fmu, "plant")
         return CosimEngine(self.fmu)
 
 

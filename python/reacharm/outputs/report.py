@@ -234,6 +234,7 @@ def render(results_dir: Path, *, base: Path | None = None, embed: bool = False) 
 
 
 def _render(results_dir: Path, found, problems, *, base: Path | None, embed: bool) -> str:
+    """The page; a summary whose runs lack what the page shows joins ``problems`` (and is left out)."""
     base = Path(base or results_dir)
     studies = []
     for path in sorted(results_dir.glob("*/study.json")):
@@ -244,11 +245,24 @@ def _render(results_dir: Path, found, problems, *, base: Path | None, embed: boo
             problems = [*problems, (path, problem)]
         else:
             studies.append((path.parent, doc))
+    bad = {p: why for p, why in problems}
+    sections, shown = [], []
+    for d, s in found:
+        try:
+            sections.append(_scenario_html(d, s, base, embed, bad))
+            shown.append((d, s))
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
+            problems.append((d / "summary.json", f"not a summary of `reacharm run`: {type(e).__name__}: {e}"))
+    for d, s in studies:
+        try:
+            sections.append(_study_html(d, s, base, embed))
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
+            problems.append((d / "study.json", f"not a study file of `reacharm study`: {type(e).__name__}: {e}"))
+    found = shown
     if not found and not studies:
         listed = "; ".join(f"{p}: {why}" for p, why in problems)
         raise FileNotFoundError(f"{results_dir}: no readable */summary.json or */study.json "
                                 + (f"({listed})" if listed else "(run `reacharm run` or `reacharm study` first)"))
-    bad = {p: why for p, why in problems}
     listing = ""
     if problems:
         items = "".join(f"<li>{html.escape(os.path.relpath(p, results_dir))}: {html.escape(why)}</li>"
@@ -261,8 +275,7 @@ def _render(results_dir: Path, found, problems, *, base: Path | None, embed: boo
                   f'{_verdict(s.get("passed", False))}</li>' for _, s in found)
     toc += "".join(f'<li><a href="#study-{html.escape(s["study"])}">study {html.escape(s["study"])}</a></li>'
                    for _, s in studies)
-    body = "\n".join([_scenario_html(d, s, base, embed, bad) for d, s in found]
-                     + [_study_html(d, s, base, embed) for d, s in studies])
+    body = "\n".join(sections)
     note = found[0][1].get("notes", {}).get("settling_time_s", "") if found else ""
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>reacharm report</title>"
             f"<style>{_CSS}</style></head><body>\n<h1>reacharm results: {html.escape(str(results_dir))}</h1>\n"
