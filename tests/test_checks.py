@@ -132,3 +132,50 @@ def test_comparable_names_reach_nested_and_derived_metrics(tmp_path):
     assert [v["than_value"] for v in values] == [25.0, 0.005, 8.0]
     assert [v["passed"] for v in values] == [True, True, False]
     assert math.isclose(values[0]["less_value"], 20.0)
+
+
+class _Reach:
+    """The samples a convergence check reads: |x - x_d| = 0.01 m until t = 1 s, then 0.001 m."""
+
+    time = [0.0, 0.5, 1.0, 1.5, 2.0]
+    target = [0.0, 0.0]
+    x = [[0.01, 0.0], [0.01, 0.0], [0.001, 0.0], [0.001, 0.0], [0.001, 0.0]]
+
+
+ENERGY = {"tolerance_J": 1e-9, "max_increase_J": 0.0, "tolerance_rule": "1e-9 J", "value": True}
+
+
+# one case per check kind: the entry, metrics just inside its limit, metrics just outside it
+# (each 10 % from the limit, so a limit scaled or a comparison reversed fails one of the two)
+@pytest.mark.parametrize("entry, source, passing, failing", [
+    ("convergence: {tol: 0.005, after: 1.1}", "convergence", {}, {}),
+    ("settling_time: {x: 2.0}", "settling_time.x",
+     {"settling_time_s": {"x": 1.8, "y": 9.0}}, {"settling_time_s": {"x": 2.2, "y": 0.1}}),
+    ("overshoot: 0.01", "overshoot", {"overshoot_m": 0.009}, {"overshoot_m": 0.011}),
+    ("max_force: 100", "max_force", {"max_force_N": 90.0}, {"max_force_N": 110.0}),
+    ("speed_settling_time: 2.0", "speed_settling_time", {"speed_settling_time_s": 1.8},
+     {"speed_settling_time_s": 2.2}),
+    ("speed_peaks: 3", "speed_peaks", {"speed_peaks": 3}, {"speed_peaks": 4}),
+    ("path_deviation: {right: 0.01}", "path_deviation.right", {"path_deviation_m": {"left": 0.5, "right": 0.009}},
+     {"path_deviation_m": {"left": 0.0, "right": 0.011}}),
+    ("path_deviation: 0.05", "path_deviation.max", {"max_path_deviation_m": 0.045}, {"max_path_deviation_m": 0.055}),
+    ("final_wrist_angle: {min: -50, max: 50}", "final_wrist_angle", {"final_wrist_angle_deg": -45.0},
+     {"final_wrist_angle_deg": -55.0}),
+    ("energy_monotone: true", "energy_monotone", {"energy_monotone": ENERGY},
+     {"energy_monotone": {**ENERGY, "max_increase_J": 0.02, "value": False}}),
+    ("ellipsoid: {axis_ratio: {min: 2.0}}", "ellipsoid.axis_ratio", {},
+     {"ellipsoid": {**metrics()["ellipsoid"], "axis_ratio": 1.8}}),
+    ("ellipsoid: {minor_to_target_deg: 22}", "ellipsoid.minor_to_target_deg", {},
+     {"ellipsoid": {**metrics()["ellipsoid"], "minor_to_target_deg": 24.2}}),
+])
+def test_every_check_kind_fails_a_run_that_violates_it(tmp_path, entry, source, passing, failing):
+    _, c = checks_of(tmp_path, f"checks:\n  - {entry}\n")
+    check = c[f"checks[0].{source}"]
+    if check.kind == "convergence":  # reads the samples: the same run, asked to converge earlier
+        late = checks_of(tmp_path, "checks:\n  - convergence: {tol: 0.005, after: 0.9}\n")[1]
+        good, bad = check.evaluate(_Reach, metrics()), late["checks[0].convergence"].evaluate(_Reach, metrics())
+        assert good["value"] == bad["value"] == 1.0
+    else:
+        good, bad = check.evaluate(None, metrics(**passing)), check.evaluate(None, metrics(**failing))
+    assert (good["passed"], good["status"]) == (True, "pass"), good
+    assert (bad["passed"], bad["status"]) == (False, "fail"), bad

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
 
@@ -137,8 +138,13 @@ def test_equilibrium_is_on_target_and_on_a_curve_of_equilibria(me, reach25):
     assert accel(eq.theta + eps * n) < 1e-3 * accel(eq.theta + eps * across)
 
 
-def test_closed_loop_matches_numpy_reference(me, reach25):
+@pytest.mark.parametrize("zeta", [0.0, 1.0])
+def test_closed_loop_matches_numpy_reference(me, reach25, zeta):
+    """At rest v = J omega = 0, so the damper of Eq. (43) leaves the equilibrium where it is but
+    enters A through the velocity columns: zeta = 1 checks the controller's gain on v, which
+    zeta = 0 multiplies by zero."""
     c, _, eq = reach25
+    c = Controller(k=c.k, ke=c.ke, zeta=zeta)
     cl = linear.linearize_closed_loop(me, c, MIDDLE, eq.state)
     assert cl.state_labels == list(linear.STATES)
     assert cl.input_labels == list(linear.TARGET_INPUTS) and cl.output_labels == ["x[1]", "x[2]"]
@@ -180,6 +186,27 @@ def test_self_motion_mode_lies_along_null_J(me, reach25):
     assert list(np.real(m.eigenvalues)) == sorted(np.real(m.eigenvalues))
     # 1/|Re| of the slowest other mode
     assert m.slowest_time_constant_s == pytest.approx(-1.0 / m.slowest_eigenvalue.real)
+
+
+def _rest_loop(stiffness, damping):
+    """theta_dot = omega, omega_dot = -K theta - D omega: a linear closed loop with named states."""
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.asarray(stiffness), -np.asarray(damping)]])
+    return control.ss(A, np.zeros((6, 2)), np.zeros((2, 6)), 0, states=list(linear.STATES))
+
+
+def test_a_zero_mode_off_null_J_is_not_taken_for_the_self_motion():
+    """A zero eigenvalue is the self-motion only when its eigenvector's theta part lies along
+    null(J); one across it is a posture the controller does not hold: neither self-motion nor stable."""
+    J = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # null(J) = e3
+    D = np.diag([3.0, 4.0, 5.0])
+    along = linear.modes(_rest_loop(np.diag([2.0, 3.0, 0.0]), D), J)  # no stiffness along e3
+    assert along.self_motion is not None and along.self_motion_angle_deg < 1e-9
+    assert along.stable_on_manifold
+    across = linear.modes(_rest_loop(np.diag([0.0, 3.0, 2.0]), D), J)  # no stiffness along e1
+    assert abs(across.eigenvalues[across.candidate]) < 1e-12
+    assert across.candidate_angle_deg == pytest.approx(90.0)
+    assert across.self_motion is None and not across.stable_on_manifold
+    assert "90.00 deg from null(J)" in across.notes[0]
 
 
 class AntiSpring:

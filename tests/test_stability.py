@@ -165,19 +165,24 @@ def test_the_reported_branch_reproduces_the_nonlinear_decay_where_the_motion_kee
     """The closed loop at rest is one linear system per sign pattern of W^T theta_dot: where the
     decaying motion stays in one cone and one mode is left, that cone's slowest mode is the
     nonlinear decay rate within 1 %, and the reported prediction is that branch."""
-    checked = 0
+    checked = []
     for r, a in long_runs:
+        # every run of the set is a stable equilibrium with its self-motion, filtered or not
+        assert a.modes.self_motion is not None and a.modes.stable_on_manifold, (r.run_id, a.modes.notes)
         pred = a.prediction()
         if a.branch["kept"] and a.branch["self_consistent"] and a.decay["steady"]:
             assert pred["model"] == "branch", r.run_id
             assert abs(pred["relative_error"]) < 0.01, (r.run_id, pred)
-            checked += 1
+            checked.append(r.run_id)
         # the flag is earned: the branch's pattern is that of the motion in the window, and the
         # velocity part of the branch's slowest mode has it too
         if a.branch["self_consistent"]:
             assert a.branch["slowest_mode_sign_pattern"] in (a.branch["sign_pattern"],
                                                              [-s for s in a.branch["sign_pattern"]])
-    assert checked >= 6, "the test must not be vacuous"
+    # the runs whose motion keeps one cone to the end: all but the two short-range ke = 10 and
+    # middle-range ke = 5 (tests below), which oscillate through vm = 0
+    assert checked == ["-0.2_ke15_zeta0", "-0.2_ke20_zeta0", "-0.2_ke25_zeta0", "-0.2_ke30_zeta0",
+                       "-0.4_ke15_zeta0", "-0.4_ke25_zeta0", "-0.4_ke10_zeta1"]
 
 
 def test_the_averaged_system_is_what_an_oscillating_slow_mode_follows(long_runs):
