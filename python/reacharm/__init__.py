@@ -11,9 +11,20 @@ API (see :mod:`reacharm.api`)::
     reacharm.save_results([result], "results")                 # files, when you want them
     stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
 
-Layers (each imports only the ones before it): ``compiler`` (Modelica -> FMU), ``engines``
-(simulation), ``controllers``, ``analysis``, ``experiments`` (scenarios, runs, parallel),
-``outputs`` (files, figures, report), ``api``, ``cli``.
+Layers, top to bottom; each imports only itself and the layers below it::
+
+    cli            the command line: arguments -> API calls -> printing
+    api            the public functions, each delegating to one layer below
+    outputs        result files, figures, stability files, report, reproduction, SSP
+    experiments    scenarios, their runs, executors, sweeps, metrics, checks
+    analysis       linearisation, stability, ellipsoid, Lyapunov, feasibility
+    engines        the two simulation engines, FMU sessions, RunResult, errors
+    controllers    the task-space controller of Eq. (14)/(43)
+
+and every layer may import the leaves, which import nothing above them: ``compiler``
+(Modelica -> FMU), ``resources`` (where sources and FMUs are), ``_version``, ``arm`` (the
+arm's sizes) and ``layout`` (names in a results folder). This module re-exports the API;
+no module of the package imports it (tests/test_layers.py walks every import).
 """
 
 from ._version import __version__

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ..controllers import N_MUSCLES
+from ..arm import N_MUSCLES
 from .modes import ModeAnalysis, modes, nonlinear_decay  # re-exported: one import for the analysis
 
 __all__ = [

@@ -18,9 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TaskSpaceController", "Controller", "N_MUSCLES", "DEFAULT_KE", "DEFAULT_K"]
+from ..arm import N_MUSCLES
 
-N_MUSCLES = 9
+__all__ = ["TaskSpaceController", "Controller", "DEFAULT_KE", "DEFAULT_K"]
+
 DEFAULT_K = 10.0
 """Virtual spring stiffness k (N/m) of the paper's experiments (Table 3)."""
 DEFAULT_KE = 25.0

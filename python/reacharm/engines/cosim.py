@@ -17,7 +17,8 @@ import time as _time
 import numpy as np
 from fmpy.fmi2 import fmi2True
 
-from ..controllers import N_MUSCLES, TaskSpaceController
+from ..arm import N_MUSCLES
+from ..controllers import TaskSpaceController
 from .errors import SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count

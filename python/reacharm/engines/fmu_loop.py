@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import N_MUSCLES, TaskSpaceController
+from ..arm import N_MUSCLES
+from ..controllers import TaskSpaceController
 from .errors import SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count

@@ -10,16 +10,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..controllers import N_MUSCLES
+from ..arm import N_MUSCLES
 from . import metrics
+from .run_spec import RunSpec
 from .schema import Reader, read_ke, target_ref
-
-if TYPE_CHECKING:
-    from .scenario import RunSpec
 
 __all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "read_selector",
            "read_checks", "read_comparisons"]

@@ -56,8 +56,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import DEFAULT_KE, N_MUSCLES, TaskSpaceController
+from ..arm import N_MUSCLES
+from ..controllers import DEFAULT_KE
+from ..layout import FAILED_SUFFIX
 from .checks import Check, Comparison, Selector, read_checks, read_comparisons, read_selector
+from .run_spec import RunSpec
 from .schema import LIMITS, NAME, Reader, ScenarioError, parse_yaml, read_ke, target_ref
 
 __all__ = ["ScenarioError", "Scenario", "RunSpec", "TargetGrid", "load", "from_dict"]
@@ -67,44 +70,9 @@ HOLDS = ("linear", "constant")  # the python engine's holds (reacharm.engines.co
 _TOLERANCE = (1e-12, 1e-2)  # the FMU's relative integration tolerance: tighter is round-off, looser is noise
 REACH_MARGIN = 1e-6
 """A target must lie at least this far (m) inside the arm's reach: at full stretch J loses rank."""
-FAILED_SUFFIX = ".failed"  # DIR/<name>.failed holds an attempt that failed (reacharm.outputs.results)
 
 
 # ---------------------------------------------------------------------- data classes
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything one run needs: a pure description, executable by any worker."""
-
-    scenario: str
-    run_id: str
-    target_name: str
-    target: tuple[float, float]
-    k: float
-    ke: float | tuple[float, ...]
-    zeta: float
-    parameters: Mapping[str, float]
-    t_end: float
-    dt: float
-    tolerance: float
-    hold: str = "linear"  # the python engine's hold of the controller output between evaluations
-    step: float | None = None  # the python engine's controller step (s); None: the hold's default
-
-    def controller(self) -> TaskSpaceController:
-        return TaskSpaceController(k=self.k, ke=self.ke, zeta=self.zeta)
-
-    def describe(self) -> dict:
-        return {
-            "id": self.run_id,
-            "target_name": self.target_name,
-            "target": list(self.target),
-            "controller": {"k": self.k, "ke": list(self.ke) if isinstance(self.ke, tuple) else self.ke,
-                           "zeta": self.zeta},
-            "parameters": dict(self.parameters),
-            "simulation": {"t_end": self.t_end, "dt": self.dt, "tolerance": self.tolerance,
-                           "hold": self.hold, "step": self.step},
-        }
-
-
 @dataclass(frozen=True)
 class TargetGrid:
     """``targets.grid``: the grid lines and which cell each grid target occupies."""

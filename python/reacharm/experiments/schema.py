@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 
 import yaml
 
-from ..controllers import N_MUSCLES
+from ..arm import N_MUSCLES
 
 __all__ = ["ScenarioError", "Reader", "YamlLoader", "NAME", "join", "target_ref", "read_ke", "parse_yaml",
            "show", "LIMITS"]

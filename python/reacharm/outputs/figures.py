@@ -13,55 +13,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from . import figures_run, figures_workspace
+from .figure_style import fmt_gain, grid_figure, plt, save_figure, thin
 
-__all__ = ["plot_paths", "plot_speeds", "plot_transients", "plot_on_path", "plot_ellipsoids", "draw_scenario",
-           "save_figure", "fmt_gain"]
-
-
-DPI = 100
-
-
-def save_figure(fig, path: Path) -> Path:
-    """Write ``fig`` as PNG to ``path`` and close it.
-
-    zlib level 1: our line plots compress nearly as well as at PIL's default level 6, which
-    took a fifth of a figure's time.
-    """
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
-    plt.close(fig)
-    return path
-
-
-def thin(n: int, most: int = 1500) -> slice:
-    """A slice keeping at most about ``most`` of ``n`` samples: a curve drawn 3 to 5 inches
-    wide shows no more, and drawing 8,000 points per curve is most of a figure's time."""
-    return slice(None, None, max(1, -(-n // most)))
-
-
-def grid_figure(n_cols: int, n_rows: int = 1, panel=(4.6, 3.6), *, left=0.8, right=0.25, top=0.75,
-                bottom=0.55, wspace=0.8, hspace=0.75, sharex=False, sharey=False):
-    """A figure of ``n_rows`` x ``n_cols`` panels with a fixed layout (margins in inches).
-
-    matplotlib's constrained layout measured every label of every panel at each save and took
-    most of the drawing time; fixed margins do not.
-    """
-    w = left + right + n_cols * panel[0] + (n_cols - 1) * wspace
-    h = top + bottom + n_rows * panel[1] + (n_rows - 1) * hspace
-    fig, axes = plt.subplots(n_rows, n_cols, figsize=(w, h), squeeze=False, sharex=sharex, sharey=sharey)
-    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
-                        wspace=wspace / panel[0], hspace=hspace / panel[1])
-    return fig, axes
-
-
-def fmt_gain(v) -> str:
-    """A gain for a label: the number, or 'vec' for a 9-vector ke."""
-    return f"{v:g}" if not isinstance(v, tuple) else "vec"
+__all__ = ["plot_paths", "plot_speeds", "plot_transients", "plot_on_path", "plot_ellipsoids", "draw_run",
+           "figure_jobs", "draw", "draw_scenario"]
 
 
 def _panels(runs) -> list[tuple[str, list]]:
@@ -258,8 +216,6 @@ def draw_run(outcome, outdir: Path) -> list[Path]:
     Workers draw these where the run executed (reacharm.outputs.results.WriteRunFiles), so
     that figures are drawn in parallel like the runs.
     """
-    from . import figures_run
-
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     if outcome.error is not None or outcome.result is None:
@@ -282,7 +238,6 @@ def figure_jobs(result, outdir: Path, *, per_run: bool = True) -> list[tuple]:
     ``plots`` field says which runs get their own figures and which are ellipsoid panels.
     """
     from ..engines import arm_reach
-    from . import figures_workspace
 
     scenario = result.scenario
     outdir = Path(outdir)

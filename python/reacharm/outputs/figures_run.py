@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import DPI, fmt_gain, grid_figure, plt, thin
+from .figure_style import DPI, fmt_gain, grid_figure, plt, thin
 
 __all__ = ["MUSCLE_LABELS", "MUSCLE_COLORS", "stick_instants", "plot_stick_figure", "plot_forces", "clear"]
 

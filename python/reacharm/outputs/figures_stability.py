@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save_figure
+from .figure_style import plt, save_figure
 
 __all__ = ["plot_poles", "plot_energy"]
 

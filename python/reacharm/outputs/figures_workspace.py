@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import fmt_gain, plt, save_figure
+from .figure_style import fmt_gain, plt, save_figure
 
 __all__ = ["plot_workspace_heatmap", "workspace_settling_time"]
 

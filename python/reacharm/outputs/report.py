@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from urllib.parse import quote
 
-from ..experiments.scenario import FAILED_SUFFIX
+from ..layout import FAILED_SUFFIX
 from .atomic import replace_file
 
 __all__ = ["write_report", "render"]

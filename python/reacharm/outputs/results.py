@@ -45,7 +45,7 @@ from .._version import __version__
 from ..analysis import ellipsoid
 from ..engines.result import scalar_names
 from . import jsonio
-from ..experiments.scenario import FAILED_SUFFIX
+from ..layout import FAILED_SUFFIX
 from .atomic import clean_stale, staging_dir, swap_in
 
 __all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",

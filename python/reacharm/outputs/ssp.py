@@ -38,7 +38,7 @@ import numpy as np
 
 from .._version import __version__
 from ..compiler import ensure_fmu
-from ..controllers import N_MUSCLES
+from ..arm import N_MUSCLES
 from ..engines.errors import FmuError
 from ..engines.modelexchange import ModelExchange
 from ..engines.session import read_description
