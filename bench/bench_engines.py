@@ -45,7 +45,7 @@ import fair_baseline as fair  # noqa: E402
 import scipy_closed_loop as plain  # noqa: E402
 
 from reacharm import compiler  # noqa: E402
-from reacharm.controllers import Controller  # noqa: E402
+from reacharm.controllers import TaskSpaceController  # noqa: E402
 from reacharm.engines.cosim import CosimEngine  # noqa: E402
 from reacharm.engines.fmu_loop import FmuLoopEngine  # noqa: E402
 
@@ -89,7 +89,7 @@ def per_reach(repeat: int, step_by_step: bool) -> dict:
     if step_by_step:
         wall, r = _median(lambda: plain.simulate(MIDDLE, **CASE, mode="zoh", rtol=1e-6, atol=1e-9), 1)
         rows["step-by-step RK45"] = {"wall_s": wall, "path_m": _diff(r["x"], ref)}
-    c = Controller(**CASE)
+    c = TaskSpaceController(**CASE)
     with CosimEngine(compiler.ensure_fmu("MusculoskeletalArm")) as py, \
             FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), compiler.ensure_fmu("MusculoskeletalArm")) as fm:
         for name, engine in (("python engine", py), ("fmu engine", fm)):

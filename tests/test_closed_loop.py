@@ -19,7 +19,7 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from reacharm import compiler
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 from reacharm.experiments import metrics
 from reacharm.engines import SimulationError, session
 from reacharm.engines.cosim import CosimEngine
@@ -94,7 +94,7 @@ CASES = [
 @pytest.mark.parametrize("target, ke, zeta, bound", CASES,
                          ids=[f"{'middle' if t == MIDDLE else 'short'}-ke{ke:g}-zeta{z:g}" for t, ke, z, _ in CASES])
 def test_engines_agree_over_a_5s_reach(fmu_engine, python_engine, target, ke, zeta, bound):
-    c = Controller(k=10.0, ke=ke, zeta=zeta)
+    c = TaskSpaceController(k=10.0, ke=ke, zeta=zeta)
     a = fmu_engine.run(target, c, t_end=5.0, dt=1e-3)
     b = python_engine.run(target, c, t_end=5.0, dt=1e-3)
     diff = _path_difference(a, b)
@@ -107,9 +107,9 @@ def test_engines_agree_over_a_5s_reach(fmu_engine, python_engine, target, ke, ze
 
 
 def test_modelica_controller_is_the_python_controller(fmu_engine, plant_fmu):
-    """Along a closed-loop FMU run, the Python Controller fed with the arm FMU's J, W, p at the
+    """Along a closed-loop FMU run, the Python TaskSpaceController fed with the arm FMU's J, W, p at the
     logged state gives the FMU's unsaturated abar, and the arm FMU gives its muscle forces."""
-    c = Controller(k=10.0, ke=5.0, zeta=1.0)
+    c = TaskSpaceController(k=10.0, ke=5.0, zeta=1.0)
     r = fmu_engine.run(MIDDLE, c, t_end=1.5)
     me = ModelExchange(plant_fmu)
     try:
@@ -135,7 +135,7 @@ def test_modelica_controller_is_the_python_controller(fmu_engine, plant_fmu):
 @pytest.mark.parametrize("ke, zeta", [(5.0, 0.0), (25.0, 0.0)])
 def test_difference_is_the_zero_order_hold(fmu_engine, python_engine, ke, zeta):
     """Zero-order hold: halving the controller step halves the difference, an O(step) error."""
-    c = Controller(k=10.0, ke=ke, zeta=zeta)
+    c = TaskSpaceController(k=10.0, ke=ke, zeta=zeta)
     steps = (4e-3, 2e-3, 1e-3, 5e-4)
     diffs = [_path_difference(fmu_engine.run(MIDDLE, c, dt=dt),
                               python_engine.run(MIDDLE, c, dt=dt, hold="constant", step=dt)) for dt in steps]
@@ -148,7 +148,7 @@ def test_difference_is_the_zero_order_hold(fmu_engine, python_engine, ke, zeta):
 @pytest.mark.parametrize("ke, zeta", [(5.0, 1.0), (25.0, 0.0)])
 def test_difference_is_second_order_with_the_first_order_hold(fmu_engine, python_engine, ke, zeta):
     """First-order hold: halving the controller step quarters the difference, an O(step^2) error."""
-    c = Controller(k=10.0, ke=ke, zeta=zeta)
+    c = TaskSpaceController(k=10.0, ke=ke, zeta=zeta)
     reference = fmu_engine.run(MIDDLE, c, tolerance=1e-9)
     steps = (4e-3, 2e-3, 1e-3)
     diffs = [_path_difference(reference, python_engine.run(MIDDLE, c, hold="linear", step=s, tolerance=1e-9,
@@ -168,7 +168,7 @@ METRIC_CASES = [(MIDDLE, 5.0, 1.0, 5e-3), (MIDDLE, 25.0, 0.0, 0.025)]
 
 @pytest.mark.parametrize("target, ke, zeta, settle_tol", METRIC_CASES, ids=["ke5-zeta1", "ke25-zeta0"])
 def test_engines_give_the_same_metrics(fmu_engine, python_engine, target, ke, zeta, settle_tol):
-    c = Controller(k=10.0, ke=ke, zeta=zeta)
+    c = TaskSpaceController(k=10.0, ke=ke, zeta=zeta)
     ma = metrics.of_run(fmu_engine.run(target, c))
     mb = metrics.of_run(python_engine.run(target, c))
     assert abs(ma["final_error_m"] - mb["final_error_m"]) < 1e-4
@@ -187,7 +187,7 @@ def test_engines_give_the_same_metrics(fmu_engine, python_engine, target, ke, ze
 def test_supported_overrides_reach_the_plant(fmu_engine, python_engine):
     """theta0, l0 and c0 overrides act in the fmu engine as in the python engine."""
     parameters = {"theta0[3]": 0.7, "l0[5]": 0.30, "c0": 0.5}
-    c = Controller(k=10.0, ke=20.0, zeta=0.0)
+    c = TaskSpaceController(k=10.0, ke=20.0, zeta=0.0)
     a = fmu_engine.run(SHORT, c, t_end=2.0, parameters=parameters)
     b = python_engine.run(SHORT, c, t_end=2.0, parameters=parameters)
     default = fmu_engine.run(SHORT, c, t_end=2.0)
@@ -229,7 +229,7 @@ def test_runs_in_a_second_host_with_the_same_result(closed_loop_fmu, fmu_engine,
     for name in outputs:
         np.testing.assert_allclose(hosted[name], direct[name], rtol=0, atol=1e-9, err_msg=name)
     # and the fmu engine is the same FMU run the same way (its defaults: middle range, ke = 25)
-    ours = fmu_engine.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=0.0), t_end=5.0, dt=1e-3)
+    ours = fmu_engine.run(MIDDLE, TaskSpaceController(k=10.0, ke=25.0, zeta=0.0), t_end=5.0, dt=1e-3)
     np.testing.assert_allclose(ours.x, np.column_stack([hosted["x[1]"], hosted["x[2]"]]), rtol=0, atol=1e-9)
 
 
@@ -249,7 +249,7 @@ def test_fmpy_command_line_runs_a_reach_from_parameters_only(closed_loop_fmu, fm
     assert columns["time"][-1] == 5.0
     assert np.linalg.norm(x[-1] - MIDDLE) < 5e-3
     # the start values arrived: it is the fmu engine's run of Table 4's damper setting
-    ours = fmu_engine.run(MIDDLE, Controller(k=10.0, ke=5.0, zeta=1.0), t_end=5.0, dt=1e-3)
+    ours = fmu_engine.run(MIDDLE, TaskSpaceController(k=10.0, ke=5.0, zeta=1.0), t_end=5.0, dt=1e-3)
     np.testing.assert_allclose(ours.x, x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(ours.E, columns["E"], rtol=1e-9, atol=1e-12)
 
@@ -261,7 +261,7 @@ def test_unknown_override_is_a_clear_error_and_l0_follows_theta0(fmu_engine, pyt
     with pytest.raises(KeyError, match="unknown FMU parameter.*foo"):
         fmu_engine.check_parameters({"foo": 1.0})
     # l0 is computed from theta0 unless set: a tilted wrist moves the wrist muscles' rest lengths
-    c = Controller(k=10.0, ke=20.0)
+    c = TaskSpaceController(k=10.0, ke=20.0)
     tilted = fmu_engine.run(MIDDLE, c, t_end=0.5, parameters={"theta0[3]": 0.7}, outputs=["lm"])
     kept = fmu_engine.run(MIDDLE, c, t_end=0.5, parameters={"theta0[3]": 0.7, "l0[7]": 0.2509},
                           outputs=["lm"])
@@ -273,12 +273,12 @@ def test_unknown_override_is_a_clear_error_and_l0_follows_theta0(fmu_engine, pyt
 def test_failed_run_names_run_and_reason_and_the_engine_recovers(fmu_engine):
     stretched = {f"theta0[{i}]": 0.0 for i in (1, 2, 3)}  # every moment arm of l1..l4, l7, l8 is 0
     with pytest.raises(SimulationError) as info:
-        fmu_engine.run(SHORT, Controller(k=10.0, ke=20.0), t_end=1.0, parameters=stretched, run_id="broken")
+        fmu_engine.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=1.0, parameters=stretched, run_id="broken")
     err = info.value
     assert "run 'broken' failed at t = 0.0000 s" in str(err) and "FMU error" in str(err)
     assert "abarRaw" in err.reason  # the FMU's own message is kept
     assert len(err.result.time) == 0
-    r = fmu_engine.run(SHORT, Controller(k=10.0, ke=20.0), t_end=0.2)
+    r = fmu_engine.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.2)
     np.testing.assert_allclose(r.x[0], [0.0, 0.60], atol=1e-4)
 
 
@@ -286,10 +286,10 @@ def test_extracted_once_and_reset_between_runs(closed_loop_fmu, plant_fmu, monke
     calls = []
     real = session.extract  # the FMU life cycle is session.FmuSession's
     monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
-    c = Controller(k=10.0, ke=15.0)
+    c = TaskSpaceController(k=10.0, ke=15.0)
     with FmuLoopEngine(closed_loop_fmu, plant_fmu) as engine:
         first = engine.run(SHORT, c, t_end=0.3)
-        engine.run(MIDDLE, Controller(k=10.0, ke=5.0, zeta=1.0), t_end=0.3, parameters={"c0": 0.4})
+        engine.run(MIDDLE, TaskSpaceController(k=10.0, ke=5.0, zeta=1.0), t_end=0.3, parameters={"c0": 0.4})
         again = engine.run(SHORT, c, t_end=0.3)
         unzipped = engine._unzipdir
     assert len(calls) == 1
@@ -309,6 +309,24 @@ def test_fmu_engine_refuses_a_scenario_with_an_unknown_parameter(tmp_path, capsy
     err = capsys.readouterr().err
     assert "bad.yaml: model.Lx[1]: expected an FMU parameter name" in err
     assert not (tmp_path / "out" / "bad").exists()
+
+
+def test_the_fmu_engine_refuses_a_hold_it_cannot_apply(fmu_engine, tmp_path, capsys):
+    """hold and step set the python engine's sampled controller; the fmu engine's is continuous:
+    asked for them, the engine raises, and a scenario that sets them is refused before any run."""
+    c = TaskSpaceController(k=10.0, ke=20.0)
+    for kw in ({"hold": "constant"}, {"step": 0.002}):
+        with pytest.raises(ValueError, match="the fmu engine's controller is continuous"):
+            fmu_engine.run(SHORT, c, t_end=0.1, **kw)
+    from reacharm import cli
+
+    scen = tmp_path / "held.yaml"
+    scen.write_text("name: held\ncontroller: {k: 10, ke: 20}\ntargets:\n  points: {short: [-0.20, 0.40]}\n"
+                    "simulation: {t_end: 0.2, hold: constant}\n")
+    assert cli.main(["run", str(scen), "--engine", "fmu", "--out", str(tmp_path / "out"), "--no-plots"]) == 2
+    assert "held.yaml: simulation.hold: expected no hold or step with the fmu engine" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "held").exists()
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "out"), "--no-plots"]) == 0  # the python engine holds
 
 
 def test_python_engine_follows_the_continuous_loop_in_every_shipped_scenario(plant_fmu, closed_loop_fmu):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 
 RNG = np.random.default_rng(20240613)
 TARGETS = [np.array([-0.20, 0.40]), np.array([-0.40, 0.20])]
@@ -30,7 +30,7 @@ def plant_outputs(theta, omega):
 @pytest.mark.parametrize("ke", [5.0, 25.0, tuple(np.linspace(2.0, 40.0, 9))])
 def test_null_space_term_gives_no_joint_torque(ke):
     """Wbar (I - Wbar^+ Wbar) ke = 0: internal forces do not move the joints (Eq. 4)."""
-    c = Controller(k=10.0, ke=ke)
+    c = TaskSpaceController(k=10.0, ke=ke)
     for theta, omega in states():
         x, v, J, W, p, _ = plant_outputs(theta, omega)
         _, internal = c.terms(x, v, J, W, p, TARGETS[0])
@@ -42,7 +42,7 @@ def test_null_space_term_gives_no_joint_torque(ke):
 @pytest.mark.parametrize("target", TARGETS)
 def test_spring_term_is_the_transposed_jacobian_force(target):
     """W P abar_spring = -J^T k dx exactly (Eq. 14 with zeta = 0)."""
-    c = Controller(k=10.0, ke=25.0)
+    c = TaskSpaceController(k=10.0, ke=25.0)
     for theta, omega in states():
         x, v, J, W, p, _ = plant_outputs(theta, omega)
         spring, _ = c.terms(x, v, J, W, p, target)
@@ -52,7 +52,7 @@ def test_spring_term_is_the_transposed_jacobian_force(target):
 def test_damper_opposes_velocity():
     """Eq. (43) with the sign of Eq. (44): W P abar = -J^T (k dx + zeta sqrt(k) xdot)."""
     k, zeta = 10.0, 1.0
-    c = Controller(k=k, ke=5.0, zeta=zeta)
+    c = TaskSpaceController(k=k, ke=5.0, zeta=zeta)
     for theta, omega in states():
         x, v, J, W, p, _ = plant_outputs(theta, omega)
         abar = c.unsaturated(x, v, J, W, p, TARGETS[1])
@@ -60,7 +60,7 @@ def test_damper_opposes_velocity():
                                    rtol=1e-10, atol=1e-12)
         # the damper's part of the controller output, measured as the difference to the same
         # controller without it, does the negative work -zeta sqrt(k) |xdot|^2 on the joints
-        damper = abar - Controller(k=k, ke=5.0, zeta=0.0).unsaturated(x, v, J, W, p, TARGETS[1])
+        damper = abar - TaskSpaceController(k=k, ke=5.0, zeta=0.0).unsaturated(x, v, J, W, p, TARGETS[1])
         power = omega @ ((W * p) @ damper)
         assert power == pytest.approx(-zeta * np.sqrt(k) * (v @ v), rel=1e-9, abs=1e-12)
         assert power < 0.0
@@ -68,7 +68,7 @@ def test_damper_opposes_velocity():
 
 def test_fast_path_equals_the_literal_pseudo_inverse_form():
     for ke in (5.0, tuple(RNG.uniform(0, 30, 9))):
-        c = Controller(k=7.5, ke=ke, zeta=0.6)
+        c = TaskSpaceController(k=7.5, ke=ke, zeta=0.6)
         for theta, omega in states(10):
             x, v, J, W, p, _ = plant_outputs(theta, omega)
             spring, internal = c.terms(x, v, J, W, p, TARGETS[0])
@@ -77,7 +77,7 @@ def test_fast_path_equals_the_literal_pseudo_inverse_form():
 
 
 def test_saturation_keeps_inputs_non_negative():
-    c = Controller(k=10.0, ke=5.0)
+    c = TaskSpaceController(k=10.0, ke=5.0)
     seen_negative = False
     for theta, omega in states(40):
         x, v, J, W, p, _ = plant_outputs(theta, omega)
@@ -92,7 +92,7 @@ def test_saturation_keeps_inputs_non_negative():
 def test_closed_loop_torque_is_eq16():
     """Unsaturated, the arm's tau = W F is the spring plus the muscle damping of Eq. (16)."""
     k = 10.0
-    c = Controller(k=k, ke=25.0)
+    c = TaskSpaceController(k=k, ke=25.0)
     for theta, omega in states():
         x, v, J, W, p, _ = plant_outputs(theta, omega)
         abar = c.unsaturated(x, v, J, W, p, TARGETS[0])
@@ -116,7 +116,7 @@ def test_agrees_with_the_scipy_baseline_controller():
     base = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(base)
     for zeta in (0.0, 1.0):
-        c = Controller(k=10.0, ke=15.0, zeta=zeta)
+        c = TaskSpaceController(k=10.0, ke=15.0, zeta=zeta)
         for theta, omega in states(10):
             x, v, J, W, p, _ = plant_outputs(theta, omega)
             np.testing.assert_allclose(c(x, v, J, W, p, TARGETS[1]),
@@ -126,11 +126,11 @@ def test_agrees_with_the_scipy_baseline_controller():
 
 def test_gains_are_validated():
     with pytest.raises(ValueError, match="k must be a positive"):
-        Controller(k=0.0)
+        TaskSpaceController(k=0.0)
     with pytest.raises(ValueError, match="zeta"):
-        Controller(zeta=-1.0)
+        TaskSpaceController(zeta=-1.0)
     with pytest.raises(ValueError, match="9-vector"):
-        Controller(ke=(1.0, 2.0))
-    c = Controller(ke=[3.0] * 9)
+        TaskSpaceController(ke=(1.0, 2.0))
+    c = TaskSpaceController(ke=[3.0] * 9)
     assert c.ke == (3.0,) * 9
-    np.testing.assert_array_equal(Controller(ke=3.0).ke_vector, np.full(9, 3.0))
+    np.testing.assert_array_equal(TaskSpaceController(ke=3.0).ke_vector, np.full(9, 3.0))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import reference_arm as ra
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 from reacharm.experiments import metrics
 from reacharm.engines import FmuError, SimulationError, session
 from reacharm.engines.cosim import CosimEngine as Plant
@@ -32,7 +32,7 @@ def _baseline():
 
 def test_reach_converges_and_energy_never_increases(plant):
     """Eq. (18)-(20): E = Ekin + k/2 |dx|^2 never increases while no input saturates."""
-    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=3.0)
+    r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=3.0)
     m = metrics.of_run(r)
     assert m["final_error_m"] < 2e-3
     assert m["settling_time_s"]["y"] is not None
@@ -48,13 +48,13 @@ def test_reach_converges_and_energy_never_increases(plant):
 
 def test_energy_check_can_fail(plant):
     """A run whose energy rises (strongly negative muscle viscosity c0) fails the same check."""
-    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=0.5, parameters={"c0": -100.0})
+    r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.5, parameters={"c0": -100.0})
     assert not metrics.of_run(r)["energy_monotone"]["value"]
 
 
 def test_logged_force_is_that_of_the_held_input(plant):
     """F(t_i) in the log is the muscle force of abar(t_i), the input held over the next step."""
-    r = plant.run(MIDDLE, Controller(k=10.0, ke=5.0), t_end=0.4)
+    r = plant.run(MIDDLE, TaskSpaceController(k=10.0, ke=5.0), t_end=0.4)
     for i in (0, 1, 57, 200, 400):
         out = ra.outputs(r.theta[i], r.omega[i], r.abar[i])
         np.testing.assert_allclose(r.F[i], out["F"], rtol=1e-6, atol=1e-8)
@@ -66,7 +66,7 @@ def test_logged_force_is_that_of_the_held_input(plant):
 def test_agrees_with_the_scipy_closed_loop(plant):
     """Same closed loop, two implementations: FMU + controller vs numpy model + solve_ivp."""
     base = _baseline()
-    r = plant.run(MIDDLE, Controller(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-12, hold="constant")
+    r = plant.run(MIDDLE, TaskSpaceController(k=10.0, ke=25.0, zeta=1.0), t_end=0.3, tolerance=1e-12, hold="constant")
     b = base.simulate(MIDDLE, k=10.0, ke=25.0, zeta=1.0, t_end=0.3, dt=1e-3, rtol=1e-12, atol=1e-14)
     # both hold the controller over each 1 ms step: the same discrete-time loop. Measured:
     # 1.5e-13 m and 8.3e-11 N; bound at what the README claims for the paths (1e-11 m)
@@ -78,7 +78,7 @@ def test_plant_is_extracted_once_and_reset_between_runs(plant_fmu, monkeypatch):
     calls = []
     real = session.extract
     monkeypatch.setattr(session, "extract", lambda *a, **k: calls.append(a) or real(*a, **k))
-    c = Controller(k=10.0, ke=15.0)
+    c = TaskSpaceController(k=10.0, ke=15.0)
     with Plant(plant_fmu) as p:
         first = p.run(SHORT, c, t_end=0.2)
         # a run with other parameters, then the first again: nothing is inherited
@@ -100,7 +100,7 @@ def test_start_point_follows_theta0(plant):
 def test_diverging_run_names_run_and_time_and_the_plant_recovers(plant):
     with pytest.raises(SimulationError) as info:
         # a negative hand mass: the integration breaks down after a while
-        plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=1.0, run_id="broken",
+        plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=1.0, run_id="broken",
                  parameters={"m[3]": -0.35})
     err = info.value
     assert "run 'broken' failed at t = " in str(err) and "FMU error" in str(err)
@@ -108,15 +108,15 @@ def test_diverging_run_names_run_and_time_and_the_plant_recovers(plant):
     assert "step size" in err.reason  # the FMU's own message is kept
     assert len(err.result.time) == round(err.time / 1e-3)  # the samples before the failure
     # the next run on the same plant is unaffected
-    r = plant.run(SHORT, Controller(k=10.0, ke=20.0), t_end=0.2)
+    r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.2)
     np.testing.assert_allclose(r.x[0], [0.0, 0.60], atol=1e-4)
 
 
 def test_unknown_parameter_and_bad_steps_are_rejected(plant):
     with pytest.raises(KeyError, match="no_such_parameter"):
-        plant.run(SHORT, Controller(), t_end=0.1, parameters={"no_such_parameter": 1.0})
+        plant.run(SHORT, TaskSpaceController(), t_end=0.1, parameters={"no_such_parameter": 1.0})
     with pytest.raises(ValueError, match="whole number of steps"):
-        plant.run(SHORT, Controller(), t_end=0.1005, dt=1e-3)
+        plant.run(SHORT, TaskSpaceController(), t_end=0.1005, dt=1e-3)
 
 
 def test_missing_fmu_is_a_clear_error(tmp_path):

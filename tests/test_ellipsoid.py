@@ -16,7 +16,7 @@ import pytest
 import reference_arm as ref
 from reacharm.analysis import ellipsoid
 from reacharm.outputs import figures, results
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 from reacharm.engines.cosim import CosimEngine
 
 MIDDLE = np.array([-0.40, 0.20])
@@ -28,7 +28,7 @@ def runs(plant_fmu):
     out = {}
     with CosimEngine(plant_fmu) as plant:
         for ke in (25.0, 5.0):
-            r = plant.run(MIDDLE, Controller(k=10.0, ke=ke), t_end=3.0, dt=1e-3, run_id=f"ke{ke:g}",
+            r = plant.run(MIDDLE, TaskSpaceController(k=10.0, ke=ke), t_end=3.0, dt=1e-3, run_id=f"ke{ke:g}",
                           outputs=ellipsoid.OUTPUTS)
             out[ke] = (r, ellipsoid.along_run(r, stride=5))
     return out

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from reacharm import compiler
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 from reacharm.engines.fmu_loop import FmuLoopEngine
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
@@ -59,7 +59,7 @@ def test_agrees_with_the_reference_loop(target, ke, zeta):
 def test_every_method_follows_the_closed_loop_fmu(fmu_engine, method):
     """At the engines' tolerance each scipy method stays within 0.01 mm of the fmu engine."""
     target = (-0.40, 0.20)
-    run = fmu_engine.run(target, Controller(k=10.0, ke=25.0, zeta=0.0), t_end=5.0, dt=1e-3, tolerance=1e-10)
+    run = fmu_engine.run(target, TaskSpaceController(k=10.0, ke=25.0, zeta=0.0), t_end=5.0, dt=1e-3, tolerance=1e-10)
     mine = fair.simulate(target, k=10.0, ke=25.0, zeta=0.0, t_end=5.0, dt=1e-3, method=method)
     assert np.linalg.norm(mine["x"] - run.x, axis=1).max() < 1e-5
     np.testing.assert_allclose(mine["E"], run.E, rtol=1e-3, atol=1e-6)

@@ -212,12 +212,12 @@ def test_damping_matrix_stays_finite_where_the_links_are_aligned(plant_fmu, thet
 def test_fmu_engine_runs_an_arm_with_other_link_data(plant_fmu, closed_loop_fmu):
     """Link and attachment overrides, which the closed-loop FMU could not take before, act in
     the fmu engine as in the python engine (up to the python engine's zero-order hold)."""
-    from reacharm.controllers import Controller
+    from reacharm.controllers import TaskSpaceController
     from reacharm.engines.cosim import CosimEngine as Plant
     from reacharm.engines.fmu_loop import FmuLoopEngine as ClosedLoopPlant
 
     parameters = {"L[1]": 0.32, "m[2]": 1.4, "w52": 0.05, "s7": 0.2}
-    c = Controller(k=10.0, ke=20.0, zeta=0.0)
+    c = TaskSpaceController(k=10.0, ke=20.0, zeta=0.0)
     with ClosedLoopPlant(closed_loop_fmu, plant_fmu) as fmu_engine, Plant(plant_fmu) as python_engine:
         fmu_engine.check_parameters(parameters)
         a = fmu_engine.run((-0.20, 0.40), c, t_end=2.0, parameters=parameters)

@@ -18,8 +18,8 @@ import pytest
 
 import reference_arm as ref
 from reacharm import simulate
-from reacharm.analysis import linear
-from reacharm.controllers import Controller
+from reacharm.analysis import linear, modes
+from reacharm.controllers import TaskSpaceController
 from reacharm.engines.modelexchange import ModelExchange
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
@@ -37,7 +37,7 @@ def me(plant_fmu):
 @pytest.fixture(scope="module")
 def reach25(plant_fmu, me):
     """Middle-range reach with k = 10, ke = 25 (Fig. 11), 4 s, and its refined equilibrium."""
-    c = Controller(k=10.0, ke=25.0, zeta=0.0)
+    c = TaskSpaceController(k=10.0, ke=25.0, zeta=0.0)
     result = simulate(MIDDLE, c, fmu=plant_fmu, t_end=4.0, dt=1e-3)
     eq = linear.find_equilibrium(me, c, MIDDLE, result.theta[-1], label="ke25")
     return c, result, eq
@@ -144,7 +144,7 @@ def test_closed_loop_matches_numpy_reference(me, reach25, zeta):
     enters A through the velocity columns: zeta = 1 checks the controller's gain on v, which
     zeta = 0 multiplies by zero."""
     c, _, eq = reach25
-    c = Controller(k=c.k, ke=c.ke, zeta=zeta)
+    c = TaskSpaceController(k=c.k, ke=c.ke, zeta=zeta)
     cl = linear.linearize_closed_loop(me, c, MIDDLE, eq.state)
     assert cl.state_labels == list(linear.STATES)
     assert cl.input_labels == list(linear.TARGET_INPUTS) and cl.output_labels == ["x[1]", "x[2]"]
@@ -172,7 +172,7 @@ def test_self_motion_mode_lies_along_null_J(me, reach25):
     c, _, eq = reach25
     cl = linear.linearize_closed_loop(me, c, MIDDLE, eq.state)
     J = linear.split_outputs(linear.operating_point(me, c, MIDDLE, eq.state)[0])[2]
-    m = linear.modes(cl, J)
+    m = modes.modes(cl, J)
     assert m.self_motion is not None, m.notes
     assert abs(m.self_motion_eigenvalue) < 1e-6
     assert m.self_motion_angle_deg < 1e-3
@@ -199,10 +199,10 @@ def test_a_zero_mode_off_null_J_is_not_taken_for_the_self_motion():
     null(J); one across it is a posture the controller does not hold: neither self-motion nor stable."""
     J = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # null(J) = e3
     D = np.diag([3.0, 4.0, 5.0])
-    along = linear.modes(_rest_loop(np.diag([2.0, 3.0, 0.0]), D), J)  # no stiffness along e3
+    along = modes.modes(_rest_loop(np.diag([2.0, 3.0, 0.0]), D), J)  # no stiffness along e3
     assert along.self_motion is not None and along.self_motion_angle_deg < 1e-9
     assert along.stable_on_manifold
-    across = linear.modes(_rest_loop(np.diag([0.0, 3.0, 2.0]), D), J)  # no stiffness along e1
+    across = modes.modes(_rest_loop(np.diag([0.0, 3.0, 2.0]), D), J)  # no stiffness along e1
     assert abs(across.eigenvalues[across.candidate]) < 1e-12
     assert across.candidate_angle_deg == pytest.approx(90.0)
     assert across.self_motion is None and not across.stable_on_manifold
@@ -212,7 +212,7 @@ def test_a_zero_mode_off_null_J_is_not_taken_for_the_self_motion():
 class AntiSpring:
     """Eq. (14) with the spring reversed, K = -k I: it pushes the end point off the target."""
 
-    def __init__(self, base: Controller):
+    def __init__(self, base: TaskSpaceController):
         self.base = base
 
     def unsaturated(self, x, v, J, W, p, target):
@@ -224,7 +224,7 @@ def test_reversed_spring_is_reported_unstable(me, reach25):
     anti = AntiSpring(c)  # same equilibrium (dx = 0), opposite stiffness
     cl = linear.linearize_closed_loop(me, anti, MIDDLE, eq.state)
     J = linear.split_outputs(linear.operating_point(me, anti, MIDDLE, eq.state)[0])[2]
-    m = linear.modes(cl, J)
+    m = modes.modes(cl, J)
     assert not m.stable_on_manifold
     assert max(lam.real for lam in m.eigenvalues) > 0.5
     assert m.self_motion is not None  # the self-motion is still there: x does not see it
@@ -243,7 +243,7 @@ def test_controller_gain_is_zero_for_saturated_inputs(me, reach25):
 
 
 def test_newton_refuses_a_run_that_has_not_come_to_rest(plant_fmu, me):
-    c = Controller(k=10.0, ke=25.0)
+    c = TaskSpaceController(k=10.0, ke=25.0)
     result = simulate(MIDDLE, c, fmu=plant_fmu, t_end=0.3)  # mid-reach
     with pytest.raises(linear.EquilibriumError, match="run 'early'.*had not come to rest"):
         linear.find_equilibrium(me, c, MIDDLE, result.theta[-1], label="run 'early'")
@@ -254,17 +254,17 @@ def test_nonlinear_decay_recovers_a_known_rate():
     target = np.array([0.1, 0.2])
     # a real mode: |x - xd| = 0.02 exp(-0.7 t)
     x = target + 0.02 * np.exp(-0.7 * t)[:, None] * np.array([0.6, 0.8])
-    d = linear.nonlinear_decay(t, x, target)
+    d = modes.nonlinear_decay(t, x, target)
     assert d["rate_per_s"] == pytest.approx(0.7, rel=1e-6)
     assert d["method"] == "all samples" and d["r2"] > 0.999
     # a lightly damped oscillation in one coordinate: fitted through the envelope
     t = np.arange(0.0, 12.0, 1e-3)
     x = target + np.column_stack([0.02 * np.exp(-0.3 * t) * np.cos(2.3 * t), 0.0 * t])
-    d = linear.nonlinear_decay(t, x, target)
+    d = modes.nonlinear_decay(t, x, target)
     assert d["method"].startswith("envelope")
     assert d["rate_per_s"] == pytest.approx(0.3, rel=0.02)
     # the window ends where the error reaches the noise floor
     x = target + 1e-3 * np.exp(-3.0 * t)[:, None] * np.array([1.0, 0.0])
-    d = linear.nonlinear_decay(t, x, target, floor=1e-8)
+    d = modes.nonlinear_decay(t, x, target, floor=1e-8)
     assert d["window_s"][1] < 4.0
     assert d["rate_per_s"] == pytest.approx(3.0, rel=1e-6)

@@ -205,10 +205,10 @@ def test_stick_figure_geometry_is_the_model_geometry(plant, tmp_path):
     """The drawing takes the FMU's joints and attachment points: the last joint is x, each
     muscle segment has the length of Eq. (1) in the independent reference model."""
     import reference_arm as ra
-    from reacharm.controllers import Controller
+    from reacharm.controllers import TaskSpaceController
     from reacharm.experiments.runs import GEOMETRY_OUTPUTS
 
-    r = plant.run([-0.4, 0.2], Controller(k=10.0, ke=10.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
+    r = plant.run([-0.4, 0.2], TaskSpaceController(k=10.0, ke=10.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
     for i in (0, 250, 500):
         np.testing.assert_allclose(r["joints"][i, -1], r.x[i], atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(r["insertion"][i] - r["origin"][i], axis=1),
@@ -247,11 +247,11 @@ def test_reused_run_figures_are_the_fresh_figures(plant, tmp_path):
     target, gains, duration, number of postures) is pixel for pixel the figure drawn fresh."""
     from matplotlib.image import imread
 
-    from reacharm.controllers import Controller
+    from reacharm.controllers import TaskSpaceController
     from reacharm.experiments.runs import GEOMETRY_OUTPUTS
 
-    a = plant.run([-0.2, 0.4], Controller(k=10.0, ke=30.0, zeta=1.0), t_end=2.0, outputs=GEOMETRY_OUTPUTS)
-    b = plant.run([-0.4, 0.2], Controller(k=10.0, ke=5.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
+    a = plant.run([-0.2, 0.4], TaskSpaceController(k=10.0, ke=30.0, zeta=1.0), t_end=2.0, outputs=GEOMETRY_OUTPUTS)
+    b = plant.run([-0.4, 0.2], TaskSpaceController(k=10.0, ke=5.0), t_end=0.5, outputs=GEOMETRY_OUTPUTS)
     draw = {"stick": figures_run.plot_stick_figure, "forces": figures_run.plot_forces}
     for kind, plot in draw.items():
         figures_run.clear()

@@ -32,7 +32,7 @@ from ._version import __version__
 from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,
                   run, save_results, simulate)
 from .compiler import BuildError
-from .controllers import Controller, TaskSpaceController
+from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
 from .experiments.runs import RunOutcome
 from .experiments.scenario import RunSpec, Scenario, ScenarioError
@@ -43,6 +43,6 @@ __all__ = [
     "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
     "export_ssp",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
-    "TaskSpaceController", "Controller",
+    "TaskSpaceController",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",
 ]

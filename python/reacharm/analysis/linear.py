@@ -42,7 +42,6 @@ import control
 import numpy as np
 
 from ..arm import N_MUSCLES
-from .modes import ModeAnalysis, modes, nonlinear_decay  # re-exported: one import for the analysis
 
 __all__ = [
     "STATES",
@@ -61,9 +60,6 @@ __all__ = [
     "find_equilibrium",
     "continue_to_rest",
     "sign_pattern",
-    "modes",
-    "nonlinear_decay",
-    "ModeAnalysis",
 ]
 
 STATES = tuple(f"theta[{i}]" for i in (1, 2, 3)) + tuple(f"omega[{i}]" for i in (1, 2, 3))
@@ -282,9 +278,9 @@ def continue_to_rest(me, controller, target, state, *, omega_tol: float = 1e-9, 
 
 
 
-def continue_on_engine(engine, controller, target, state, parameters, *, omega_tol: float = 1e-9,
+def continue_on_engine(closed_loop, controller, target, state, parameters, *, omega_tol: float = 1e-9,
                        chunk: float = 5.0, t_max: float = 600.0, tolerance: float = 1e-10) -> dict:
-    """:func:`continue_to_rest` on an engine of the continuous closed loop (the fmu engine):
+    """:func:`continue_to_rest` on ``closed_loop``, an engine of the continuous closed loop (the fmu engine):
     chunks of ``chunk`` seconds started at the last state (``theta0``, ``omega0`` overrides),
     integrated in the FMU at ``tolerance``. ``parameters`` must fix every parameter that would
     otherwise follow ``theta0`` (the rest lengths ``l0``). Same result as :func:`continue_to_rest`
@@ -296,7 +292,7 @@ def continue_on_engine(engine, controller, target, state, parameters, *, omega_t
         start = {**parameters, **{f"theta0[{i + 1}]": float(v) for i, v in enumerate(s[:nq])},
                  **{f"omega0[{i + 1}]": float(v) for i, v in enumerate(s[nq:])}}
         try:
-            r = engine.run(target, controller, t_end=chunk, dt=chunk / 10, parameters=start, tolerance=tolerance,
+            r = closed_loop.run(target, controller, t_end=chunk, dt=chunk / 10, parameters=start, tolerance=tolerance,
                            run_id="continuation")
         except Exception as e:  # SimulationError, FMU errors
             raise EquilibriumError(f"the closed loop could not be continued from t = {t:g} s: {e}") from None

@@ -4,6 +4,6 @@ The package is ``controllers`` rather than ``control`` so that it never shadows
 python-control.
 """
 
-from .taskspace import DEFAULT_K, DEFAULT_KE, Controller, TaskSpaceController
+from .taskspace import DEFAULT_K, DEFAULT_KE, TaskSpaceController
 
-__all__ = ["TaskSpaceController", "Controller", "DEFAULT_K", "DEFAULT_KE"]
+__all__ = ["TaskSpaceController", "DEFAULT_K", "DEFAULT_KE"]

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..arm import N_MUSCLES
 
-__all__ = ["TaskSpaceController", "Controller", "DEFAULT_KE", "DEFAULT_K"]
+__all__ = ["TaskSpaceController", "DEFAULT_KE", "DEFAULT_K"]
 
 DEFAULT_K = 10.0
 """Virtual spring stiffness k (N/m) of the paper's experiments (Table 3)."""
@@ -130,6 +130,3 @@ class TaskSpaceController:
         """Plain-data gains for logs and summaries."""
         return {"k": self.k, "ke": self.ke, "zeta": self.zeta}
 
-
-Controller = TaskSpaceController
-"""Short name of :class:`TaskSpaceController`."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
@@ -30,7 +30,6 @@ __all__ = ["Engine", "EngineSpec", "ENGINES", "open_engine", "ArmModel", "arm_re
 ENGINES = ("python", "fmu")
 
 
-@runtime_checkable
 class Engine(Protocol):
     """One instantiated engine: runs reaches one after the other, reset in between."""
 

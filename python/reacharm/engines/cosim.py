@@ -1,8 +1,12 @@
 """The python engine: the arm FMU (FMI 2.0 Co-Simulation) in closed loop with the Python controller.
 
-One communication step of length ``dt`` (zero-order hold on the input) is
+One communication step of length ``dt`` is
 
-    outputs(t) -> controller -> setReal(abar) -> doStep(t, dt)
+    outputs(t) -> controller -> setReal(abar) [and its rate] -> doStep(t, dt)
+
+with the controller evaluated every ``step`` and its output held in between: ramped with
+its exact rate by default (``hold="linear"``, first-order hold), or held constant
+(``hold="constant"``, zero-order hold); see :meth:`CosimEngine.run`.
 
 and every step is logged into preallocated arrays. A :class:`CosimEngine` holds one
 extracted and instantiated FMU and resets it (``fmi2Reset``) between runs, so a sweep

@@ -6,11 +6,13 @@ no inputs, the controller is part of the ODE. :class:`FmuLoopEngine` runs it beh
 same interface as :class:`reacharm.engines.cosim.CosimEngine`, so the experiments and the
 metrics take either engine:
 
-    python engine (CosimEngine)    outputs(t) -> Python controller -> abar held over dt -> doStep
+    python engine (CosimEngine)    outputs(t) -> Python controller -> abar held between its
+                                   evaluations (first-order hold by default) -> doStep
     fmu engine (FmuLoopEngine)     one doStep per logged sample, controller inside the integrator
 
-``dt`` is therefore only the logging interval here; the python engine's zero-order hold
-makes the two paths differ by O(dt) (tests/test_closed_loop.py measures it).
+``dt`` is therefore only the logging interval here; the python engine's hold makes the two
+paths differ by O(step^2) with its default first-order hold, O(step) with
+``hold="constant"`` (tests/test_closed_loop.py measures both).
 
 The closed-loop FMU takes every parameter of the arm FMU under the same name, so both
 engines accept the same scenario overrides.
@@ -110,13 +112,16 @@ class FmuLoopEngine(FmuSession):
             tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear", step: float | None = None) -> RunResult:
         """Simulate one reach from rest at ``theta0`` to ``target``, logged every ``dt``.
 
-        Same arguments and result as :meth:`reacharm.engines.cosim.CosimEngine.run`, except
-        ``hold`` and ``step``, which do not apply: the Modelica controller is part of the ODE;
-        ``abar`` is the saturated controller output at each sample, ``abar_raw`` the FMU's
-        ``abarRaw`` (negative: that input is saturated). Raises
-        :class:`~reacharm.engines.errors.SimulationError` when the run fails (FMU error, NaN,
-        end point beyond reach), with the samples logged before the failure.
+        Same arguments and result as :meth:`reacharm.engines.cosim.CosimEngine.run`; ``hold``
+        and ``step`` must keep their defaults (ValueError otherwise): the Modelica controller is
+        part of the ODE, its output is never held. ``abar`` is the saturated controller output
+        at each sample, ``abar_raw`` the FMU's ``abarRaw`` (negative: that input is saturated).
+        Raises :class:`~reacharm.engines.errors.SimulationError` when the run fails (FMU error,
+        NaN, end point beyond reach), with the samples logged before the failure.
         """
+        if hold != "linear" or step is not None:
+            raise ValueError(f"the fmu engine's controller is continuous (inside the FMU): hold={hold!r}, "
+                             f"step={step!r} apply to the python engine only")
         n = step_count(t_end, dt)
         target = np.array(target, dtype=float).reshape(2)
         values = self._values(parameters, target, controller)

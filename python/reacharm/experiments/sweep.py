@@ -68,6 +68,9 @@ class Sink(Protocol):
     def finisher(self, index: int) -> Callable[[RunOutcome], RunOutcome] | None:
         """What the workers apply to each outcome of scenario ``index`` where it ran (or None)."""
 
+    def draws_stick_figures(self, index: int) -> bool:
+        """Whether the runs of scenario ``index`` log the arm's geometry (joints) for stick figures."""
+
     def add(self, index: int, task: Task, outcome: RunOutcome) -> RunOutcome:
         """One outcome of scenario ``index``; returns what to keep of it in the result."""
 
@@ -140,7 +143,7 @@ def run_scenarios(scenarios: Sequence[Scenario], executor, *, sink=None, ellipso
 
     stream = None
     try:
-        geometry = [getattr(sink, "draws_stick_figures", lambda i: False)(si) for si in range(len(scenarios))]
+        geometry = [sink.draws_stick_figures(si) for si in range(len(scenarios))]
         tasks = tasks_of(scenarios, ellipsoids, outputs, [sink.finisher(si) for si in range(len(scenarios))],
                          geometry)
         stream = executor.run(tasks, started=started)
