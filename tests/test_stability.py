@@ -13,12 +13,11 @@ from reacharm import api, cli, simulate
 from reacharm import compiler
 from reacharm.analysis import feasibility, linear, lyapunov
 from reacharm.analysis import stability as analysis
-from reacharm.controllers import Controller
+from reacharm.controllers import TaskSpaceController
 from reacharm.engines.fmu_loop import FmuLoopEngine
 from reacharm.engines.modelexchange import ModelExchange
 from reacharm.engines import ArmModel
 from reacharm.experiments.scenario import load
-from reacharm.outputs import stability
 
 MIDDLE = [-0.40, 0.20]
 SCENARIO = """\
@@ -102,13 +101,14 @@ def test_a_run_stopped_mid_reach_is_continued_to_its_equilibrium(plant_fmu, scen
     hold makes the two trajectories differ by ~0.1 mm), reported with how far the run was."""
     with ArmModel(plant_fmu) as model:
         sc = load(scenario_file, model)
-    full = dict(zip(["ke10", "ke25"], api.stability_entries(sc, fmu=plant_fmu, t_end=12.0)))
+    full = dict(zip(["ke10", "ke25"], api.stability(sc, plant_fmu=plant_fmu, t_end=12.0)))
     sc.runs[:] = [dataclasses.replace(s, t_end=0.3) for s in sc.runs]
-    for key, early in zip(["ke10", "ke25"], api.stability_entries(sc, fmu=plant_fmu)):
-        assert early["status"] == "ok"
-        assert early["rest"]["continued_s"] > 2.0 and early["rest"]["run_end_error_m"] > 0.05
-        assert early["rest"]["run_end_distance_rad"] > 0.2
-        np.testing.assert_allclose(early["theta"], full[key]["theta"], atol=2e-3)
+    for key, early in zip(["ke10", "ke25"], api.stability(sc, plant_fmu=plant_fmu)):
+        assert early.status == "ok" and early.scenario == "stab_middle"
+        rest = early.analysis["rest"]
+        assert rest["continued_s"] > 2.0 and rest["run_end_error_m"] > 0.05
+        assert rest["run_end_distance_rad"] > 0.2
+        np.testing.assert_allclose(early.theta, full[key].theta, atol=2e-3)
 
 
 def test_an_analysis_that_fails_is_reported_and_the_others_go_on(plant_fmu, scenario_file, tmp_path,
@@ -121,20 +121,25 @@ def test_an_analysis_that_fails_is_reported_and_the_others_go_on(plant_fmu, scen
         return real(me, controller, target, theta, **kw)
 
     monkeypatch.setattr(linear, "find_equilibrium", failing)
-    with ArmModel(plant_fmu) as model:
-        sc = load(scenario_file, model)
-    entries = api.stability_entries(sc, fmu=plant_fmu, jobs=1)  # the patch above is in this process
-    stability.write_outputs(tmp_path, sc, entries, fmu=plant_fmu)
+    entries = api.stability(scenario_file, plant_fmu=plant_fmu, jobs=1, out_dir=tmp_path)  # the patch is in this process
     bad, good = entries
-    assert bad["status"] == "no equilibrium"
-    assert "middle_k10_ke10_zeta0" in bad["error"] and "did not converge" in bad["error"]
-    assert good["status"] == "ok" and good["stable_on_manifold"]
+    assert bad.status == "no equilibrium" and not bad.stable_on_manifold and bad.theta is None
+    assert "middle_k10_ke10_zeta0" in bad.error and "did not converge" in bad.error
+    assert good.status == "ok" and good.stable_on_manifold and good.series["E"].size <= 2000
     doc = json.loads((tmp_path / "stab_middle" / "stability.json").read_text())
     assert doc["runs"][0]["status"] == "no equilibrium"
     assert "eigenvalues" not in doc["runs"][0] and doc["all_stable_on_manifold"] is False
     assert "did not converge" in (tmp_path / "stab_middle" / "stability.txt").read_text()
     rc = cli.main(["stability", str(scenario_file), "--out", str(tmp_path), "--fmu", str(plant_fmu)])
     assert rc == 1
+
+
+def test_a_t_end_off_the_step_grid_is_refused_before_anything_runs(plant_fmu, scenario_file, tmp_path, capsys):
+    with pytest.raises(ValueError, match=r"t_end 2.0005: expected a whole number of steps dt = 0.001 s of .*stab_middle"):
+        api.stability(scenario_file, plant_fmu=plant_fmu, t_end=2.0005, out_dir=tmp_path)
+    rc = cli.main(["stability", str(scenario_file), "--out", str(tmp_path), "--fmu", str(plant_fmu), "--t-end", "2.0005"])
+    assert rc == 2 and "whole number of steps" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_cli_bad_scenario_file(plant_fmu, tmp_path, capsys):
@@ -155,7 +160,7 @@ def long_runs(plant_fmu):
     out = []
     with ModelExchange(plant_fmu, instance_name="branch") as me:
         for target, ke, zeta in BRANCH_RUNS:
-            r = simulate(target, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=20.0,
+            r = simulate(target, TaskSpaceController(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=20.0,
                          outputs=lyapunov.OUTPUTS, run_id=f"{target[0]:g}_ke{ke:g}_zeta{zeta:g}")
             out.append((r, analysis.analyze(r, me)))
     return out
@@ -203,7 +208,7 @@ def test_an_unconverged_run_gets_the_equilibrium_its_trajectory_converges_to(pla
     """Middle range, ke = 5, 8 s: still 4 mm from the target and moving. Newton from that state
     lands elsewhere on the self-motion manifold; the continued state is the trajectory's limit,
     the state of the same reach simulated by the python engine for 100 s."""
-    c = Controller(k=10.0, ke=5.0)
+    c = TaskSpaceController(k=10.0, ke=5.0)
     with ModelExchange(plant_fmu, instance_name="limit") as me:
         r8 = simulate(MIDDLE, c, fmu=plant_fmu, t_end=8.0, outputs=lyapunov.OUTPUTS)
         a = analysis.analyze(r8, me)
@@ -221,7 +226,7 @@ def test_an_unconverged_run_gets_the_equilibrium_its_trajectory_converges_to(pla
 def test_continuation_on_the_closed_loop_fmu_is_the_python_loop(plant_fmu):
     """Continuing a run to rest in ClosedLoopReach.fmu (l0 fixed, theta0/omega0 the start) ends
     where the plant's Model Exchange under the Python controller does."""
-    c = Controller(k=10.0, ke=20.0)
+    c = TaskSpaceController(k=10.0, ke=20.0)
     r = simulate(MIDDLE, c, fmu=plant_fmu, t_end=1.0)
     state = np.concatenate([r.theta[-1], r.omega[-1]])
     with ModelExchange(plant_fmu, instance_name="cont") as me, \
@@ -235,9 +240,9 @@ def test_continuation_on_the_closed_loop_fmu_is_the_python_loop(plant_fmu):
 
 def test_linearize_takes_any_run_id(plant_fmu):
     """Grid targets have ids like x-0.250_y0.400; python-control refuses '.' in system names."""
-    r = simulate((-0.25, 0.40), Controller(k=10.0, ke=20.0), fmu=plant_fmu, t_end=4.0,
+    r = simulate((-0.25, 0.40), TaskSpaceController(k=10.0, ke=20.0), fmu=plant_fmu, t_end=4.0,
                  run_id="x-0.250_y0.400_k10_ke20_zeta0")
-    sys_ = api.linearize(r, fmu=plant_fmu)
+    sys_ = api.linearize(r, plant_fmu=plant_fmu)
     assert "." not in sys_.name and sys_.nstates == 6
 
 
@@ -246,7 +251,7 @@ def test_linearize_takes_any_run_id(plant_fmu):
 def continuous_run(plant_fmu):
     """Middle range, ke = 25, zeta = 0 on the continuous closed loop (the fmu engine), 4 s."""
     with FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
-        return eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=lyapunov.OUTPUTS)
+        return eng.run(MIDDLE, TaskSpaceController(k=10.0, ke=25.0), t_end=4.0, outputs=lyapunov.OUTPUTS)
 
 
 def test_eq23_holds_along_the_run_with_h_as_derived(plant_fmu, continuous_run):
@@ -295,7 +300,7 @@ def test_feasibility_from_the_logged_outputs_is_the_fmu_evaluation(plant_fmu, co
     Lagrange), the quantities of Eq. (32)-(35) are those the FMU gives at each state (dT/dtheta
     as the gradient of Ekin), and so are zeta0, beta and gamma."""
     with FmuLoopEngine(compiler.ensure_fmu("ClosedLoopReach"), plant_fmu) as eng:
-        logged = eng.run(MIDDLE, Controller(k=10.0, ke=25.0), t_end=4.0, outputs=feasibility.RUN_OUTPUTS)
+        logged = eng.run(MIDDLE, TaskSpaceController(k=10.0, ke=25.0), t_end=4.0, outputs=feasibility.RUN_OUTPUTS)
     idx = np.arange(150, len(logged.time) - 1, 173)
     with ModelExchange(plant_fmu, instance_name="logged") as me:
         pts = feasibility._run_points(me, logged, idx)
@@ -314,7 +319,7 @@ def test_feasibility_from_the_logged_outputs_is_the_fmu_evaluation(plant_fmu, co
 # ---------------------------------------------------------------------- monitors
 @pytest.mark.parametrize("ke, zeta", [(25.0, 0.0), (5.0, 1.0)])
 def test_energy_and_lyapunov_function_decrease(plant_fmu, ke, zeta):
-    r = simulate(MIDDLE, Controller(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=3.0, outputs=lyapunov.OUTPUTS)
+    r = simulate(MIDDLE, TaskSpaceController(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=3.0, outputs=lyapunov.OUTPUTS)
     mon = lyapunov.along_run(r)
     s = mon["summary"]
     # Eq. (18)-(20): E never increases while no input saturates

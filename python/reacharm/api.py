@@ -26,8 +26,8 @@ from .experiments.runs import RunOutcome
 from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
-__all__ = ["load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize",
-           "stability_entries", "build_fmus", "check_scenarios", "export_ssp"]
+__all__ = ["load_scenario", "load_scenarios", "run", "simulate", "save_results", "analyze_stability", "linearize",
+           "stability", "report", "reproduce", "build_fmus", "export_ssp"]
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
@@ -55,15 +55,36 @@ def load_scenario(source, *, model: ArmModel | None = None) -> Scenario:
     return load(source, model=model)
 
 
-def check_scenarios(scenarios: Sequence[Scenario], engine) -> None:
-    """Raise ScenarioError for duplicate scenario names and for overrides ``engine`` cannot set."""
+def load_scenarios(sources, *, engine: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
+                   fmu_dir: Path | None = None) -> list[Scenario]:
+    """The scenarios of ``sources`` (paths, dicts or :class:`Scenario` objects), each validated
+    against the plant of ``engine`` as :func:`run` would: load them first to report bad input
+    before anything is written."""
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        return _loaded(sources, model)
+
+
+def _loaded(sources, model: ArmModel) -> list[Scenario]:
+    items = sources if isinstance(sources, (list, tuple)) else [sources]
+    return [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
+
+
+def _check_scenarios(scenarios: Sequence[Scenario], simulator) -> None:
+    """Raise ScenarioError for duplicate scenario names, and for overrides or controller holds
+    that ``simulator`` (an open engine) cannot take."""
     names: dict[str, Path] = {}
     for s in scenarios:
         if s.name in names:
             raise ScenarioError(s.path, "name", f"a scenario name not used by {names[s.name]}", s.name)
         names[s.name] = s.path
+        held = next((r for r in s.runs if r.hold != "linear" or r.step is not None), None)
+        if simulator.kind == "fmu" and held is not None:
+            raise ScenarioError(s.path, "simulation.hold" if held.hold != "linear" else "simulation.step", "",
+                                message="expected no hold or step with the fmu engine: its controller is "
+                                        "continuous, inside the FMU (they set the python engine's hold)")
         try:
-            engine.check_parameters(s.parameters)
+            simulator.check_parameters(s.parameters)
         except (KeyError, ValueError) as e:
             raise ScenarioError(s.path, "model", "", message=str(e.args[0] if e.args else e)) from None
 
@@ -91,11 +112,10 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
     :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
     """
     spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
-    items = scenarios if isinstance(scenarios, (list, tuple)) else [scenarios]
     with ArmModel(spec.plant_fmu) as model:
-        loaded = [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
+        loaded = _loaded(scenarios, model)
         with spec.open() as eng:
-            check_scenarios(loaded, eng)
+            _check_scenarios(loaded, eng)
             total = sum(len(s.runs) for s in loaded)
             if hasattr(progress, "begin"):
                 progress.begin(total)
@@ -170,10 +190,10 @@ def _result_of(run) -> RunResult:
     return result
 
 
-def analyze_stability(run, *, fmu: Path | None = None):
+def analyze_stability(run, *, plant_fmu: Path | None = None):
     """The linear stability of a finished run at the equilibrium it comes to rest at.
 
-    ``run`` is a :class:`RunResult` or a :class:`RunOutcome`; ``fmu`` the plant FMU
+    ``run`` is a :class:`RunResult` or a :class:`RunOutcome`; ``plant_fmu`` the plant FMU
     (default: the run's plant). Returns a
     :class:`reacharm.analysis.stability.StabilityAnalysis` (``.system`` is the closed loop
     as a ``control.StateSpace``, ``.modes`` its eigen-structure).
@@ -181,15 +201,16 @@ def analyze_stability(run, *, fmu: Path | None = None):
     from .analysis import stability
 
     result = _result_of(run)
-    return stability.analyze(result, fmu or _plant_of(result))
+    return stability.analyze(result, plant_fmu or _plant_of(result))
 
 
-def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path | None = None):
+def linearize(run, *, at: str = "equilibrium", rest: str = "average", plant_fmu: Path | None = None):
     """The closed loop of a run linearised as a named ``control.StateSpace``.
 
     ``at="equilibrium"`` refines the run's end to its rest point first (Newton);
     ``at="end"`` linearises at the last logged state as it is. ``rest`` chooses the
-    treatment of the kink at vm = 0 (see :mod:`reacharm.analysis.linear`).
+    treatment of the kink at vm = 0 (see :mod:`reacharm.analysis.linear`). ``plant_fmu``:
+    the arm FMU to linearise (default: the run's plant).
     """
     import numpy as np
 
@@ -197,7 +218,7 @@ def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path 
     from .engines.modelexchange import ModelExchange
 
     result = _result_of(run)
-    with ModelExchange(fmu or _plant_of(result), parameters=result.parameters, instance_name="linearize") as me:
+    with ModelExchange(plant_fmu or _plant_of(result), parameters=result.parameters, instance_name="linearize") as me:
         target = np.asarray(result.target, dtype=float)
         if at == "equilibrium":
             state = linear.find_equilibrium(me, result.controller, target, result.theta[-1],
@@ -217,12 +238,59 @@ def _plant_of(result: RunResult) -> Path:
     return ArmModel.default().path
 
 
-def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | None = None,
-                      engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
-                      fmu_dir: Path | None = None, stream=None):
-    """Run every run of ``scenario`` and analyse it where it ran
-    (:func:`reacharm.experiments.stability_runs.stability_entries`)."""
+def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None = None, engine: str | None = None,
+              t_end: float | None = None, jobs: int | None = None, fmu_dir: Path | None = None, finished=None):
+    """Simulate every run of the scenarios and analyse its stability where it ran (``reacharm stability``).
+
+    ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them. Returns one
+    :class:`~reacharm.experiments.stability_runs.StabilityEntry` per run (for a list, one list
+    per scenario); a failed run or a missing equilibrium is an entry with its ``status``, not
+    an exception. With ``out_dir`` the files of :mod:`reacharm.outputs.stability` are written
+    to ``out_dir/<scenario name>/``. ``t_end`` simulates every run that long instead (a whole
+    number of each scenario's steps). ``plant_fmu`` is the arm FMU to linearise (default: the
+    built one); the trajectories come from ``engine``: the fmu engine by default (the
+    continuous closed loop, three times faster on the long runs this needs), the python engine
+    when ``plant_fmu`` is given. ``jobs``: worker processes (default: one per core).
+    ``finished(done, total, label, entry)`` is told about each run as it comes in.
+    Raises ScenarioError, FmuError, and ValueError for a ``t_end`` or ``engine`` that cannot be used.
+    """
     from .experiments import stability_runs
 
-    return stability_runs.stability_entries(scenario, fmu=fmu, engine=engine, t_end=t_end, jobs=jobs,
-                                            fmu_dir=fmu_dir, stream=stream)
+    many = isinstance(scenarios, (list, tuple))
+    spec = EngineSpec.resolve("python", plant_fmu, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        loaded = _loaded(scenarios, model)
+        defaults = model.parameter_defaults
+    with spec.open() as eng:
+        _check_scenarios(loaded, eng)
+    if t_end is not None:
+        for s in loaded:
+            steps = round(t_end / s.dt)
+            if not t_end > 0 or steps < 1 or abs(steps * s.dt - t_end) > 1e-9 * t_end:
+                raise ValueError(f"t_end {t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
+    every = stability_runs.stability_entries(loaded, plant_fmu=plant_fmu, engine=engine, t_end=t_end, jobs=jobs,
+                                             fmu_dir=fmu_dir, finished=finished)
+    if out_dir is not None:
+        from .outputs.stability import write_outputs
+
+        for scenario, entries in zip(loaded, every):
+            write_outputs(Path(out_dir), scenario, entries, fmu=spec.fmu, t_end=t_end, defaults=defaults)
+    return every if many else every[0]
+
+
+def report(results_dir: Path, output: Path | None = None, *, self_contained: bool = False) -> Path:
+    """One HTML page of every scenario in ``results_dir`` (``reacharm report``); returns its path
+    (default ``results_dir/report.html``). Raises FileNotFoundError or ValueError for a directory
+    without results."""
+    from .outputs.report import write_report
+
+    return write_report(Path(results_dir), output, self_contained=self_contained)
+
+
+def reproduce(results_dir: Path, *, fmu: Path | None = None) -> Path:
+    """The paper figure by figure against the results in ``results_dir`` (``reacharm reproduce``):
+    ``results_dir/reproduction.html`` and its figures; returns the page's path. ``fmu``: the
+    plant FMU for Figs. 2, 3 and the arm's geometry (default: the built one)."""
+    from .outputs.reproduction import write_reproduction
+
+    return write_reproduction(Path(results_dir), fmu=fmu)

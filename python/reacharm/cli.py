@@ -99,12 +99,9 @@ def _cmd_run(args) -> int:
             parallel.require_dask()
         except parallel.DaskError as e:
             return _error(e)
+    engine = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
     try:
-        from .engines import ArmModel, EngineSpec
-
-        spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
-        with ArmModel(spec.plant_fmu) as model:
-            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
+        scenarios = api.load_scenarios(args.scenarios, **engine)
     except (FmuError, ScenarioError) as e:
         return _error(e)
     problem = _writable_dir(args.out)
@@ -112,8 +109,7 @@ def _cmd_run(args) -> int:
         return _error(problem)
     progress = Progress()
     try:
-        results = api.run(scenarios, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
-                          dask=args.dask, ellipsoids=args.ellipsoids, out_dir=args.out, plots=not args.no_plots,
+        results = api.run(scenarios, **engine, jobs=args.jobs, dask=args.dask, ellipsoids=args.ellipsoids, out_dir=args.out, plots=not args.no_plots,
                           progress=progress)
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
@@ -151,45 +147,31 @@ def _cmd_run(args) -> int:
 
 
 # ---------------------------------------------------------------------- stability
+def _stability_line(done, total, label, entry) -> None:
+    state = entry.status if entry.error is None else f"{entry.status}: {entry.error}"
+    print(f"[{done}/{total}] {label}: {state}", file=sys.stderr)
+
+
 def _cmd_stability(args) -> int:
-    from .engines import ArmModel, EngineSpec
-    from .outputs import stability as files
+    from .outputs.stability import format_table
 
     try:
-        spec = EngineSpec.resolve("python", args.fmu, fmu_dir=args.fmu_dir)
-        with ArmModel(spec.plant_fmu) as model:
-            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
-            defaults = model.parameter_defaults
-        with spec.open() as engine:
-            api.check_scenarios(scenarios, engine)
-    except (FmuError, ScenarioError) as e:
+        every = api.stability(list(args.scenarios), out_dir=args.out, plant_fmu=args.fmu, engine=args.engine,
+                              t_end=args.t_end, jobs=args.jobs, fmu_dir=args.fmu_dir, finished=_stability_line)
+    except (FmuError, ScenarioError, ValueError) as e:
         return _error(e)
-    if args.t_end is not None:
-        for s in scenarios:
-            steps = round(args.t_end / s.dt)
-            if not args.t_end > 0 or steps < 1 or abs(steps * s.dt - args.t_end) > 1e-9 * args.t_end:
-                return _error(f"--t-end {args.t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
-    ok = True
-    try:
-        every = api.stability_entries(scenarios, fmu=args.fmu, engine=args.engine, t_end=args.t_end,
-                                      jobs=args.jobs, fmu_dir=args.fmu_dir)
-    except ValueError as e:
-        return _error(f"--engine {args.engine}: {e}")
-    for scenario, entries in zip(scenarios, every):
-        files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
-        print(f"== {scenario.name}")
-        print(files.format_table(entries))
-        print(f"results in {Path(args.out) / scenario.name}")
-        ok = ok and all(e["status"] == "ok" and e["stable_on_manifold"] for e in entries)
-    return 0 if ok else 1
+    for entries in every:
+        name = entries[0].scenario
+        print(f"== {name}")
+        print(format_table(entries))
+        print(f"results in {Path(args.out) / name}")
+    return 0 if all(e.stable_on_manifold for entries in every for e in entries) else 1
 
 
 # ---------------------------------------------------------------------- report
 def _cmd_report(args) -> int:
-    from .outputs import report
-
     try:
-        path = report.write_report(args.dir, args.output, self_contained=args.self_contained)
+        path = api.report(args.dir, args.output, self_contained=args.self_contained)
     except (FileNotFoundError, ValueError) as e:
         return _error(e)
     print(path)
@@ -198,10 +180,8 @@ def _cmd_report(args) -> int:
 
 # ---------------------------------------------------------------------- reproduce
 def _cmd_reproduce(args) -> int:
-    from .outputs import reproduction
-
     try:
-        path = reproduction.write_reproduction(args.dir, fmu=args.fmu)
+        path = api.reproduce(args.dir, fmu=args.fmu)
     except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
         return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
     print(path)

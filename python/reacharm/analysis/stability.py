@@ -86,7 +86,7 @@ class StabilityAnalysis:
 
     ``system`` is the closed loop linearised with the averaged muscle branch (c = 1.25/b,
     states theta[i], omega[i], input xd, output x), ``modes`` its
-    :class:`~reacharm.analysis.linear.ModeAnalysis`; ``branch_system``/``branch_modes`` the
+    :class:`~reacharm.analysis.modes.ModeAnalysis`; ``branch_system``/``branch_modes`` the
     one-sided linearisation on the cone the run stays in while it decays (``branch`` says
     which, whether the run keeps it and whether the branch is self-consistent); ``rest`` the
     continuation of the run to rest; ``decay`` the fit of the nonlinear run's late error
@@ -97,7 +97,7 @@ class StabilityAnalysis:
     equilibrium: object  # reacharm.analysis.linear.Equilibrium
     rest: dict
     system: object  # control.StateSpace
-    modes: object  # reacharm.analysis.linear.ModeAnalysis
+    modes: object  # reacharm.analysis.modes.ModeAnalysis
     branch: dict
     branch_system: object | None
     branch_modes: object | None
@@ -162,7 +162,7 @@ class StabilityAnalysis:
         }
 
     def describe(self) -> dict:
-        """Plain data for ``stability.json`` (series under ``_series``, which the JSON leaves out)."""
+        """Plain data for ``stability.json`` (the monitors' series stay in :attr:`monitors`)."""
         eq = self.equilibrium
         out = {"equilibrium": eq.describe(), "theta": eq.theta.tolist(), "rest": self.rest, **self.modes.describe(),
                "nonlinear_decay": self.decay}
@@ -181,7 +181,6 @@ class StabilityAnalysis:
         out["comparison"] = self.comparison()
         out["feasibility"] = self.feasibility
         out["monitors"] = self.monitors["summary"]
-        out["_series"] = {"E": self.monitors["E"], "V": self.monitors["V"], "time": self.monitors["time"]}
         return out
 
 
@@ -224,7 +223,7 @@ def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
     the later half of it, the decay is refitted on that final stretch: that is the cone the
     motion stays in. Returns the branch's description, system, modes and the decay fit used.
     """
-    from . import linear
+    from . import linear, modes as eigen
 
     idx, W, patterns = _window_patterns(me, result, decay["window_s"])
     if len(idx) == 0 or not np.any(result.omega[idx[-1]]):
@@ -237,13 +236,13 @@ def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
     kept = bool(np.all(pattern != 0)) and kept_from <= 0.5 * (t0 + t1)
     if kept and differs.size:
         k = int(np.searchsorted(result.time, kept_from))
-        decay = {**linear.nonlinear_decay(result.time[k:], result.x[k:], result.target, fraction=1.0),
+        decay = {**eigen.nonlinear_decay(result.time[k:], result.x[k:], result.target, fraction=1.0),
                  "refitted_from_s": kept_from}
     direction = result.omega[idx[-1]] / np.linalg.norm(result.omega[idx[-1]])
     c, target = result.controller, np.asarray(result.target, dtype=float)
     sys_b = linear.linearize_closed_loop(me, c, target, eq.state, rest="one-sided", direction=direction,
                                          name=system_name("closed_loop_branch", result.run_id))
-    modes_b = linear.modes(sys_b, J)
+    modes_b = eigen.modes(sys_b, J)
     consistent, mode_pattern = False, None
     slow = _slowest_real(modes_b)
     if slow is not None:
@@ -267,40 +266,40 @@ def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
     return info, sys_b, modes_b, decay
 
 
-def analyze(result, fmu=None, *, label: str = "", engine=None) -> StabilityAnalysis:
+def analyze(result, plant=None, *, label: str = "", closed_loop=None) -> StabilityAnalysis:
     """Equilibrium, modes, branch, decay comparison, Eq. (32)-(38) and monitors of one finished run.
 
-    ``fmu`` is the plant FMU (path) or a :class:`ModelExchange` of it with the run's
+    ``plant`` is the plant FMU (path) or a :class:`ModelExchange` of it with the run's
     parameters; default: the default plant FMU. The run must have logged the Lyapunov
-    monitor's outputs (:data:`reacharm.analysis.lyapunov.OUTPUTS`). ``engine``, an fmu engine
-    of the same arm, continues the run to rest in the FMU (:func:`~.linear.continue_on_engine`)
+    monitor's outputs (:data:`reacharm.analysis.lyapunov.OUTPUTS`). ``closed_loop``, an fmu
+    engine of the same arm, continues the run to rest in the FMU (:func:`~.linear.continue_on_engine`)
     instead of integrating the plant FMU's Model Exchange under the Python controller. Raises
     :class:`reacharm.analysis.linear.EquilibriumError` when the run cannot be continued to
     rest or there is no equilibrium where it comes to rest.
     """
-    from . import linear  # python-control takes ~1 s to import: only the analysis needs it
+    from . import linear, modes as eigen  # python-control takes ~1 s to import: only the analysis needs it
 
     missing = [n for n in lyapunov.OUTPUTS if n not in result]
     if missing:
         raise ValueError(f"run {result.run_id!r} did not log the FMU outputs {', '.join(missing)} the "
                          f"Lyapunov monitor reads: run it with outputs={list(lyapunov.OUTPUTS)}")
-    own = not isinstance(fmu, ModelExchange)
+    own = not isinstance(plant, ModelExchange)
     if own:
-        if fmu is None:
+        if plant is None:
             from ..engines import ArmModel
 
-            fmu = ArmModel.default().path
-        me = ModelExchange(fmu, parameters=result.parameters, instance_name="stability")
+            plant = ArmModel.default().path
+        me = ModelExchange(plant, parameters=result.parameters, instance_name="stability")
     else:
-        me = fmu
+        me = plant
     try:
         c, target = result.controller, np.asarray(result.target, dtype=float)
         label = label or result.run_id
         end = np.concatenate([result.theta[-1], result.omega[-1]])
-        if engine is not None:  # the closed-loop FMU continues the run (l0 fixed: it would follow theta0)
+        if closed_loop is not None:  # the closed-loop FMU continues the run (l0 fixed: it would follow theta0)
             names = [f"l0[{i}]" for i in range(1, 10)]
             fixed = {**dict(result.parameters), **me.get_by_name(names)}
-            cont = linear.continue_on_engine(engine, c, target, end, fixed)
+            cont = linear.continue_on_engine(closed_loop, c, target, end, fixed)
         else:
             cont = linear.continue_to_rest(me, c, target, end)
         eq = linear.find_equilibrium(me, c, target, cont["state"][:3], label=f"run {label!r}")
@@ -320,8 +319,8 @@ def analyze(result, fmu=None, *, label: str = "", engine=None) -> StabilityAnaly
         y, _, _ = linear.operating_point(me, c, target, eq.state)
         J = linear.split_outputs(y)[2]
         system = linear.linearize_closed_loop(me, c, target, eq.state, name=system_name("closed_loop", label))
-        modes = linear.modes(system, J)
-        decay = linear.nonlinear_decay(result.time, result.x, target)
+        modes = eigen.modes(system, J)
+        decay = eigen.nonlinear_decay(result.time, result.x, target)
         branch, branch_sys, branch_modes, decay = _branch(me, result, decay, eq, J)
         feas = feasibility.evaluate(me, result)
         if feas["feasible"]:

@@ -3,14 +3,16 @@
 :func:`stability_entries` spreads the runs over an executor (:mod:`.parallel`); each worker
 analyses its run (:func:`reacharm.analysis.stability.analyze`) on Model Exchange instances
 and fmu engines it keeps for its next runs (closed when the pool shuts it down), and only the
-entry travels back, the samples stay in the worker.
+:class:`StabilityEntry` travels back, the samples stay in the worker.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+
+import numpy as np
 
 from ..engines import EngineSpec, FmuError
 from . import parallel
@@ -18,42 +20,79 @@ from .runs import RunOutcome
 from .scenario import Scenario
 from .sweep import run_scenarios
 
-__all__ = ["stability_entries"]
+__all__ = ["StabilityEntry", "stability_entries"]
+
+STATUSES = ("ok", "run failed", "no equilibrium", "analysis failed")
 
 
-def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | None = None,
+@dataclasses.dataclass(frozen=True)
+class StabilityEntry:
+    """One run of ``reacharm stability``: its description, how the analysis went, and what it found.
+
+    ``status`` is one of :data:`STATUSES` (a failed run or a missing equilibrium is an entry,
+    not an exception), ``error`` says why when it is not ``ok``. ``scenario`` names the
+    scenario the run belongs to, ``run`` is the run's
+    description (:meth:`RunSpec.describe`); ``analysis`` the run's end state (``run_end``)
+    and :meth:`reacharm.analysis.stability.StabilityAnalysis.describe` (empty when there is
+    none); ``series`` E (Eq. 19) and V (Eq. 29) over ``time``, thinned, for the energy plot.
+    :meth:`to_dict` is the entry of ``stability.json``.
+    """
+
+    scenario: str
+    run: Mapping
+    status: str
+    error: str | None = None
+    analysis: Mapping = dataclasses.field(default_factory=dict)
+    series: Mapping[str, np.ndarray] | None = None
+
+    @property
+    def run_id(self) -> str:
+        return self.run["id"]
+
+    @property
+    def stable_on_manifold(self) -> bool:
+        """Analysed, and every mode but the self-motion decays."""
+        return self.status == "ok" and bool(self.analysis["stable_on_manifold"])
+
+    @property
+    def theta(self) -> np.ndarray | None:
+        """The equilibrium's joint angles (rad), ``None`` without an analysis."""
+        return None if "theta" not in self.analysis else np.asarray(self.analysis["theta"])
+
+    def to_dict(self) -> dict:
+        return {**self.run, "status": self.status, "error": self.error, **self.analysis}
+
+
+def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Path | None = None,
                       engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
-                      fmu_dir: Path | None = None, stream=None):
+                      fmu_dir: Path | None = None,
+                      finished: Callable[[int, int, str, StabilityEntry], None] | None = None):
     """Run every run of ``scenario`` and analyse it where it ran.
 
-    Returns one plain entry per run for :mod:`reacharm.outputs.stability`: the run's
-    description, ``status`` / ``error`` (a failed run or a missing equilibrium is reported,
-    not raised) and the analysis. ``t_end`` simulates every run that long instead. The runs
-    and their analyses spread over ``jobs`` worker processes (default: one per core); only
-    the entries travel back. Given a list of scenarios, returns one list of entries each.
+    Returns one :class:`StabilityEntry` per run. ``t_end`` simulates every run that long
+    instead. The runs and their analyses spread over ``jobs`` worker processes (default: one
+    per core); only the entries travel back. Given a list of scenarios, returns one list of
+    entries each. ``finished(done, total, label, entry)`` is told about each run as it comes in.
 
-    ``fmu`` is the arm FMU to linearise (default: the built one). The trajectories come from
+    ``plant_fmu`` is the arm FMU to linearise (default: the built one). The trajectories come from
     ``engine``: by default the fmu engine (the continuous closed loop, three times faster on
-    the long runs this needs), or the python engine when ``fmu`` is given (ClosedLoopReach.fmu
+    the long runs this needs), or the python engine when ``plant_fmu`` is given (ClosedLoopReach.fmu
     is built from the default arm, not from another FMU).
     """
-    import sys
-
     from ..analysis import feasibility, lyapunov
     from .sweep import Collect
 
     many = isinstance(scenario, (list, tuple))
     scenarios = list(scenario) if many else [scenario]
-    stream = stream or sys.stderr
     horizons = []
     for s in scenarios:
         h = s if t_end is None else s.with_simulation(t_end=t_end)
         horizons.append(dataclasses.replace(h, lyapunov=False, ellipsoids=False, checks=[], comparisons=[]))
-    engine = engine or ("python" if fmu is not None else "fmu")
-    if engine == "fmu" and fmu is not None:
+    engine = engine or ("python" if plant_fmu is not None else "fmu")
+    if engine == "fmu" and plant_fmu is not None:
         raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
-                         f"{fmu}, use the python engine")
-    spec = EngineSpec.resolve(engine, None if engine == "fmu" else fmu, fmu_dir=fmu_dir)
+                         f"{plant_fmu}, use the python engine")
+    spec = EngineSpec.resolve(engine, None if engine == "fmu" else plant_fmu, fmu_dir=fmu_dir)
     finish = _AnalyseWhereRun(str(spec.plant_fmu))
 
     class Sink(Collect):
@@ -64,20 +103,20 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | No
             return False
 
     total = sum(len(h.runs) for h in horizons)
-    entries: dict[int, dict] = {}  # by task index
+    entries: dict[int, StabilityEntry] = {}  # by task index
 
-    def finished(task, o, seconds):
+    def arrived(task, o, seconds):
         # a run whose worker died comes back without its entry: it failed, nothing to analyse
         entry = entries[task.index] = (o.files or {}).get("stability") or _stability_entry(o, None)
-        state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
-        print(f"[{len(entries)}/{total}] {task.label}: {state}", file=stream)
+        if finished is not None:
+            finished(len(entries), total, task.label, entry)
 
     try:
         with spec.open() as eng, parallel.open_executor(spec, eng, runs=total, jobs=jobs) as executor:
             results = run_scenarios(horizons, executor, sink=Sink(), engine=spec.kind, fmu=spec.fmu,
                                     plant_fmu=spec.plant_fmu,
                                     outputs=tuple(dict.fromkeys(lyapunov.OUTPUTS + feasibility.RUN_OUTPUTS)),
-                                    finished=finished)
+                                    finished=arrived)
     finally:
         _close_instances()
     order = iter(sorted(entries))
@@ -129,39 +168,32 @@ class _AnalyseWhereRun:
     series_points: int = 2000
 
     def __call__(self, o: RunOutcome) -> RunOutcome:
-        import numpy as np
-
         me = _model_exchange(self.plant_fmu, o.spec.parameters) if o.error is None else None
-        engine = None
+        closed_loop = None
         if o.result is not None and o.result.engine == "fmu":  # continue on the closed-loop FMU too
-            engine = _closed_loop_engine(o.result.fmu, self.plant_fmu)
-        entry = _stability_entry(o, me, engine)
-        series = entry.get("_series")
-        if series is not None:
-            keep = slice(None, None, max(1, -(-len(series["time"]) // self.series_points)))
-            entry["_series"] = {name: np.asarray(v)[keep] for name, v in series.items()}
+            closed_loop = _closed_loop_engine(o.result.fmu, self.plant_fmu)
+        entry = _stability_entry(o, me, closed_loop, self.series_points)
         return dataclasses.replace(o, files={"stability": entry}).without_samples(keep_files=True)
 
 
-def _stability_entry(o: RunOutcome, me, engine=None) -> dict:
-    """One run's entry of ``stability.json``; failures become a status, not an exception."""
-    import numpy as np
-
+def _stability_entry(o: RunOutcome, me, closed_loop=None, series_points: int = 2000) -> StabilityEntry:
+    """One run's entry; failures become a status, not an exception."""
     from ..analysis import linear, stability
 
-    entry = o.spec.describe()
-    entry.update(status="ok", error=None)
     if o.error is not None:
-        entry.update(status="run failed", error=f"{o.error}: no equilibrium to analyse")
-        return entry
+        return StabilityEntry(o.spec.scenario, o.spec.describe(), "run failed", f"{o.error}: no equilibrium to analyse")
     r = o.result
     err_end = float(np.linalg.norm(r.x[-1] - np.asarray(o.spec.target)))
-    entry["run_end"] = {"time_s": float(r.time[-1]), "theta_rad": r.theta[-1].tolist(),
-                        "omega_rad_s": r.omega[-1].tolist(), "error_m": err_end}
+    run_end = {"time_s": float(r.time[-1]), "theta_rad": r.theta[-1].tolist(),
+               "omega_rad_s": r.omega[-1].tolist(), "error_m": err_end}
     try:
-        entry.update(stability.analyze(r, me, label=o.spec.run_id, engine=engine).describe())
+        a = stability.analyze(r, me, label=o.spec.run_id, closed_loop=closed_loop)
+        found = a.describe()
     except linear.EquilibriumError as e:
-        entry.update(status="no equilibrium", error=str(e))
+        return StabilityEntry(o.spec.scenario, o.spec.describe(), "no equilibrium", str(e), {"run_end": run_end})
     except (np.linalg.LinAlgError, ValueError, FmuError) as e:
-        entry.update(status="analysis failed", error=f"run {o.spec.run_id!r}: linearisation failed: {e}")
-    return entry
+        return StabilityEntry(o.spec.scenario, o.spec.describe(), "analysis failed",
+                              f"run {o.spec.run_id!r}: linearisation failed: {e}", {"run_end": run_end})
+    keep = slice(None, None, max(1, -(-len(a.monitors["time"]) // series_points)))
+    series = {name: np.asarray(a.monitors[name])[keep] for name in ("time", "E", "V")}
+    return StabilityEntry(o.spec.scenario, o.spec.describe(), "ok", None, {"run_end": run_end, **found}, series)

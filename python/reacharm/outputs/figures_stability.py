@@ -7,15 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..experiments.stability_runs import StabilityEntry
 from .figure_style import plt, save_figure
 
 __all__ = ["plot_poles", "plot_energy"]
 
 
-def plot_poles(entries: Sequence[dict], path: Path, title: str = "") -> Path:
+def plot_poles(entries: Sequence[StabilityEntry], path: Path, title: str = "") -> Path:
     """Pole map (symlog real axis) and slowest decay rates: averaged and branch linearisations
     against the nonlinear run, the reported one marked."""
-    ok = [e for e in entries if e["status"] == "ok"]
+    ok = [e.to_dict() for e in entries if e.status == "ok"]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1.6, 1]})
     colors = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(len(ok), 1)))
     for e, col in zip(ok, colors):
@@ -55,15 +56,15 @@ def plot_poles(entries: Sequence[dict], path: Path, title: str = "") -> Path:
     return save_figure(fig, path)
 
 
-def plot_energy(entries: Sequence[dict], path: Path, title: str = "") -> Path:
+def plot_energy(entries: Sequence[StabilityEntry], path: Path, title: str = "") -> Path:
     """E(t) (Eq. 19) and V(t) (Eq. 29) of every analysed run, log scale."""
-    ok = [e for e in entries if "_series" in e]
+    ok = [e for e in entries if e.series is not None]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     for e in ok:
-        s = e["_series"]
-        axes[0].semilogy(s["time"], np.maximum(s["E"], 1e-300), lw=1, label=e["id"])
+        s = e.series
+        axes[0].semilogy(s["time"], np.maximum(s["E"], 1e-300), lw=1, label=e.run_id)
         axes[1].semilogy(s["time"], np.maximum(s["V"], 1e-300), lw=1,
-                         label=f"{e['id']} (beta {e['monitors']['beta']:.3g})")
+                         label=f"{e.run_id} (beta {e.analysis['monitors']['beta']:.3g})")
     for ax, name in zip(axes, ("E(t), Eq. (19)", "V(t), Eq. (29)")):
         ax.set_xlabel("time [s]")
         ax.set_title(f"{title} {name}", fontsize=10)

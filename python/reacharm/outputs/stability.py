@@ -5,9 +5,9 @@
     DIR/<scenario name>/poles.png            pole map and time constants
     DIR/<scenario name>/energy.png           E(t) and V(t)
 
-Each file is replaced atomically. The entries are plain dicts, one per run: the run's
-description, ``status`` (``ok``, ``run failed``, ``no equilibrium``, ``analysis failed``),
-``error``, and for analysed runs :meth:`reacharm.analysis.stability.StabilityAnalysis.describe`.
+Each file is replaced atomically. The entries are
+:class:`reacharm.experiments.stability_runs.StabilityEntry` objects, one per run; the JSON
+lists their :meth:`~reacharm.experiments.stability_runs.StabilityEntry.to_dict`.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..analysis.stability import METHOD
+from ..experiments.stability_runs import StabilityEntry
 from . import figures_stability, jsonio
 from .atomic import replace_file
 from .results import provenance
@@ -40,9 +41,10 @@ def _pct(v) -> str:
     return "-" if v is None else f"{100 * v:+.2f}"
 
 
-def format_table(entries: Sequence[dict]) -> str:
+def format_table(entries: Sequence[StabilityEntry]) -> str:
     """The readable summary: one row per run, then every run's eigenvalues with wn, zeta, tau,
     its branch and the conditions of Eq. (33)-(35) and (38)."""
+    entries = [e.to_dict() for e in entries]
     head = ["run", "status", "theta_eq [deg]", "run end to eq. [deg]", "self-motion [1/s]", "stable",
             "slowest avg. [1/s]", "branch kept", "self-cons.", "branch [1/s]", "predicted by", "NL rate [1/s]",
             "error [%]", "steady", "gamma Eq. 33-35 [1/s]", "V rate [1/s]"]
@@ -101,7 +103,7 @@ def format_table(entries: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out_dir: Path, scenario, entries: Sequence[dict], *, fmu: Path | None = None,
+def write_outputs(out_dir: Path, scenario, entries: Sequence[StabilityEntry], *, fmu: Path | None = None,
                   t_end: float | None = None, defaults: dict[str, float] | None = None) -> dict[str, Path]:
     """JSON, table, pole map and energy plot into ``out_dir/<scenario name>``.
 
@@ -116,13 +118,13 @@ def write_outputs(out_dir: Path, scenario, entries: Sequence[dict], *, fmu: Path
         "t_end_override_s": t_end,
         "fmu_parameter_defaults": defaults,
         "method": METHOD,
-        "runs": list(entries),
-        "all_stable_on_manifold": all(e["status"] == "ok" and e["stable_on_manifold"] for e in entries),
+        "runs": [e.to_dict() for e in entries],
+        "all_stable_on_manifold": all(e.stable_on_manifold for e in entries),
     }, digits=None)
     files["json"] = replace_file(d / "stability.json", lambda p: p.write_text(json.dumps(doc, indent=2) + "\n"))
     table = format_table(entries)
     files["table"] = replace_file(d / "stability.txt", lambda p: p.write_text(table + "\n"))
     files["poles"] = replace_file(d / "poles.png", lambda p: figures_stability.plot_poles(entries, p, scenario.name))
-    if any("_series" in e for e in entries):
+    if any(e.series is not None for e in entries):
         files["energy"] = replace_file(d / "energy.png", lambda p: figures_stability.plot_energy(entries, p, scenario.name))
     return files
