@@ -93,11 +93,9 @@ def run_case(case: str, scenario: Path, out: Path) -> dict:
                        and b"resource_tracker" not in Path(f"/proc/{p}/cmdline").read_bytes()]
             worker_mb[:] = [m for m in (_peak_mb(p) for p in workers) if m is not None] or worker_mb
 
-    results = reacharm.run(loaded, out_dir=out, progress=Progress(), **options)
+    result = reacharm.run(loaded, out_dir=out, progress=Progress(), **options)  # one scenario, one result
     wall = time.perf_counter() - t0
-    ok = all(r.passed for r in results)
-    rows = [(r.name, o) for r in results for o in r.runs]
-    return {"case": case, "runs": runs, "passed": ok, "failed_runs": sum(1 for _, o in rows if o.error),
+    return {"case": case, "runs": runs, "passed": result.passed, "failed_runs": len(result.failed_runs),
             "wall_s": wall, "open_s": t_open, "first_result_s": first[0] if first else None,
             "runs_per_s": runs / wall, "worker_peak_rss_mb": worker_mb, "parent_peak_rss_mb": _peak_mb(os.getpid())}
 

@@ -198,7 +198,7 @@ def test_energy_monotone_is_not_applicable_when_every_step_saturates():
     assert e["value"] is None and e["intervals_checked"] == 0
     check = Check("energy_monotone", {}, Selector({}), "checks[0].energy_monotone")
     out = check.evaluate(None, {"energy_monotone": e})
-    assert out["passed"] is None and out["status"] == "not applicable"
+    assert out.passed is None and out.status == "not applicable" and "saturated" in out.notes["why"]
     from reacharm.experiments.runs import RunOutcome
     from reacharm.outputs.tables import run_table
 

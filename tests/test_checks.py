@@ -72,29 +72,29 @@ def test_bounded_checks_pass_and_fail_at_their_limits(tmp_path):
             ellipsoid: {growth_to_peak_speed: {min: 3.0}}
         """)
     peaks, settle = c["checks[0].speed_peaks"], c["checks[0].speed_settling_time"]
-    assert peaks.evaluate(None, metrics(speed_peaks=4))["passed"] is True
-    assert peaks.evaluate(None, metrics(speed_peaks=3))["passed"] is False
-    assert settle.evaluate(None, metrics(speed_settling_time_s=2.95))["passed"] is True
-    assert settle.evaluate(None, metrics(speed_settling_time_s=3.2))["passed"] is False
-    assert settle.evaluate(None, metrics(speed_settling_time_s=2.6))["passed"] is False
+    assert peaks.evaluate(None, metrics(speed_peaks=4)).passed is True
+    assert peaks.evaluate(None, metrics(speed_peaks=3)).passed is False
+    assert settle.evaluate(None, metrics(speed_settling_time_s=2.95)).passed is True
+    assert settle.evaluate(None, metrics(speed_settling_time_s=3.2)).passed is False
+    assert settle.evaluate(None, metrics(speed_settling_time_s=2.6)).passed is False
     # not settled within t_end is later than any max: it fails a max and would pass a min alone
-    assert settle.evaluate(None, metrics(speed_settling_time_s=None))["passed"] is False
+    assert settle.evaluate(None, metrics(speed_settling_time_s=None)).passed is False
     left = c["checks[0].path_deviation.left"]
-    assert left.evaluate(None, metrics(path_deviation_m={"left": 0.08, "right": 0.0}))["passed"] is True
-    assert left.evaluate(None, metrics(path_deviation_m={"left": 0.0, "right": 0.08}))["passed"] is False
+    assert left.evaluate(None, metrics(path_deviation_m={"left": 0.08, "right": 0.0})).passed is True
+    assert left.evaluate(None, metrics(path_deviation_m={"left": 0.0, "right": 0.08})).passed is False
     growth = c["checks[0].ellipsoid.growth_to_peak_speed"]
     out = growth.evaluate(None, metrics())
-    assert out["value"] == pytest.approx(4.0) and out["passed"] is True
+    assert out.value == pytest.approx(4.0) and out.passed is True
     # a run without an ellipsoid cannot pass an ellipsoid check
     out = growth.evaluate(None, metrics(ellipsoid=None))
-    assert out["passed"] is False and "ellipsoids" in out["why"]
+    assert out.passed is False and "ellipsoids" in out.notes["why"]
 
 
 def test_not_settled_passes_a_lower_bound(tmp_path):
     _, c = checks_of(tmp_path, "checks:\n  - speed_settling_time: {min: 6.0}\n")
     ch = c["checks[0].speed_settling_time"]
-    assert ch.evaluate(None, metrics(speed_settling_time_s=None))["passed"] is True
-    assert ch.evaluate(None, metrics(speed_settling_time_s=5.9))["passed"] is False
+    assert ch.evaluate(None, metrics(speed_settling_time_s=None)).passed is True
+    assert ch.evaluate(None, metrics(speed_settling_time_s=5.9)).passed is False
 
 
 def test_compare_the_smallest_of_a_sweep(tmp_path):
@@ -174,8 +174,9 @@ def test_every_check_kind_fails_a_run_that_violates_it(tmp_path, entry, source, 
     if check.kind == "convergence":  # reads the samples: the same run, asked to converge earlier
         late = checks_of(tmp_path, "checks:\n  - convergence: {tol: 0.005, after: 0.9}\n")[1]
         good, bad = check.evaluate(_Reach, metrics()), late["checks[0].convergence"].evaluate(_Reach, metrics())
-        assert good["value"] == bad["value"] == 1.0
+        assert good.value == bad.value == 1.0
     else:
         good, bad = check.evaluate(None, metrics(**passing)), check.evaluate(None, metrics(**failing))
-    assert (good["passed"], good["status"]) == (True, "pass"), good
-    assert (bad["passed"], bad["status"]) == (False, "fail"), bad
+    assert (good.passed, good.status) == (True, "pass"), good
+    assert (bad.passed, bad.status) == (False, "fail"), bad
+    assert good.to_dict()["status"] == "pass" and bad.to_dict()["passed"] is False

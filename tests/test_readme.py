@@ -27,6 +27,8 @@ def test_the_library_example_runs(tmp_path, plant_fmu):
     out = proc.stdout
     assert "['short_k10_ke20_zeta0']" in out and "True" in out
     assert "(2001,) (2001, 2) (2001, 9)" in out  # 2 s at 1 ms: time, x, lm
+    # the sweep read back from its files: the same scenario and runs
+    assert "my_sweep ['middle_k10_ke10_zeta0', 'middle_k10_ke20_zeta0']" in out
     summary = tmp_path / "my_results" / "my_sweep" / "summary.json"
     assert summary.is_file() and (tmp_path / "my_results" / "my_sweep" / "plots" / "paths.png").is_file()
     assert "StateSpace" in out or "A = [[" in out

@@ -271,7 +271,7 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     files = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml")
                    if p.name != "workspace_sweep.yaml")
     ok, rows, comparisons = run_scenarios(files, tmp_path / "res", plant.path, plots=False)
-    failing = [(s, o.spec.run_id, o.error or [c["source"] for c in o.checks if not c["passed"]])
+    failing = [(s, o.spec.run_id, o.error or [c.source for c in o.checks if not c.passed])
                for s, o in rows if not o.passed]
     failing += [c for c in comparisons if not c["passed"]]
     assert ok and not failing, failing

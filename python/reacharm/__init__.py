@@ -6,9 +6,10 @@ API (see :mod:`reacharm.api`)::
 
     import reacharm
     scenario = reacharm.load_scenario("scenarios/quick.yaml")   # validated, nothing simulated
-    (result,) = reacharm.run(scenario, outputs=["lm"])         # in memory
-    run = result.runs[0].result                                # named numpy arrays
-    reacharm.save_results([result], "results")                 # files, when you want them
+    result = reacharm.run(scenario, outputs=["lm"])            # one scenario in, one result out
+    run = result["short_k10_ke20_zeta0"].samples               # named numpy arrays
+    reacharm.save_results(result, "results")                   # files, when you want them
+    again = reacharm.load_results("results")                   # the same objects, read back
     stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
 
 Layers, top to bottom; each imports only itself and the layers below it::
@@ -29,8 +30,8 @@ no module of the package imports it (tests/test_layers.py walks every import).
 
 from ._version import __version__
 
-from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_scenario,
-                  run, save_results, simulate)
+from .api import (analyze_stability, build_fmus, export_ssp, linearize, load_results, load_scenario,
+                  load_scenarios, report, reproduce, run, save_results, simulate, stability)
 from .compiler import BuildError
 from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
@@ -40,8 +41,8 @@ from .experiments.sweep import Interrupted, ScenarioResult
 
 __all__ = [
     "__version__",
-    "load_scenario", "run", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
-    "export_ssp",
+    "load_scenario", "load_scenarios", "run", "simulate", "save_results", "load_results", "analyze_stability",
+    "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "Scenario", "RunSpec",
     "TaskSpaceController",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",

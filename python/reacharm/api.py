@@ -6,10 +6,11 @@ Everything the command line does is a call here; the names are re-exported by
     import reacharm
 
     scenario = reacharm.load_scenario("scenarios/quick.yaml")
-    (result,) = reacharm.run(scenario, outputs=["lm", "tau"])
-    run = result.runs[0].result            # a RunResult: named numpy arrays
+    result = reacharm.run(scenario, outputs=["lm", "tau"])    # one scenario in, one result out
+    run = result["short_k10_ke20_zeta0"].samples              # a RunResult: named numpy arrays
     run["x"], run["lm"], run.abar, run.E
-    reacharm.save_results([result], "results")
+    reacharm.save_results(result, "results")
+    again = reacharm.load_results("results")                 # the same objects, read back
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from .experiments.runs import RunOutcome
 from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
-__all__ = ["load_scenario", "load_scenarios", "run", "simulate", "save_results", "analyze_stability", "linearize",
+__all__ = ["load_scenario", "load_scenarios", "run", "simulate", "save_results", "load_results", "analyze_stability",
+           "linearize",
            "stability", "report", "reproduce", "build_fmus", "export_ssp"]
 
 
@@ -92,21 +94,22 @@ def _check_scenarios(scenarios: Sequence[Scenario], simulator) -> None:
 def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
         outputs: Sequence[str] = (), ellipsoids: bool | None = None, out_dir: Path | None = None,
         plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
-        fmu_dir: Path | None = None, progress=None) -> list[ScenarioResult]:
-    """Run every run of one or more scenarios; one :class:`ScenarioResult` per scenario.
+        fmu_dir: Path | None = None, progress=None) -> ScenarioResult | list[ScenarioResult]:
+    """Run every run of one or more scenarios: one scenario in, one :class:`ScenarioResult` out.
 
     ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them (all are loaded
-    and validated before any run starts). ``engine``: ``"python"`` (the plant FMU under the
+    and validated before any run starts; a list gives a list of results, in its order). ``engine``: ``"python"`` (the plant FMU under the
     Python controller) or ``"fmu"`` (the closed-loop FMU). ``jobs``: worker processes (1:
     this process; None: one per core); ``dask``: a scheduler address or ``"local"``.
     ``outputs``: further FMU outputs to log in every run (``"lm"``, ``"tau"``, ...).
     ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``.
 
-    Without ``out_dir`` everything stays in memory: each run's
-    :class:`~reacharm.experiments.runs.RunOutcome` holds its
-    :class:`~reacharm.engines.RunResult` (``outcome.result``), metrics and checks. With
-    ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
-    does, figures unless ``plots=False``) and the returned results keep no samples.
+    A run is ``result[run_id]`` (a :class:`~reacharm.experiments.runs.RunOutcome`: metrics,
+    checks, monitors) and its samples ``result[run_id].samples`` (a
+    :class:`~reacharm.engines.RunResult`). Without ``out_dir`` everything stays in memory.
+    With ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
+    does, figures unless ``plots=False``); the samples are then read back from the run's
+    file when asked for, so a long sweep never holds them all.
     ``progress`` is an object with ``begin(total)``, ``started(task)`` and
     ``finished(task, outcome, seconds)`` (e.g. :class:`reacharm.outputs.progress.Progress`). Ctrl-C raises
     :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
@@ -129,25 +132,47 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
                     sink = ScenarioWriter(out_dir, loaded, plots=plots,
                                           shares_files=getattr(executor, "shares_files", False),
                                           helpers=executor if hasattr(executor, "idle_workers") else None)
-                return run_scenarios(
+                results = run_scenarios(
                     loaded, executor, sink=sink, ellipsoids=ellipsoids, outputs=outputs, engine=spec.kind,
                     fmu=spec.fmu, plant_fmu=spec.plant_fmu, parameter_defaults=eng.parameter_defaults,
                     start_point=model.start_point,
                     started=getattr(progress, "started", None), finished=getattr(progress, "finished", None))
+    return results if isinstance(scenarios, (list, tuple)) else results[0]
 
 
-def simulate(target, controller: TaskSpaceController | None = None, *, engine: str = "python",
+def _controller(controller) -> TaskSpaceController:
+    """A controller from a :class:`TaskSpaceController` or a mapping like a scenario's ``controller``
+    (``k``, ``ke`` a number or 9 numbers, ``zeta``; one value each)."""
+    if controller is None:
+        return TaskSpaceController()
+    if isinstance(controller, TaskSpaceController):
+        return controller
+    if not isinstance(controller, Mapping):
+        raise TypeError(f"controller: expected a TaskSpaceController or a mapping of k, ke, zeta, "
+                        f"got {type(controller).__name__}")
+    unknown = [k for k in controller if k not in ("k", "ke", "zeta")]
+    if unknown:
+        raise ValueError(f"controller: unknown key {unknown[0]!r}; expected k, ke, zeta")
+    gains = dict(controller)
+    if isinstance(gains.get("ke"), (list, tuple)):
+        gains["ke"] = tuple(gains["ke"])
+    return TaskSpaceController(**gains)
+
+
+def simulate(target, controller: TaskSpaceController | Mapping | None = None, *, engine: str = "python",
              t_end: float = 5.0, dt: float = 1e-3, parameters: Mapping[str, float] | None = None,
              tolerance: float = 1e-6, outputs: Sequence[str] = (), run_id: str = "run",
              fmu: Path | None = None, plant_fmu: Path | None = None) -> RunResult:
     """One reach to ``target`` (m) without a scenario: the engine's :class:`RunResult`.
 
-    ``controller`` defaults to ``TaskSpaceController()`` (k = 10, ke = 25, zeta = 0);
+    ``controller`` is a :class:`TaskSpaceController` or a mapping as a scenario's
+    ``controller`` holds it (``{"k": 10, "ke": 25}``); default ``TaskSpaceController()``
+    (k = 10, ke = 25, zeta = 0);
     ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). For many
     runs, open one engine (:func:`reacharm.engines.open_engine`) and call its ``run``.
     """
     with open_engine(engine, fmu, plant_fmu) as eng:
-        return eng.run(target, controller or TaskSpaceController(), t_end=t_end, dt=dt, parameters=parameters,
+        return eng.run(target, _controller(controller), t_end=t_end, dt=dt, parameters=parameters,
                        tolerance=tolerance, run_id=run_id, outputs=outputs)
 
 
@@ -157,6 +182,16 @@ def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Pa
 
     items = [results] if isinstance(results, ScenarioResult) else list(results)
     return save(items, Path(out_dir), plots=plots)
+
+
+def load_results(results_dir: Path) -> list[ScenarioResult]:
+    """The results :func:`save_results` or ``reacharm run`` wrote into ``results_dir``, as the
+    :class:`ScenarioResult` objects :func:`run` returns, one per scenario directory (sorted by
+    name); each run's samples are read from its run file when asked for (``.samples``).
+    Raises FileNotFoundError when the directory holds no results."""
+    from .outputs.results import load
+
+    return load(Path(results_dir))
 
 
 def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None,
@@ -184,9 +219,9 @@ def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None
 
 
 def _result_of(run) -> RunResult:
-    result = run.result if isinstance(run, RunOutcome) else run
+    result = run.samples if isinstance(run, RunOutcome) else run
     if not isinstance(result, RunResult):
-        raise TypeError("expected a RunResult or a RunOutcome that holds one (a failed run has none)")
+        raise TypeError("expected a RunResult or a RunOutcome of a run that finished (a failed run has no samples)")
     return result
 
 

@@ -26,11 +26,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..engines.modelexchange import ModelExchange
 from . import feasibility, lyapunov
+
+if TYPE_CHECKING:  # python-control takes ~1 s to import: .linear and .modes are imported when analysing
+    import control
+
+    from .linear import Equilibrium
+    from .modes import ModeAnalysis
 
 __all__ = ["METHOD", "StabilityAnalysis", "analyze", "system_name", "WINDOW_SAMPLES"]
 
@@ -94,13 +101,13 @@ class StabilityAnalysis:
     """
 
     run_id: str
-    equilibrium: object  # reacharm.analysis.linear.Equilibrium
+    equilibrium: Equilibrium
     rest: dict
-    system: object  # control.StateSpace
-    modes: object  # reacharm.analysis.modes.ModeAnalysis
+    system: control.StateSpace
+    modes: ModeAnalysis
     branch: dict
-    branch_system: object | None
-    branch_modes: object | None
+    branch_system: control.StateSpace | None
+    branch_modes: ModeAnalysis | None
     decay: dict
     feasibility: dict
     monitors: dict
@@ -216,7 +223,7 @@ def _slowest_real(modes, rtol: float = 0.01) -> int | None:
     return max(real, key=lambda i: lam[i].real) if real else None
 
 
-def _branch(me, result, decay, eq, J) -> tuple[dict, object, object, dict]:
+def _branch(me, result, decay, eq, J) -> tuple[dict, control.StateSpace | None, ModeAnalysis | None, dict]:
     """The cone the run stays in over its decay window, its linearisation and self-consistency.
 
     When the sign pattern changes inside the window but the last pattern holds over at least

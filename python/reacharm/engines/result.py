@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..controllers import TaskSpaceController
+
 __all__ = ["RunResult", "step_count", "scalar_names", "layout"]
 
 
@@ -55,7 +57,7 @@ class RunResult:
 
     run_id: str
     target: np.ndarray
-    controller: object  # a reacharm.controllers.TaskSpaceController
+    controller: TaskSpaceController
     parameters: dict[str, float]
     t_end: float
     dt: float
@@ -123,6 +125,18 @@ class RunResult:
     def speed(self) -> np.ndarray:
         """End-point speed |v| (m/s)."""
         return np.linalg.norm(self.v, axis=1)
+
+    def to_pandas(self):
+        """The samples as a ``pandas.DataFrame`` indexed by ``time``, one column per FMU scalar
+        (:meth:`to_dict`); ImportError when pandas is not installed (it is not a dependency)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("RunResult.to_pandas needs pandas, which reacharm does not install: "
+                              "pip install pandas (or use to_dict())") from None
+        columns = self.to_dict()
+        time = columns.pop("time")
+        return pd.DataFrame(columns, index=pd.Index(time, name="time"))
 
     def to_dict(self) -> dict[str, np.ndarray]:
         """Every signal as flat columns named like the FMU's scalars (``x[1]``, ``J[1,2]``), with ``time``:

@@ -18,7 +18,7 @@ from . import metrics
 from .run_spec import RunSpec
 from .schema import Reader, read_ke, target_ref
 
-__all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "read_selector",
+__all__ = ["Selector", "Check", "CheckOutcome", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "read_selector",
            "read_checks", "read_comparisons"]
 
 COMPARABLE_METRICS = (
@@ -95,6 +95,47 @@ def _same(a, b) -> bool:
 
 
 @dataclass(frozen=True)
+class CheckOutcome:
+    """What one :class:`Check` gave on one run; :meth:`to_dict` is its entry in ``summary.json``.
+
+    ``passed`` is True or False, or None when the check does not apply to what the run did
+    (``status`` ``not applicable``, ``notes["why"]`` says why); ``status`` is ``pass``,
+    ``fail`` or ``not applicable``. ``value`` is what the run gave (None: it has no such
+    metric, or e.g. it never converged), ``limit`` the bound it was held to. ``notes`` are the
+    kind's own fields (``unit``, ``band_m``, ``meaning``, ``why``).
+    """
+
+    check: str
+    source: str
+    passed: bool | None
+    status: str
+    value: object = None
+    limit: Mapping[str, float] = field(default_factory=dict)
+    claim: str = ""
+    notes: Mapping[str, object] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        out = {"check": self.check, "source": self.source}
+        if self.claim:
+            out["claim"] = self.claim
+        out.update(limit=dict(self.limit), value=self.value, passed=self.passed)
+        notes = {k: v for k, v in self.notes.items() if k != "why"}
+        out.update(notes)
+        # the order summary.json has always had: why before a pass/fail, after "not applicable"
+        tail = [("status", self.status)] + ([("why", self.notes["why"])] if "why" in self.notes else [])
+        out.update(tail if self.status == "not applicable" else tail[::-1])
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "CheckOutcome":
+        """The outcome of a ``summary.json`` check entry (:meth:`to_dict` read back)."""
+        known = ("check", "source", "claim", "limit", "value", "passed", "status")
+        return cls(check=d["check"], source=d["source"], passed=d["passed"], status=d["status"],
+                   value=d.get("value"), limit=dict(d.get("limit") or {}), claim=d.get("claim", ""),
+                   notes={k: v for k, v in d.items() if k not in known})
+
+
+@dataclass(frozen=True)
 class Check:
     """One pass/fail criterion on a single run, from a ``checks`` entry."""
 
@@ -109,16 +150,14 @@ class Check:
     def applies(self, spec: RunSpec) -> bool:
         return self.where.matches(spec)
 
-    def evaluate(self, result, run_metrics: Mapping) -> dict:
+    def evaluate(self, result, run_metrics: Mapping) -> CheckOutcome:
         """Result of this check for one run (``result``: a :class:`reacharm.engines.RunResult`).
 
         ``passed`` is True or False, or None when the check does not apply to what the run did
         (``status`` says ``not applicable`` and why, e.g. energy monotonicity when every step
         saturates); None does not fail the run.
         """
-        out = {"check": self.kind, "source": self.source}
-        if self.claim:
-            out["claim"] = self.claim
+        out: dict = {}
         if self.kind in _BOUNDED:
             value = _metric_value(run_metrics, _BOUNDED[self.kind][0])
             lo, hi = self.limit.get("min", -math.inf), self.limit.get("max", math.inf)
@@ -156,10 +195,10 @@ class Check:
                 out["why"] = "every communication step has a saturated input: no interval to check"
         else:  # pragma: no cover - the loader only builds the kinds above
             raise ValueError(self.kind)
-        if out["passed"] is not None:
-            out["passed"] = bool(out["passed"])
-            out.setdefault("status", "pass" if out["passed"] else "fail")
-        return out
+        passed = None if out["passed"] is None else bool(out["passed"])
+        status = out.pop("status", None) or ("pass" if passed else "fail")
+        return CheckOutcome(self.kind, self.source, passed, status, out.pop("value"), out.pop("limit"), self.claim,
+                            {k: v for k, v in out.items() if k != "passed"})
 
 
 @dataclass(frozen=True)

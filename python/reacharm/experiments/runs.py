@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from ..analysis import ellipsoid, lyapunov
 from ..engines import RunResult, SimulationError
-from .checks import Check
+from .checks import Check, CheckOutcome
 from .scenario import RunSpec, Scenario
 
 __all__ = ["RunOutcome", "Task", "execute", "run_task", "tasks_of", "needed_outputs", "ELLIPSOID_STRIDE",
@@ -49,12 +49,13 @@ class RunOutcome:
     result: RunResult | None
     error: str | None
     metrics: dict | None = None
-    checks: list[dict] = field(default_factory=list)
+    checks: list[CheckOutcome] = field(default_factory=list)
     monitors: dict | None = None  # lyapunov.along_run: time, E, V, summary
     ellipsoid: dict | None = None  # ellipsoid.along_run
     wall_time_s: float | None = None
     files: dict | None = None
     outputs: tuple[str, ...] = ()  # the FMU outputs the user asked to log (columns of the run file)
+    reload: Callable[[], RunResult] | None = None  # reads the samples back from the run's file once dropped
 
     @property
     def run_id(self) -> str:
@@ -62,7 +63,16 @@ class RunOutcome:
 
     @property
     def passed(self) -> bool:
-        return self.error is None and all(c["passed"] is not False for c in self.checks)
+        return self.error is None and all(c.passed is not False for c in self.checks)
+
+    @property
+    def samples(self) -> RunResult | None:
+        """The run's samples: :attr:`result` while in memory, else read back from the run's file
+        (:class:`reacharm.outputs.results.RunFile`: its columns, to the file's precision);
+        ``None`` for a failed run."""
+        if self.result is not None or self.reload is None:
+            return self.result
+        return self.reload()
 
     def without_samples(self, *, keep_files: bool = False) -> "RunOutcome":
         """A copy without the arrays along the run (the V summary stays); with ``keep_files``

@@ -55,6 +55,10 @@ class ScenarioResult:
         raise KeyError(f"scenario {self.name!r} has no run {run_id!r}; its runs are "
                        f"{', '.join(o.spec.run_id for o in self.runs)}")
 
+    def __getitem__(self, run_id: str) -> RunOutcome:
+        """``result[run_id]`` is :meth:`run`."""
+        return self.run(run_id)
+
     def __iter__(self):
         return iter(self.runs)
 

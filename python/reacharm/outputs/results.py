@@ -10,7 +10,9 @@ as they are; :func:`load_run` returns named arrays): time to the microsecond, ev
 value to 6 significant digits, the precision the FMU's integration tolerance (1e-6
 relative) gives. Every FMU output a run logged beyond the standard columns is a column too.
 
-:func:`save` writes in-memory :class:`~reacharm.experiments.sweep.ScenarioResult` objects;
+:func:`save` writes in-memory :class:`~reacharm.experiments.sweep.ScenarioResult` objects
+and :func:`load` reads them back into the same objects (the samples from the run files,
+:class:`RunFile`, when asked for);
 :class:`ScenarioWriter` is the same as a sink of
 :func:`reacharm.experiments.sweep.run_scenarios`, writing each run's files as soon as the
 run is in (by the worker itself when it shares this file system), so a long sweep never
@@ -23,8 +25,9 @@ A run that fails never costs earlier results: when a scenario has a failed run a
 its failure report, goes to ``DIR/<scenario>.failed`` instead (replaced by the next failed
 attempt, removed by the next complete one).
 
-About 400 lines in one module on purpose: the file formats, the notes that define them and
-the writer that makes them atomically are read together when a format changes.
+About 500 lines in one module on purpose: the file formats, the notes that define them, the
+writer that makes them atomically and the reader that reads them back are read together
+when a format changes.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from __future__ import annotations
 import csv
 import gzip
 import io
+import json
 import shutil
 import tempfile
 from collections.abc import Sequence
@@ -43,14 +47,18 @@ import numpy as np
 
 from .._version import __version__
 from ..analysis import ellipsoid
-from ..engines.result import scalar_names
-from . import jsonio
+from ..engines.result import RunResult, scalar_names
+from ..experiments.checks import CheckOutcome
+from ..experiments.runs import RunOutcome
+from ..experiments.scenario import RunSpec, Scenario
+from ..experiments.sweep import ScenarioResult
 from ..layout import FAILED_SUFFIX
+from . import jsonio
 from .atomic import clean_stale, staging_dir, swap_in
 
 __all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",
            "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance",
-           "run_entry", "summary", "ScenarioWriter", "WriteRunFiles", "save"]
+           "run_entry", "summary", "ScenarioWriter", "WriteRunFiles", "save", "RunFile", "load"]
 
 CSV_COLUMNS = (
     ["time", "x[1]", "x[2]", "v[1]", "v[2]"]
@@ -201,7 +209,7 @@ def run_entry(o) -> dict:
     entry["error"] = o.error
     entry["wall_time_s"] = o.wall_time_s
     entry["metrics"] = o.metrics
-    entry["checks"] = o.checks
+    entry["checks"] = [c.to_dict() for c in o.checks]
     entry["passed"] = o.passed
     entry["csv"] = f"runs/{o.spec.run_id}{RUN_SUFFIX}" if o.error is None else None
     entry["lyapunov"] = o.monitors["summary"] if o.monitors else None
@@ -210,9 +218,10 @@ def run_entry(o) -> dict:
     return jsonio.jsonable(entry)
 
 
-def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu) -> dict:
+def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu, engine: str = "") -> dict:
     return jsonio.jsonable({
         **provenance(scenario, fmu),
+        "engine": engine,
         "timing_fields": list(TIMING_FIELDS),
         "parameters": scenario.parameters,
         "targets": {k: list(v) for k, v in scenario.targets.items()},
@@ -365,7 +374,8 @@ class ScenarioWriter:
                     _draw_shared(result, tmp / "plots", not drawn, self.helpers)
             known = self._entries.pop(index, {})
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
-            text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu), digits=None)
+            text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu, result.engine),
+                                digits=None)
             (tmp / "summary.json").write_text(text)
             name = result.scenario.name
             dest, attempt = self.out_dir / name, self.out_dir / (name + FAILED_SUFFIX)
@@ -383,8 +393,9 @@ class ScenarioWriter:
             raise
         self.written.append(dest)
         result.written_to = dest
-        # what the caller keeps: no samples once written
-        result.runs[:] = [o.without_samples() for o in result.runs]
+        # what the caller keeps: no samples once written, read back from the run files when asked for
+        result.runs[:] = [replace(o.without_samples(), reload=RunFile.of(dest, o.spec, result.engine, result.fmu)
+                                  if o.error is None else None) for o in result.runs]
 
     def discard(self) -> None:
         for tmp in self._staging.values():
@@ -409,3 +420,81 @@ def save(results: Sequence, out_dir: Path, *, plots: bool = True) -> list[Path]:
             writer.discard()
         out.extend(writer.written)
     return out
+
+
+# ---------------------------------------------------------------------- reading back
+@dataclass(frozen=True)
+class RunFile:
+    """A run's samples read back from its run file as a :class:`~reacharm.engines.RunResult`
+    (what :attr:`RunOutcome.samples <reacharm.experiments.runs.RunOutcome.samples>` calls once
+    the samples were dropped).
+
+    The signals are the file's columns (x, v, theta, omega, abar, F, E, V and the outputs the
+    run logged besides, to 6 significant digits); ``saturated`` is where some ``abar`` is 0,
+    which the saturation max(0, abar) writes exactly.
+    """
+
+    path: str
+    spec: RunSpec
+    engine: str = ""
+    fmu: str | None = None
+
+    @classmethod
+    def of(cls, scenario_dir: Path, spec: RunSpec, engine: str = "", fmu=None) -> "RunFile":
+        return cls(str(Path(scenario_dir) / "runs" / f"{spec.run_id}{RUN_SUFFIX}"), spec, engine,
+                   str(fmu) if fmu else None)
+
+    def __call__(self) -> RunResult:
+        columns = load_run(self.path)
+        bases = dict.fromkeys(c.split("[")[0] for c in columns if c != "time")
+        signals = {name: columns[name] for name in bases}
+        s = self.spec
+        return RunResult(run_id=s.run_id, target=np.asarray(s.target, dtype=float), controller=s.controller(),
+                         parameters=dict(s.parameters), t_end=s.t_end, dt=s.dt, tolerance=s.tolerance,
+                         time=columns["time"], signals=signals, saturated=np.any(signals["abar"] == 0.0, axis=1),
+                         target_name=s.target_name, engine=self.engine, fmu=self.fmu or "")
+
+
+def _spec_of(scenario: str, entry: dict) -> RunSpec:
+    """The :class:`RunSpec` a run's ``summary.json`` entry describes (:meth:`RunSpec.describe`)."""
+    c, sim = entry["controller"], entry["simulation"]
+    return RunSpec(scenario=scenario, run_id=entry["id"], target_name=entry["target_name"],
+                   target=tuple(entry["target"]), k=c["k"], ke=tuple(c["ke"]) if isinstance(c["ke"], list) else c["ke"],
+                   zeta=c["zeta"], parameters=dict(entry["parameters"]), t_end=sim["t_end"], dt=sim["dt"],
+                   tolerance=sim["tolerance"], hold=sim["hold"], step=sim["step"])
+
+
+def load(out_dir: Path) -> list[ScenarioResult]:
+    """The scenario results in ``out_dir`` (what :func:`save` or ``reacharm run`` wrote there), as
+    the :class:`~reacharm.experiments.sweep.ScenarioResult` objects :func:`reacharm.run` returns:
+    the runs' metrics, checks, Lyapunov summaries and the comparisons from ``summary.json``, the
+    samples read from the run files when asked for (:attr:`RunOutcome.samples`). A failed
+    attempt kept beside earlier results (``<name>.failed``) is not read, nor the ellipsoid along
+    each run (its summary is in the metrics; the file is ``runs/<id>.ellipsoid.csv.gz``). The scenarios carry
+    their runs and settings; their checks are the outcomes recorded, not the criteria (reload
+    the scenario file for those). Raises FileNotFoundError when ``out_dir`` holds no results.
+    """
+    out_dir = Path(out_dir)
+    found = sorted(p for p in out_dir.glob("*/summary.json")
+                   if not p.parent.name.startswith(".") and not p.parent.name.endswith(FAILED_SUFFIX))
+    if not found:
+        raise FileNotFoundError(f"{out_dir}: no results (no <scenario>/summary.json written by reacharm run)")
+    results = []
+    for path in found:
+        try:
+            doc = json.loads(path.read_text())
+            name = doc["scenario"]
+            specs = [_spec_of(name, e) for e in doc["runs"]]
+            scenario = Scenario(path=Path(doc["file"]), name=name, description=doc["description"],
+                                parameters=dict(doc["parameters"]),
+                                targets={k: tuple(v) for k, v in doc["targets"].items()}, runs=specs)
+        except (ValueError, KeyError, TypeError) as e:
+            raise ValueError(f"{path}: not a summary.json of reacharm run ({type(e).__name__}: {e})") from None
+        engine, fmu = doc.get("engine", ""), doc["fmu"]
+        runs = [RunOutcome(spec, None, e["error"], e["metrics"], [CheckOutcome.from_dict(c) for c in e["checks"]],
+                           {"summary": e["lyapunov"]} if e["lyapunov"] else None, None, e["wall_time_s"],
+                           reload=RunFile.of(path.parent, spec, engine, fmu) if e["error"] is None else None)
+                for spec, e in zip(specs, doc["runs"])]
+        results.append(ScenarioResult(scenario, runs, doc["comparisons"], engine=engine, fmu=fmu,
+                                      written_to=path.parent))
+    return results

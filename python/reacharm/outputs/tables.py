@@ -35,8 +35,8 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
         if m is None:
             lines.append((scen, o.spec.run_id) + ("-",) * 8 + ("FAILED",))
             continue
-        failed = [c["source"] for c in o.checks if c["passed"] is False]
-        idle = [c["source"] for c in o.checks if c["passed"] is None]
+        failed = [c.source for c in o.checks if c.passed is False]
+        idle = [c.source for c in o.checks if c.passed is None]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
         if idle:
             verdict += " (not applicable: " + ",".join(idle) + ")"
