@@ -28,8 +28,7 @@ from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
 __all__ = ["load_scenario", "load_scenarios", "run", "simulate", "save_results", "load_results", "analyze_stability",
-           "linearize",
-           "stability", "report", "reproduce", "build_fmus", "export_ssp"]
+           "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp"]
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,

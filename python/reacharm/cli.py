@@ -99,9 +99,9 @@ def _cmd_run(args) -> int:
             parallel.require_dask()
         except parallel.DaskError as e:
             return _error(e)
-    engine = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
+    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
     try:
-        scenarios = api.load_scenarios(args.scenarios, **engine)
+        scenarios = api.load_scenarios(args.scenarios, **engine_args)
     except (FmuError, ScenarioError) as e:
         return _error(e)
     problem = _writable_dir(args.out)
@@ -109,8 +109,8 @@ def _cmd_run(args) -> int:
         return _error(problem)
     progress = Progress()
     try:
-        results = api.run(scenarios, **engine, jobs=args.jobs, dask=args.dask, ellipsoids=args.ellipsoids, out_dir=args.out, plots=not args.no_plots,
-                          progress=progress)
+        results = api.run(scenarios, **engine_args, jobs=args.jobs, dask=args.dask, ellipsoids=args.ellipsoids,
+                          out_dir=args.out, plots=not args.no_plots, progress=progress)
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
     except OSError as e:  # writing the results (disk full, permissions changed meanwhile)

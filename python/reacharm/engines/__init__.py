@@ -49,7 +49,8 @@ class Engine(Protocol):
         """One reach from rest, logged every ``dt``; :class:`SimulationError` when it diverges.
 
         ``hold``/``step``: how a sampled controller's output is held between its evaluations
-        (the python engine; the fmu engine's controller is continuous)."""
+        (the python engine; the fmu engine's controller is continuous, and it raises ValueError
+        unless they keep their defaults)."""
 
     def close(self) -> None:
         """Free the FMU instance and its extracted files."""
