@@ -218,7 +218,9 @@ def test_each_long_command_stops_on_a_signal_with_its_status(tmp_path, fmus, mon
             "stability": ["stability", scenario, "--out", out],
             "report": ["report", out], "reproduce": ["reproduce", out], "build-fmu": ["build-fmu"],
             "export-ssp": ["export-ssp", scenario, "--run", "short_k10_ke20_zeta0", "--out", tmp_path / "a.ssp"]}
-    target = {"run": (api, "run"), "stability": (api, "stability_entries"), "report": (report, "write_report"),
+    from reacharm.experiments import stability_runs
+
+    target = {"run": (api, "run"), "stability": (stability_runs, "stability_entries"), "report": (report, "write_report"),
               "reproduce": (reproduction, "write_reproduction"), "build-fmu": (api, "build_fmus"),
               "export-ssp": (api, "export_ssp")}[command]
     if command in ("report", "reproduce"):
@@ -375,6 +377,6 @@ def test_report_leaves_out_a_summary_without_the_fields_it_shows(tmp_path, good_
     (out / "two" / "summary.json").write_text(json.dumps(doc))
     code, _, err = run("report", out)
     assert code == 2 and "Traceback" not in err
-    assert (f"error: {out}: no readable */summary.json ({out}/two/summary.json: not a summary of `reacharm run`: "
+    assert (f"error: {out}: no readable */summary.json or */study.json ({out}/two/summary.json: not a summary of `reacharm run`: "
             "KeyError: 'controller')") in err
     assert not (out / "report.html").exists()

@@ -6,22 +6,34 @@ API (see :mod:`reacharm.api`)::
 
     import reacharm
     scenario = reacharm.load_scenario("scenarios/quick.yaml")   # validated, nothing simulated
-    (result,) = reacharm.run(scenario, outputs=["lm"])         # in memory
-    run = result.runs[0].result                                # named numpy arrays
-    reacharm.save_results([result], "results")                 # files, when you want them
+    result = reacharm.run(scenario, outputs=["lm"])            # one scenario in, one result out
+    run = result["short_k10_ke20_zeta0"].samples               # named numpy arrays
+    reacharm.save_results(result, "results")                   # files, when you want them
+    again = reacharm.load_results("results")                   # the same objects, read back
     stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
 
-Layers (each imports only the ones before it): ``compiler`` (Modelica -> FMU), ``engines``
-(simulation), ``controllers``, ``analysis``, ``experiments`` (scenarios, runs, parallel),
-``outputs`` (files, figures, report), ``api``, ``cli``.
+Layers, top to bottom; each imports only itself and the layers below it::
+
+    cli            the command line: arguments -> API calls -> printing
+    api            the public functions, each delegating to one layer below
+    outputs        result files, figures, stability files, report, reproduction, SSP
+    experiments    scenarios, their runs, executors, sweeps, metrics, checks
+    analysis       linearisation, stability, ellipsoid, Lyapunov, feasibility
+    engines        the two simulation engines, FMU sessions, RunResult, errors
+    controllers    the task-space controller of Eq. (14)/(43)
+
+and every layer may import the leaves, which import nothing above them: ``compiler``
+(Modelica -> FMU), ``resources`` (where sources and FMUs are), ``_version``, ``arm`` (the
+arm's sizes) and ``layout`` (names in a results folder). This module re-exports the API;
+no module of the package imports it (tests/test_layers.py walks every import).
 """
 
 from ._version import __version__
 
-from .api import (analyze_stability, build_fmus, calibrate, export_ssp, linearize, load_scenario,
-                  run, save_results, simulate, study)
+from .api import (analyze_stability, build_fmus, calibrate, export_ssp, linearize, load_results, load_scenario,
+                  load_scenarios, report, reproduce, run, save_results, simulate, stability, study)
 from .compiler import BuildError
-from .controllers import Controller, TaskSpaceController
+from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
 from .experiments.runs import RunOutcome
 from .experiments.scenario import RunSpec, Scenario, ScenarioError
@@ -30,11 +42,11 @@ from .experiments.sweep import Interrupted, ScenarioResult
 
 __all__ = [
     "__version__",
-    "load_scenario", "run", "study", "simulate", "save_results", "analyze_stability", "linearize", "build_fmus",
-    "export_ssp", "calibrate",
+    "load_scenario", "load_scenarios", "run", "study", "simulate", "save_results", "load_results",
+    "analyze_stability", "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp", "calibrate",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "StudyResult", "Scenario",
     "RunSpec",
-    "TaskSpaceController", "Controller",
+    "TaskSpaceController",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",
     "StudyInterrupted",
 ]

@@ -6,15 +6,15 @@ Everything the command line does is a call here; the names are re-exported by
     import reacharm
 
     scenario = reacharm.load_scenario("scenarios/quick.yaml")
-    (result,) = reacharm.run(scenario, outputs=["lm", "tau"])
-    run = result.runs[0].result            # a RunResult: named numpy arrays
+    result = reacharm.run(scenario, outputs=["lm", "tau"])    # one scenario in, one result out
+    run = result["short_k10_ke20_zeta0"].samples              # a RunResult: named numpy arrays
     run["x"], run["lm"], run.abar, run.E
-    reacharm.save_results([result], "results")
+    reacharm.save_results(result, "results")
+    again = reacharm.load_results("results")                 # the same objects, read back
 """
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -27,8 +27,9 @@ from .experiments.runs import RunOutcome
 from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
 
-__all__ = ["load_scenario", "run", "study", "simulate", "save_results", "analyze_stability", "linearize",
-           "stability_entries", "build_fmus", "check_scenarios", "export_ssp", "calibrate"]
+__all__ = ["check_fmus", "load_scenario", "load_scenarios", "run", "study", "simulate", "save_results", "load_results",
+           "analyze_stability", "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp",
+           "calibrate"]
 
 
 def build_fmus(models: str | Sequence[str] = "all", *, force: bool = False, fmu_dir: Path | None = None,
@@ -59,15 +60,54 @@ def load_scenario(source, *, model: ArmModel | None = None) -> Scenario:
     return load(source, model=model)
 
 
-def check_scenarios(scenarios: Sequence[Scenario], engine) -> None:
-    """Raise ScenarioError for duplicate scenario names and for overrides ``engine`` cannot set."""
+def check_fmus(engine: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,
+               fmu_dir: Path | None = None, options: Mapping[str, str] | None = None) -> EngineSpec:
+    """The FMUs of ``engine`` checked before any run: each against its role (variables, causality,
+    FMI kind) and its binary loaded once in a child process, where a damaged one cannot take this
+    process down (:func:`reacharm.engines.roles.ready_for`). Returns the engine's spec; raises
+    FmuError naming the FMU (and ``options[name]``, e.g. the command-line option that gave it)."""
+    from .engines.roles import ready_for
+
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    options = dict(options or {})
+    if spec.kind == "fmu":
+        ready_for(spec.fmu, "closed loop", options.get("fmu"))
+        ready_for(spec.plant_fmu, "plant", options.get("plant_fmu"))
+    else:
+        ready_for(spec.fmu, "plant", options.get("fmu"))
+    return spec
+
+
+def load_scenarios(sources, *, engine: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
+                   fmu_dir: Path | None = None) -> list[Scenario]:
+    """The scenarios of ``sources`` (paths, dicts or :class:`Scenario` objects), each validated
+    against the plant of ``engine`` as :func:`run` would: load them first to report bad input
+    before anything is written."""
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        return _loaded(sources, model)
+
+
+def _loaded(sources, model: ArmModel) -> list[Scenario]:
+    items = sources if isinstance(sources, (list, tuple)) else [sources]
+    return [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
+
+
+def _check_scenarios(scenarios: Sequence[Scenario], simulator) -> None:
+    """Raise ScenarioError for duplicate scenario names, and for overrides or controller holds
+    that ``simulator`` (an open engine) cannot take."""
     names: dict[str, Path] = {}
     for s in scenarios:
         if s.name in names:
             raise ScenarioError(s.path, "name", f"a scenario name not used by {names[s.name]}", s.name)
         names[s.name] = s.path
+        held = next((r for r in s.runs if r.hold != "linear" or r.step is not None), None)
+        if simulator.kind == "fmu" and held is not None:
+            raise ScenarioError(s.path, "simulation.hold" if held.hold != "linear" else "simulation.step", "",
+                                message="expected no hold or step with the fmu engine: its controller is "
+                                        "continuous, inside the FMU (they set the python engine's hold)")
         try:
-            engine.check_parameters(s.parameters)
+            simulator.check_parameters(s.parameters)
         except (KeyError, ValueError) as e:
             raise ScenarioError(s.path, "model", "", message=str(e.args[0] if e.args else e)) from None
 
@@ -75,31 +115,31 @@ def check_scenarios(scenarios: Sequence[Scenario], engine) -> None:
 def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
         outputs: Sequence[str] = (), ellipsoids: bool | None = None, out_dir: Path | None = None,
         plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
-        fmu_dir: Path | None = None, progress=None) -> list[ScenarioResult]:
-    """Run every run of one or more scenarios; one :class:`ScenarioResult` per scenario.
+        fmu_dir: Path | None = None, progress=None) -> ScenarioResult | list[ScenarioResult]:
+    """Run every run of one or more scenarios: one scenario in, one :class:`ScenarioResult` out.
 
     ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them (all are loaded
-    and validated before any run starts). ``engine``: ``"python"`` (the plant FMU under the
+    and validated before any run starts; a list gives a list of results, in its order). ``engine``: ``"python"`` (the plant FMU under the
     Python controller) or ``"fmu"`` (the closed-loop FMU). ``jobs``: worker processes (1:
     this process; None: one per core); ``dask``: a scheduler address or ``"local"``.
     ``outputs``: further FMU outputs to log in every run (``"lm"``, ``"tau"``, ...).
     ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``.
 
-    Without ``out_dir`` everything stays in memory: each run's
-    :class:`~reacharm.experiments.runs.RunOutcome` holds its
-    :class:`~reacharm.engines.RunResult` (``outcome.result``), metrics and checks. With
-    ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
-    does, figures unless ``plots=False``) and the returned results keep no samples.
+    A run is ``result[run_id]`` (a :class:`~reacharm.experiments.runs.RunOutcome`: metrics,
+    checks, monitors) and its samples ``result[run_id].samples`` (a
+    :class:`~reacharm.engines.RunResult`). Without ``out_dir`` everything stays in memory.
+    With ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
+    does, figures unless ``plots=False``); the samples are then read back from the run's
+    file when asked for, so a long sweep never holds them all.
     ``progress`` is an object with ``begin(total)``, ``started(task)`` and
     ``finished(task, outcome, seconds)`` (e.g. :class:`reacharm.outputs.progress.Progress`). Ctrl-C raises
     :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
     """
     spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
-    items = scenarios if isinstance(scenarios, (list, tuple)) else [scenarios]
     with ArmModel(spec.plant_fmu) as model:
-        loaded = [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
+        loaded = _loaded(scenarios, model)
         with spec.open() as eng:
-            check_scenarios(loaded, eng)
+            _check_scenarios(loaded, eng)
             total = sum(len(s.runs) for s in loaded)
             if hasattr(progress, "begin"):
                 progress.begin(total)
@@ -113,11 +153,12 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
                     sink = ScenarioWriter(out_dir, loaded, plots=plots,
                                           shares_files=getattr(executor, "shares_files", False),
                                           helpers=executor if hasattr(executor, "idle_workers") else None)
-                return run_scenarios(
+                results = run_scenarios(
                     loaded, executor, sink=sink, ellipsoids=ellipsoids, outputs=outputs, engine=spec.kind,
                     fmu=spec.fmu, plant_fmu=spec.plant_fmu, parameter_defaults=eng.parameter_defaults,
                     start_point=model.start_point,
                     started=getattr(progress, "started", None), finished=getattr(progress, "finished", None))
+    return results if isinstance(scenarios, (list, tuple)) else results[0]
 
 
 def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
@@ -146,7 +187,7 @@ def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | N
             raise ScenarioError(scenario.path, "study", "", message="expected a study file: a scenario with a "
                                 "`study:` block (design, parameters, ...)")
         with spec.open() as eng:
-            check_scenarios([scenario], eng)
+            _check_scenarios([scenario], eng)
             fmu_parameters = {p.name: p.base * p.to_model for p in scenario.study.parameters if p.kind == "fmu"}
             try:
                 eng.check_parameters(fmu_parameters)
@@ -180,18 +221,39 @@ def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | N
             return result
 
 
-def simulate(target, controller: TaskSpaceController | None = None, *, engine: str = "python",
+def _controller(controller) -> TaskSpaceController:
+    """A controller from a :class:`TaskSpaceController` or a mapping like a scenario's ``controller``
+    (``k``, ``ke`` a number or 9 numbers, ``zeta``; one value each)."""
+    if controller is None:
+        return TaskSpaceController()
+    if isinstance(controller, TaskSpaceController):
+        return controller
+    if not isinstance(controller, Mapping):
+        raise TypeError(f"controller: expected a TaskSpaceController or a mapping of k, ke, zeta, "
+                        f"got {type(controller).__name__}")
+    unknown = [k for k in controller if k not in ("k", "ke", "zeta")]
+    if unknown:
+        raise ValueError(f"controller: unknown key {unknown[0]!r}; expected k, ke, zeta")
+    gains = dict(controller)
+    if isinstance(gains.get("ke"), (list, tuple)):
+        gains["ke"] = tuple(gains["ke"])
+    return TaskSpaceController(**gains)
+
+
+def simulate(target, controller: TaskSpaceController | Mapping | None = None, *, engine: str = "python",
              t_end: float = 5.0, dt: float = 1e-3, parameters: Mapping[str, float] | None = None,
              tolerance: float = 1e-6, outputs: Sequence[str] = (), run_id: str = "run",
              fmu: Path | None = None, plant_fmu: Path | None = None) -> RunResult:
     """One reach to ``target`` (m) without a scenario: the engine's :class:`RunResult`.
 
-    ``controller`` defaults to ``TaskSpaceController()`` (k = 10, ke = 25, zeta = 0);
+    ``controller`` is a :class:`TaskSpaceController` or a mapping as a scenario's
+    ``controller`` holds it (``{"k": 10, "ke": 25}``); default ``TaskSpaceController()``
+    (k = 10, ke = 25, zeta = 0);
     ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). For many
     runs, open one engine (:func:`reacharm.engines.open_engine`) and call its ``run``.
     """
     with open_engine(engine, fmu, plant_fmu) as eng:
-        return eng.run(target, controller or TaskSpaceController(), t_end=t_end, dt=dt, parameters=parameters,
+        return eng.run(target, _controller(controller), t_end=t_end, dt=dt, parameters=parameters,
                        tolerance=tolerance, run_id=run_id, outputs=outputs)
 
 
@@ -201,6 +263,16 @@ def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Pa
 
     items = [results] if isinstance(results, ScenarioResult) else list(results)
     return save(items, Path(out_dir), plots=plots)
+
+
+def load_results(results_dir: Path) -> list[ScenarioResult]:
+    """The results :func:`save_results` or ``reacharm run`` wrote into ``results_dir``, as the
+    :class:`ScenarioResult` objects :func:`run` returns, one per scenario directory (sorted by
+    name); each run's samples are read from its run file when asked for (``.samples``).
+    Raises FileNotFoundError when the directory holds no results."""
+    from .outputs.results import load
+
+    return load(Path(results_dir))
 
 
 def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None,
@@ -268,16 +340,16 @@ def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenario
 
 
 def _result_of(run) -> RunResult:
-    result = run.result if isinstance(run, RunOutcome) else run
+    result = run.samples if isinstance(run, RunOutcome) else run
     if not isinstance(result, RunResult):
-        raise TypeError("expected a RunResult or a RunOutcome that holds one (a failed run has none)")
+        raise TypeError("expected a RunResult or a RunOutcome of a run that finished (a failed run has no samples)")
     return result
 
 
-def analyze_stability(run, *, fmu: Path | None = None):
+def analyze_stability(run, *, plant_fmu: Path | None = None):
     """The linear stability of a finished run at the equilibrium it comes to rest at.
 
-    ``run`` is a :class:`RunResult` or a :class:`RunOutcome`; ``fmu`` the plant FMU
+    ``run`` is a :class:`RunResult` or a :class:`RunOutcome`; ``plant_fmu`` the plant FMU
     (default: the run's plant). Returns a
     :class:`reacharm.analysis.stability.StabilityAnalysis` (``.system`` is the closed loop
     as a ``control.StateSpace``, ``.modes`` its eigen-structure).
@@ -285,15 +357,16 @@ def analyze_stability(run, *, fmu: Path | None = None):
     from .analysis import stability
 
     result = _result_of(run)
-    return stability.analyze(result, fmu or _plant_of(result))
+    return stability.analyze(result, plant_fmu or _plant_of(result))
 
 
-def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path | None = None):
+def linearize(run, *, at: str = "equilibrium", rest: str = "average", plant_fmu: Path | None = None):
     """The closed loop of a run linearised as a named ``control.StateSpace``.
 
     ``at="equilibrium"`` refines the run's end to its rest point first (Newton);
     ``at="end"`` linearises at the last logged state as it is. ``rest`` chooses the
-    treatment of the kink at vm = 0 (see :mod:`reacharm.analysis.linear`).
+    treatment of the kink at vm = 0 (see :mod:`reacharm.analysis.linear`). ``plant_fmu``:
+    the arm FMU to linearise (default: the run's plant).
     """
     import numpy as np
 
@@ -301,7 +374,7 @@ def linearize(run, *, at: str = "equilibrium", rest: str = "average", fmu: Path 
     from .engines.modelexchange import ModelExchange
 
     result = _result_of(run)
-    with ModelExchange(fmu or _plant_of(result), parameters=result.parameters, instance_name="linearize") as me:
+    with ModelExchange(plant_fmu or _plant_of(result), parameters=result.parameters, instance_name="linearize") as me:
         target = np.asarray(result.target, dtype=float)
         if at == "equilibrium":
             state = linear.find_equilibrium(me, result.controller, target, result.theta[-1],
@@ -321,147 +394,60 @@ def _plant_of(result: RunResult) -> Path:
     return ArmModel.default().path
 
 
-def stability_entries(scenario: Scenario | Sequence[Scenario], *, fmu: Path | None = None,
-                      engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
-                      fmu_dir: Path | None = None, stream=None):
-    """Run every run of ``scenario`` and analyse it where it ran.
+def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None = None, engine: str | None = None,
+              t_end: float | None = None, jobs: int | None = None, fmu_dir: Path | None = None, finished=None):
+    """Simulate every run of the scenarios and analyse its stability where it ran (``reacharm stability``).
 
-    Returns one plain entry per run for :mod:`reacharm.outputs.stability`: the run's
-    description, ``status`` / ``error`` (a failed run or a missing equilibrium is reported,
-    not raised) and the analysis. ``t_end`` simulates every run that long instead. The runs
-    and their analyses spread over ``jobs`` worker processes (default: one per core); only
-    the entries travel back. Given a list of scenarios, returns one list of entries each.
-
-    ``fmu`` is the arm FMU to linearise (default: the built one). The trajectories come from
-    ``engine``: by default the fmu engine (the continuous closed loop, three times faster on
-    the long runs this needs), or the python engine when ``fmu`` is given (ClosedLoopReach.fmu
-    is built from the default arm, not from another FMU).
+    ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them. Returns one
+    :class:`~reacharm.experiments.stability_runs.StabilityEntry` per run (for a list, one list
+    per scenario); a failed run or a missing equilibrium is an entry with its ``status``, not
+    an exception. With ``out_dir`` the files of :mod:`reacharm.outputs.stability` are written
+    to ``out_dir/<scenario name>/``. ``t_end`` simulates every run that long instead (a whole
+    number of each scenario's steps). ``plant_fmu`` is the arm FMU to linearise (default: the
+    built one); the trajectories come from ``engine``: the fmu engine by default (the
+    continuous closed loop, three times faster on the long runs this needs), the python engine
+    when ``plant_fmu`` is given. ``jobs``: worker processes (default: one per core).
+    ``finished(done, total, label, entry)`` is told about each run as it comes in.
+    Raises ScenarioError, FmuError, and ValueError for a ``t_end`` or ``engine`` that cannot be used.
     """
-    import sys
+    from .experiments import stability_runs
 
-    from .analysis import feasibility, lyapunov
-    from .experiments.sweep import Collect
+    many = isinstance(scenarios, (list, tuple))
+    spec = EngineSpec.resolve("python", plant_fmu, fmu_dir=fmu_dir)
+    with ArmModel(spec.plant_fmu) as model:
+        loaded = _loaded(scenarios, model)
+        defaults = model.parameter_defaults
+    with spec.open() as eng:
+        _check_scenarios(loaded, eng)
+    if t_end is not None:
+        for s in loaded:
+            steps = round(t_end / s.dt)
+            if not t_end > 0 or steps < 1 or abs(steps * s.dt - t_end) > 1e-9 * t_end:
+                raise ValueError(f"t_end {t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
+    every = stability_runs.stability_entries(loaded, plant_fmu=plant_fmu, engine=engine, t_end=t_end, jobs=jobs,
+                                             fmu_dir=fmu_dir, finished=finished)
+    if out_dir is not None:
+        from .outputs.stability import write_outputs
 
-    many = isinstance(scenario, (list, tuple))
-    scenarios = list(scenario) if many else [scenario]
-    stream = stream or sys.stderr
-    horizons = []
-    for s in scenarios:
-        h = s if t_end is None else s.with_simulation(t_end=t_end)
-        horizons.append(dataclasses.replace(h, lyapunov=False, ellipsoids=False, checks=[], comparisons=[]))
-    engine = engine or ("python" if fmu is not None else "fmu")
-    if engine == "fmu" and fmu is not None:
-        raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
-                         f"{fmu}, use the python engine")
-    spec = EngineSpec.resolve(engine, None if engine == "fmu" else fmu, fmu_dir=fmu_dir)
-    finish = _AnalyseWhereRun(str(spec.plant_fmu))
-
-    class Sink(Collect):
-        def finisher(self, index):
-            return finish
-
-        def draws_stick_figures(self, index):
-            return False
-
-    total = sum(len(h.runs) for h in horizons)
-    entries: dict[int, dict] = {}  # by task index
-
-    def finished(task, o, seconds):
-        # a run whose worker died comes back without its entry: it failed, nothing to analyse
-        entry = entries[task.index] = (o.files or {}).get("stability") or _stability_entry(o, None)
-        state = entry["status"] if entry["error"] is None else f"{entry['status']}: {entry['error']}"
-        print(f"[{len(entries)}/{total}] {task.label}: {state}", file=stream)
-
-    try:
-        with spec.open() as eng, parallel.open_executor(spec, eng, runs=total, jobs=jobs) as executor:
-            results = run_scenarios(horizons, executor, sink=Sink(), engine=spec.kind, fmu=spec.fmu,
-                                    plant_fmu=spec.plant_fmu,
-                                    outputs=tuple(dict.fromkeys(lyapunov.OUTPUTS + feasibility.RUN_OUTPUTS)),
-                                    finished=finished)
-    finally:
-        _close_instances()
-    order = iter(sorted(entries))
-    out = [[entries[next(order)] for _ in r.runs] for r in results]
-    return out if many else out[0]
+        for scenario, entries in zip(loaded, every):
+            write_outputs(Path(out_dir), scenario, entries, fmu=spec.fmu, t_end=t_end, defaults=defaults)
+    return every if many else every[0]
 
 
-_INSTANCES: dict[tuple, object] = {}  # this process's Model Exchange instances and fmu engines, kept for its next runs
+def report(results_dir: Path, output: Path | None = None, *, self_contained: bool = False):
+    """One HTML page of every scenario and study in ``results_dir`` (``reacharm report``): returns
+    its path (default ``results_dir/report.html``) and the ``(file, what is wrong)`` of every result
+    file that could not be read as complete, which the page lists and marks. Raises
+    FileNotFoundError for a directory without readable results."""
+    from .outputs.report import write_report
+
+    return write_report(Path(results_dir), output, self_contained=self_contained)
 
 
-def _kept(key: tuple, make):
-    """The instance kept under ``key`` in this process, made by ``make()`` the first time; a
-    worker process closes them all when the pool shuts it down."""
-    if key not in _INSTANCES:
-        if not _INSTANCES:
-            import multiprocessing.util
+def reproduce(results_dir: Path, *, fmu: Path | None = None) -> Path:
+    """The paper figure by figure against the results in ``results_dir`` (``reacharm reproduce``):
+    ``results_dir/reproduction.html`` and its figures; returns the page's path. ``fmu``: the
+    plant FMU for Figs. 2, 3 and the arm's geometry (default: the built one)."""
+    from .outputs.reproduction import write_reproduction
 
-            multiprocessing.util.Finalize(None, _close_instances, exitpriority=10)
-        _INSTANCES[key] = make()
-    return _INSTANCES[key]
-
-
-def _model_exchange(fmu: str, parameters: Mapping[str, float]):
-    """A Model Exchange instance of ``fmu`` with ``parameters``, kept for the process's next runs."""
-    from .engines.modelexchange import ModelExchange
-
-    return _kept(("me", fmu, tuple(sorted(parameters.items()))),
-                 lambda: ModelExchange(fmu, parameters=dict(parameters), instance_name=f"stability{len(_INSTANCES)}"))
-
-
-def _closed_loop_engine(fmu, plant_fmu):
-    """An fmu engine of ``fmu``, kept for the process's next runs."""
-    from .engines.fmu_loop import FmuLoopEngine
-
-    return _kept(("engine", str(fmu)), lambda: FmuLoopEngine(Path(fmu), Path(plant_fmu)))
-
-
-def _close_instances() -> None:
-    while _INSTANCES:
-        _INSTANCES.popitem()[1].close()
-
-
-@dataclasses.dataclass(frozen=True)
-class _AnalyseWhereRun:
-    """:attr:`Task.finish` of :func:`stability_entries`: the run's stability entry, made in the
-    worker that ran it; the samples stay there (E and V travel back thinned, for the plot)."""
-
-    plant_fmu: str
-    series_points: int = 2000
-
-    def __call__(self, o: RunOutcome) -> RunOutcome:
-        import numpy as np
-
-        me = _model_exchange(self.plant_fmu, o.spec.parameters) if o.error is None else None
-        engine = None
-        if o.result is not None and o.result.engine == "fmu":  # continue on the closed-loop FMU too
-            engine = _closed_loop_engine(o.result.fmu, self.plant_fmu)
-        entry = _stability_entry(o, me, engine)
-        series = entry.get("_series")
-        if series is not None:
-            keep = slice(None, None, max(1, -(-len(series["time"]) // self.series_points)))
-            entry["_series"] = {name: np.asarray(v)[keep] for name, v in series.items()}
-        return dataclasses.replace(o, files={"stability": entry}).without_samples(keep_files=True)
-
-
-def _stability_entry(o: RunOutcome, me, engine=None) -> dict:
-    """One run's entry of ``stability.json``; failures become a status, not an exception."""
-    import numpy as np
-
-    from .analysis import linear, stability
-
-    entry = o.spec.describe()
-    entry.update(status="ok", error=None)
-    if o.error is not None:
-        entry.update(status="run failed", error=f"{o.error}: no equilibrium to analyse")
-        return entry
-    r = o.result
-    err_end = float(np.linalg.norm(r.x[-1] - np.asarray(o.spec.target)))
-    entry["run_end"] = {"time_s": float(r.time[-1]), "theta_rad": r.theta[-1].tolist(),
-                        "omega_rad_s": r.omega[-1].tolist(), "error_m": err_end}
-    try:
-        entry.update(stability.analyze(r, me, label=o.spec.run_id, engine=engine).describe())
-    except linear.EquilibriumError as e:
-        entry.update(status="no equilibrium", error=str(e))
-    except (np.linalg.LinAlgError, ValueError, FmuError) as e:
-        entry.update(status="analysis failed", error=f"run {o.spec.run_id!r}: linearisation failed: {e}")
-    return entry
+    return write_reproduction(Path(results_dir), fmu=fmu)

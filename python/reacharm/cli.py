@@ -88,16 +88,11 @@ def _os_error(e: OSError) -> str:
     return f"{final_path(e.filename)}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
 
 
-def _check_fmus(spec) -> None:
-    """Each FMU of ``spec`` against its role, and its binary loaded once where a crash cannot
-    take this process down (:func:`reacharm.engines.roles.ready_for`): before any run."""
-    from .engines.roles import ready_for
-
-    if spec.kind == "fmu":
-        ready_for(spec.fmu, "closed loop", "--fmu")
-        ready_for(spec.plant_fmu, "plant", "--plant-fmu")
-    else:
-        ready_for(spec.fmu, "plant", "--fmu")
+def _check_fmus(engine, fmu, plant_fmu, fmu_dir, plant_option="--plant-fmu") -> None:
+    """The engine's FMUs checked against their roles, each binary loaded once where a crash cannot
+    take this process down (:func:`reacharm.api.check_fmus`), the messages naming the options."""
+    api.check_fmus(engine, fmu, plant_fmu, fmu_dir=fmu_dir,
+                   options={"fmu": "--fmu", "plant_fmu": plant_option})
 
 
 # ---------------------------------------------------------------------- build-fmu
@@ -137,13 +132,10 @@ def _cmd_run(args) -> int:
             parallel.require_dask()
         except parallel.DaskError as e:
             return _error(e)
+    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
     try:
-        from .engines import ArmModel, EngineSpec
-
-        spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
-        _check_fmus(spec)
-        with ArmModel(spec.plant_fmu) as model:
-            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
+        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir)
+        scenarios = api.load_scenarios(args.scenarios, **engine_args)
     except (FmuError, ScenarioError) as e:
         return _error(e)
     problem = _writable_dir(args.out)
@@ -151,9 +143,8 @@ def _cmd_run(args) -> int:
         return _error(problem)
     progress = Progress()
     try:
-        results = api.run(scenarios, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
-                          dask=args.dask, ellipsoids=args.ellipsoids, out_dir=args.out, plots=not args.no_plots,
-                          progress=progress)
+        results = api.run(scenarios, **engine_args, jobs=args.jobs, dask=args.dask, ellipsoids=args.ellipsoids,
+                          out_dir=args.out, plots=not args.no_plots, progress=progress)
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
     except OSError as e:  # writing the results (disk full, permissions changed meanwhile)
@@ -250,51 +241,36 @@ def _cmd_study(args) -> int:
 
 
 # ---------------------------------------------------------------------- stability
+def _stability_line(done, total, label, entry) -> None:
+    state = entry.status if entry.error is None else f"{entry.status}: {entry.error}"
+    print(f"[{done}/{total}] {label}: {state}", file=sys.stderr)
+
+
 def _cmd_stability(args) -> int:
-    from .engines import ArmModel, EngineSpec
-    from .outputs import stability as files
+    from .outputs.stability import format_table
 
     try:
-        spec = EngineSpec.resolve("python", args.fmu, fmu_dir=args.fmu_dir)
-        _check_fmus(spec)
+        _check_fmus("python", args.fmu, None, args.fmu_dir)
         if (args.engine or ("python" if args.fmu else "fmu")) == "fmu":
-            _check_fmus(EngineSpec.resolve("fmu", plant_fmu=spec.plant_fmu, fmu_dir=args.fmu_dir))
-        with ArmModel(spec.plant_fmu) as model:
-            scenarios = [api.load_scenario(p, model=model) for p in args.scenarios]
-            defaults = model.parameter_defaults
-        with spec.open() as engine:
-            api.check_scenarios(scenarios, engine)
-    except (FmuError, ScenarioError) as e:
+            _check_fmus("fmu", None, args.fmu, args.fmu_dir, plant_option="--fmu")
+        every = api.stability(list(args.scenarios), out_dir=args.out, plant_fmu=args.fmu, engine=args.engine,
+                              t_end=args.t_end, jobs=args.jobs, fmu_dir=args.fmu_dir, finished=_stability_line)
+    except (FmuError, ScenarioError, ValueError) as e:
         return _error(e)
-    if args.t_end is not None:
-        for s in scenarios:
-            steps = round(args.t_end / s.dt)
-            if not args.t_end > 0 or steps < 1 or abs(steps * s.dt - args.t_end) > 1e-9 * args.t_end:
-                return _error(f"--t-end {args.t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
-    ok = True
-    try:
-        every = api.stability_entries(scenarios, fmu=args.fmu, engine=args.engine, t_end=args.t_end,
-                                      jobs=args.jobs, fmu_dir=args.fmu_dir)
-    except ValueError as e:
-        return _error(f"--engine {args.engine}: {e}")
-    for scenario, entries in zip(scenarios, every):
-        try:
-            files.write_outputs(args.out, scenario, entries, fmu=spec.fmu, t_end=args.t_end, defaults=defaults)
-        except OSError as e:
-            return _error(f"cannot write the stability results into {args.out}: {_os_error(e)}")
-        print(f"== {scenario.name}")
-        print(files.format_table(entries))
-        print(f"results in {Path(args.out) / scenario.name}")
-        ok = ok and all(e["status"] == "ok" and e["stable_on_manifold"] for e in entries)
-    return 0 if ok else 1
+    except OSError as e:
+        return _error(f"cannot write the stability results into {args.out}: {_os_error(e)}")
+    for entries in every:
+        name = entries[0].scenario
+        print(f"== {name}")
+        print(format_table(entries))
+        print(f"results in {Path(args.out) / name}")
+    return 0 if all(e.stable_on_manifold for entries in every for e in entries) else 1
 
 
 # ---------------------------------------------------------------------- report
 def _cmd_report(args) -> int:
-    from .outputs import report
-
     try:
-        path, problems = report.write_report(args.dir, args.output, self_contained=args.self_contained)
+        path, problems = api.report(args.dir, args.output, self_contained=args.self_contained)
     except (FileNotFoundError, ValueError) as e:
         return _error(e)
     except OSError as e:
@@ -307,14 +283,12 @@ def _cmd_report(args) -> int:
 
 # ---------------------------------------------------------------------- reproduce
 def _cmd_reproduce(args) -> int:
-    from .outputs import reproduction
-
     try:
         if args.fmu is not None:
             from .engines.roles import ready_for
 
             ready_for(args.fmu, "plant", "--fmu")
-        path = reproduction.write_reproduction(args.dir, fmu=args.fmu)
+        path = api.reproduce(args.dir, fmu=args.fmu)
     except (FileNotFoundError, KeyError, ValueError, FmuError) as e:
         return _error(e.args[0] if isinstance(e, KeyError) and e.args else e)
     except OSError as e:

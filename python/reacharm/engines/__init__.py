@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
@@ -30,7 +30,6 @@ __all__ = ["Engine", "EngineSpec", "ENGINES", "open_engine", "ArmModel", "arm_re
 ENGINES = ("python", "fmu")
 
 
-@runtime_checkable
 class Engine(Protocol):
     """One instantiated engine: runs reaches one after the other, reset in between."""
 
@@ -50,7 +49,8 @@ class Engine(Protocol):
         """One reach from rest, logged every ``dt``; :class:`SimulationError` when it diverges.
 
         ``hold``/``step``: how a sampled controller's output is held between its evaluations
-        (the python engine; the fmu engine's controller is continuous)."""
+        (the python engine; the fmu engine's controller is continuous, and it raises ValueError
+        unless they keep their defaults)."""
 
     def close(self) -> None:
         """Free the FMU instance (its unpacked files stay in the shared cache of :mod:`.verify`)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..controllers import N_MUSCLES
+from ..arm import N_MUSCLES
 from . import cosim, fmu_loop
 from .errors import FmuError
 from .result import layout, scalar_names

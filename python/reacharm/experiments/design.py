@@ -26,16 +26,12 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from . import metrics
 from .checks import COMPARABLE_METRICS
+from .run_spec import RunSpec
 from .schema import LIMITS, Reader
-
-if TYPE_CHECKING:
-    from .scenario import RunSpec
 
 __all__ = ["Parameter", "Study", "Design", "DESIGNS", "SAMPLED", "GAINS", "METRIC_SETTINGS", "CENSORED_METRICS",
            "read_study", "points", "sample_count"]

@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 from urllib.parse import quote
 
-from ..experiments.scenario import FAILED_SUFFIX
+from ..layout import FAILED_SUFFIX
 from .atomic import replace_file
 from .tables import where_holds
 from .integrity import ellipsoid_file_problem, read_json, run_file_problem, summary_problem

@@ -37,9 +37,9 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
         if m is None:
             lines.append((scen, o.spec.run_id) + ("-",) * 8 + ("FAILED",))
             continue
-        failed = [c["source"] for c in o.checks if c["passed"] is False and counts_toward_pass(c)]
-        idle = [c["source"] for c in o.checks if c["passed"] is None]
-        flagged = [c["source"] for c in o.checks if c["passed"] is False and not counts_toward_pass(c)]
+        failed = [c.source for c in o.checks if c.passed is False and counts_toward_pass(c)]
+        idle = [c.source for c in o.checks if c.passed is None]
+        flagged = [c.source for c in o.checks if c.passed is False and not counts_toward_pass(c)]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
         if flagged:
             verdict += " (claim not held: " + ",".join(flagged) + ")"
