@@ -27,7 +27,7 @@ def metrics(**over):
 
 def checks_of(tmp_path, text):
     s = load_text(tmp_path, SWEEP + textwrap.dedent(text))
-    return s, {c.source: c for c in s.checks}
+    return s, {c.source: c for c in s.checks if not c.source.startswith("default.")}  # defaults: test_range_of_motion
 
 
 def test_bounds_read_a_number_as_max_and_a_mapping_as_a_range(tmp_path):

@@ -71,6 +71,11 @@ def load_text(tmp_path, text):
     return load(write(tmp_path, text), MODEL)
 
 
+def own_checks(s, spec):
+    """The checks of run ``spec`` the file names (not the defaults every run has: test_range_of_motion)."""
+    return [c for c in s.checks_for(spec) if not c.source.startswith("default.")]
+
+
 def error_of(tmp_path, text) -> ScenarioError:
     path = write(tmp_path, text)
     with pytest.raises(ScenarioError) as info:
@@ -253,7 +258,7 @@ def test_where_selects_by_target_coordinates(tmp_path):
           - where: {target_x: {max: 0.0}, target_y: {min: 0.1}}
             max_force: 50
         """))
-    selected = [r.target for r in s.runs if s.checks_for(r)]
+    selected = [r.target for r in s.runs if own_checks(s, r)]
     assert selected == [(-0.4, 0.2), (-0.2, 0.2), (-0.2, 0.4), (0.0, 0.4)]
     assert s.checks[0].where.describe() == {"target_x": {"min": -math.inf, "max": 0.0},
                                             "target_y": {"min": 0.1, "max": math.inf}}
@@ -301,7 +306,7 @@ def test_checks_select_runs_with_where(tmp_path):
             settling_time: {x: 2.0, y: 2.5}
             convergence: {tol: 0.002, after: 0.8}
         """))
-    kinds = [[c.kind for c in s.checks_for(r)] for r in s.runs]
+    kinds = [[c.kind for c in own_checks(s, r)] for r in s.runs]
     assert kinds[0] == ["energy_monotone"]
     assert kinds[1] == ["energy_monotone", "settling_time.x", "settling_time.y", "convergence"]
 

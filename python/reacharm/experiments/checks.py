@@ -21,8 +21,8 @@ from .schema import Reader, read_ke, target_ref
 if TYPE_CHECKING:
     from .scenario import RunSpec
 
-__all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "counts_toward_pass", "read_selector",
-           "read_checks", "read_comparisons"]
+__all__ = ["Selector", "Check", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "HUMAN_LIMITS", "counts_toward_pass",
+           "read_selector", "read_checks", "read_comparisons"]
 
 COMPARABLE_METRICS = (
     "final_error_m",
@@ -49,7 +49,12 @@ COMPARABLE_METRICS = (
 _SELECTOR_KEYS = ("k", "ke", "zeta", "target", "target_x", "target_y")
 _RANGE_KEYS = {"target_x": 0, "target_y": 1}  # selector keys that take {min, max}: target coordinates
 CHECK_KEYS = ("where", "claim", "regression", "convergence", "settling_time", "speed_settling_time", "speed_peaks", "overshoot",
-              "path_deviation", "final_wrist_angle", "ellipsoid", "max_force", "energy_monotone")
+              "path_deviation", "final_wrist_angle", "ellipsoid", "max_force", "energy_monotone", "range_of_motion",
+              "physiological_force")
+HUMAN_LIMITS = ("range_of_motion", "physiological_force")
+"""Checks against the human arm (the FMU's thetaMin/thetaMax and Fmax, :mod:`.range_of_motion`): the
+paper's arm has no such limits, so they flag a run, never fail it. Every scenario has them on every
+run unless an entry names them (``true`` with a ``where``: those runs only; ``false``: none)."""
 _BOUNDED = {  # check kind -> (metric, unit, what a bare number bounds)
     "speed_settling_time": ("speed_settling_time_s", "s", "max"),
     "speed_peaks": ("speed_peaks", "", "max"),
@@ -116,8 +121,10 @@ class Check:
     @property
     def flags_only(self) -> bool:
         """A claim check reports whether the paper's statement holds; it never fails a run (a claim
-        we do not reproduce is a finding, shown by `reacharm reproduce`, not an error)."""
-        return bool(self.claim)
+        we do not reproduce is a finding, shown by `reacharm reproduce`, not an error). A check
+        against the human arm (:data:`HUMAN_LIMITS`) flags a reach no human makes, of a model that
+        has no such limits: neither fails."""
+        return bool(self.claim) or self.kind in HUMAN_LIMITS
 
     def applies(self, spec: RunSpec) -> bool:
         return self.where.matches(spec)
@@ -132,6 +139,7 @@ class Check:
         out = {"check": self.kind, "source": self.source}
         if self.claim:
             out["claim"] = self.claim
+        if self.flags_only:
             out["flag_only"] = True
         if self.regression:
             out["regression"] = self.regression
@@ -170,6 +178,8 @@ class Check:
             if e["value"] is None:
                 out["status"] = "not applicable"
                 out["why"] = "every communication step has a saturated input: no interval to check"
+        elif self.kind in HUMAN_LIMITS:
+            out.update(_human_limits(self.kind, run_metrics.get("range_of_motion")))
         else:  # pragma: no cover - the loader only builds the kinds above
             raise ValueError(self.kind)
         if out["passed"] is not None:
@@ -221,6 +231,26 @@ class Comparison:
                 **({"claim": self.claim, "flag_only": True} if self.claim else {}),
             })
         return out
+
+
+def _human_limits(kind: str, rom: Mapping | None) -> dict:
+    """The outcome fields of a :data:`HUMAN_LIMITS` check from the run's ``range_of_motion`` metric."""
+    if rom is None:
+        return {"limit": {}, "value": None, "passed": None, "status": "not applicable",
+                "why": "the run's FMU declares no thetaMin, thetaMax and Fmax (rebuild it)"}
+    if kind == "range_of_motion":
+        out = {"limit": {j: [v["range_min_deg"], v["range_max_deg"]] for j, v in rom["joints"].items()},
+               "value": rom["max_excursion_deg"], "unit": "deg", "passed": not rom["outside"],
+               "meaning": "every joint inside [thetaMin, thetaMax] throughout; value: the largest excursion outside "
+                          "(deg)" + (f", {rom['worst_joint']}; {rom['time_outside_s']:.3f} s outside in all"
+                                     if rom["outside"] else "")}
+    else:
+        out = {"limit": {"max_ratio": 1.0}, "value": rom["max_force_ratio"], "unit": "F/Fmax",
+               "passed": not rom["over_Fmax"], "muscle": rom["max_force_muscle"],
+               "meaning": f"every muscle force at most its Fmax; value: the largest F/Fmax, muscle "
+                          f"{rom['max_force_muscle']} (Fmax = {rom['max_force_muscle_Fmax_N']:g} N)"}
+    out["status"] = "pass" if out["passed"] else "flagged"  # a reach no human makes: a flag, not a failure
+    return out
 
 
 def counts_toward_pass(outcome: Mapping) -> bool:
@@ -301,6 +331,7 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
     entries = checks if isinstance(checks, list) else [checks]
     base = "checks" if not isinstance(checks, list) else None
     out = []
+    named: set[str] = set()  # the HUMAN_LIMITS kinds an entry names
     for ci, entry in enumerate(entries):
         cpath = base or f"checks[{ci}]"
         entry = r.mapping(entry, cpath, CHECK_KEYS)
@@ -357,6 +388,17 @@ def read_checks(r: Reader, checks, targets, runs: Sequence[RunSpec]) -> list[Che
                     r.fail(p, "true or false", value)
                 if value:
                     out.append(Check(kind, {}, where, p, **label))
+            elif kind in HUMAN_LIMITS:
+                if not isinstance(value, bool):
+                    r.fail(p, "true or false (the check is on for every run by default; false turns it off)", value)
+                if not value and "where" in entry:
+                    r.fail(f"{cpath}.where", "", message=f"expected no where with {kind}: false (false turns "
+                           f"the default check off for every run; {kind}: true with a where checks only those)")
+                named.add(kind)
+                if value:
+                    out.append(Check(kind, {}, where, p, **label))
+    # the human-arm checks are on for every run unless the file names them
+    out += [Check(kind, {}, Selector({}), f"default.{kind}") for kind in HUMAN_LIMITS if kind not in named]
     return out
 
 

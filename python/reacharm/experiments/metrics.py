@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.lyapunov import ENERGY_RTOL, energy_monotone
+from . import range_of_motion
 from .humanlike import humanlike_metrics
 
 __all__ = [
@@ -302,4 +303,5 @@ def of_run(result, *, settling_fraction: float = SETTLING_FRACTION) -> dict:
                       theta=result.theta, settling_fraction=settling_fraction)
     if "D" in result:
         m["ellipsoid"] = ellipsoid_metrics(result.time, result.x, result.v, result["D"], result.target)
+    m["range_of_motion"] = range_of_motion.of_run(result)
     return m

@@ -94,7 +94,9 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool) -> str:
                      f"<td>{_num(m['max_force_N'], 1, 1)}</td>",
                      f"<td>{_num(m['energy_monotone']['value'])}</td>"]
         failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False and not ch.get("flag_only")]
+        flags = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False and ch.get("flag_only")]
         checks = (_verdict(r["passed"]) + (" " + html.escape(", ".join(failed)) if failed else "")
+                  + (f' <span class="note">(flag: {html.escape(", ".join(flags))})</span>' if flags else "")
                   + f' <span class="note">({len(r.get("checks", []))})</span>')
         out.append(f'<tr><td class="l">{html.escape(r["id"])}</td><td class="l">{html.escape(r["target_name"])}</td>'
                    f"<td>{_num(c['k'], digits=1)}</td><td>{_num(ke, digits=1)}</td><td>{_num(c['zeta'], digits=1)}</td>"

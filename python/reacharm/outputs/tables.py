@@ -39,10 +39,12 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
             continue
         failed = [c["source"] for c in o.checks if c["passed"] is False and counts_toward_pass(c)]
         idle = [c["source"] for c in o.checks if c["passed"] is None]
-        flagged = [c["source"] for c in o.checks if c["passed"] is False and not counts_toward_pass(c)]
+        flagged = [c for c in o.checks if c["passed"] is False and not counts_toward_pass(c)]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
-        if flagged:
-            verdict += " (claim not held: " + ",".join(flagged) + ")"
+        if any("claim" in c for c in flagged):
+            verdict += " (claim not held: " + ",".join(c["source"] for c in flagged if "claim" in c) + ")"
+        if any("claim" not in c for c in flagged):  # e.g. outside the human range of motion
+            verdict += " (flag: " + ",".join(c["source"] for c in flagged if "claim" not in c) + ")"
         if idle:
             verdict += " (not applicable: " + ",".join(idle) + ")"
         if not o.checks:
