@@ -128,7 +128,7 @@ def test_workspace_figure_marks_the_runs_outside(tmp_path, monkeypatch):
     fig = figs[-1]
     for ax in fig.axes[:2]:  # settling time and final error: both rows carry the marks
         crossed = [p for p in ax.patches if p.get_hatch() == "xx"]
-        assert [p.get_x() for p in crossed] == [pytest.approx(-0.05)]  # cell "a" only
+        assert {round(p.get_x(), 9) for p in crossed} == {-0.05} and crossed  # cell "a" only
         assert [tuple(line.get_xdata()) for line in ax.lines if line.get_marker() == "^"] == [(pytest.approx(0.1),)]
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any("range of motion" in t for t in labels) and any("Fmax" in t for t in labels)

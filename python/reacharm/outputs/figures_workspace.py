@@ -36,7 +36,10 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
     ``grid`` is a :class:`reacharm.experiments.scenario.TargetGrid`; ``runs`` are ``(RunSpec, metrics)``
     pairs (metrics None for a failed run). Settling time is the later of the x and y
     settling times (2 % bands); cells whose run did not settle by t_end are hatched, cells
-    of failed runs crossed, cells without a target left blank.
+    of failed runs crossed, cells without a target left blank. In both rows, cells whose run
+    left the human range of motion (metric ``range_of_motion``: a joint outside [thetaMin,
+    thetaMax]) are cross-hatched, and runs with a muscle force above its Fmax carry a triangle;
+    the legend says so.
     """
     settings: dict[tuple, list] = {}
     for spec, m in runs:
@@ -48,22 +51,30 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
     maps = []
     for key, entries in settings.items():
         ts, err = np.full((ny, nx), np.nan), np.full((ny, nx), np.nan)
-        unsettled, failed = [], []
+        unsettled, failed, human = [], [], {"outside": [], "over_Fmax": []}
         for spec, m in entries:
             i, j = grid.cells[spec.target_name]
             if m is None:
                 failed.append(spec.target)
                 continue
+            rom = m.get("range_of_motion")
+            for flag, cells in human.items():
+                if rom is not None and rom[flag]:
+                    cells.append((i, j))
             err[j, i] = max(m["final_error_m"] * 1e3, 1e-4)
             t = workspace_settling_time(m)
             if t is None:
                 unsettled.append((i, j))
             else:
                 ts[j, i] = t
-        maps.append((key, ts, err, unsettled, failed))
+        maps.append((key, ts, err, unsettled, failed, human))
 
     from matplotlib.colors import LogNorm
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch, Rectangle
+
+    # the range-of-motion marks are known only for runs whose FMU declares the human limits
+    known = any(m is not None and m.get("range_of_motion") is not None for _, m in runs)
 
     cols = max(1, len(maps))
     span = (xe[-1] - xe[0], ye[-1] - ye[0])
@@ -82,13 +93,20 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
     for row, (label, cmap, scale, field) in enumerate(rows):
         mesh = None
         for col, entry in enumerate(maps):
-            (k, ke, zeta), data, unsettled, failed = entry[0], entry[field], entry[3], entry[4]
+            (k, ke, zeta), data, unsettled, failed, human = entry[0], entry[field], entry[3], entry[4], entry[5]
             ax = axes[row, col]
             mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(data), cmap=cmap, shading="flat", **scale)
             if row == 0:
                 for i, j in unsettled:
                     ax.add_patch(Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j],
                                            facecolor="0.85", edgecolor="0.4", hatch="///", lw=0.4))
+            for i, j in human["outside"]:  # black hatch on white, visible on light and dark cells alike
+                for colour, width in (("white", 2.2), ("black", 0.8)):
+                    ax.add_patch(Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j], fill=False, lw=0.0,
+                                           hatch="xx", hatchcolor=colour, hatch_linewidth=width))
+            for i, j in human["over_Fmax"]:
+                ax.plot((xe[i] + xe[i + 1]) / 2, (ye[j] + ye[j + 1]) / 2, marker="^", color="white", mec="black",
+                        ms=4, mew=0.6, ls="none")
             for point in failed:
                 ax.plot(*point, marker="x", color="red", ms=7, mew=2)
             if reach:
@@ -106,7 +124,16 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
                 ax.set_ylabel("target y [m]")
         if mesh is not None:
             fig.colorbar(mesh, ax=axes[row, :], label=label, shrink=0.9)
-    note = "hatched: not settled by t_end; red x: run failed; star: start; dashed: reach L1 + L2 + L3"
+    handles = [Patch(facecolor="0.85", edgecolor="0.4", hatch="///", lw=0.4, label="not settled by t_end"),
+               Line2D([], [], marker="x", color="red", ms=7, mew=2, ls="none", label="run failed"),
+               Line2D([], [], marker="*", color="white", mec="black", ms=12, ls="none", label="start"),
+               Line2D([], [], ls="--", lw=0.8, color="0.4", label="reach L1 + L2 + L3")]
+    if known:
+        handles += [Patch(facecolor="0.6", hatch="xx", hatchcolor="black", lw=0.0,
+                          label="left the human range of motion (a joint outside [thetaMin, thetaMax])"),
+                    Line2D([], [], marker="^", color="white", mec="black", ms=5, mew=0.6, ls="none",
+                           label="a muscle force above its Fmax")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(3, len(handles)), fontsize=7, frameon=False)
     fig.suptitle((f"{title}: " if title else "") + "settling time (later of x and y, 2 % bands) and "
-                 f"final error over the targets\n({note})", fontsize=9)
+                 "final error over the targets", fontsize=9)
     return save_figure(fig, path)
