@@ -82,7 +82,8 @@ def test_run_writes_summary_csv_and_plots(tmp_path, plant_fmu, capsys):
         assert key in m
     assert set(m["settling_time_s"]) == {"x", "y"}
     assert m["energy_monotone"]["tolerance_rule"]
-    assert {c["check"] for c in run["checks"]} == {"energy_monotone", "max_force"}
+    assert {c["check"] for c in run["checks"]} == {"energy_monotone", "max_force", "range_of_motion", "physiological_force"}
+    assert m["range_of_motion"]["outside"] is False  # the short reach stays in the human range
 
     with gzip.open(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz", "rt") as f:
         rows = list(csv.reader(f))
