@@ -136,3 +136,19 @@ def test_workspace_figure_marks_the_runs_outside(tmp_path, monkeypatch):
     figures_workspace.plot_workspace_heatmap(grid, [(Spec("a"), {**metrics(True, False), "range_of_motion": None})],
                                              tmp_path / "w.png")
     assert not any("range of motion" in t.get_text() for t in figs[-1].legends[0].get_texts())
+
+
+def test_both_engines_read_the_same_limits_and_agree():
+    """The middle-range reach at ke = 5 folds the wrist far past its range (docs/model.md 1.2):
+    the python engine reads the limits from the arm FMU, the fmu engine from the closed-loop FMU."""
+    doc = {"name": "mid", "controller": {"k": 10, "ke": 5}, "targets": {"points": {"middle": [-0.4, 0.2]}},
+           "simulation": {"t_end": 5.0}}
+    a, b = (ra.run(doc, engine=e)[0].runs[0].metrics["range_of_motion"] for e in ("python", "fmu"))
+    assert a["outside"] and b["outside"] and a["worst_joint"] == b["worst_joint"] == "theta3"
+    for j in rom.JOINTS:
+        ja, jb = a["joints"][j], b["joints"][j]
+        assert (ja["range_min_deg"], ja["range_max_deg"]) == (jb["range_min_deg"], jb["range_max_deg"])
+        assert ja["max_excursion_deg"] == pytest.approx(jb["max_excursion_deg"], abs=1.0)
+        assert ja["time_outside_s"] == pytest.approx(jb["time_outside_s"], abs=0.05)
+    assert a["max_excursion_deg"] > 45  # the wrist below -70 deg by more than 45 deg
+    assert a["max_force_ratio"] == pytest.approx(b["max_force_ratio"], rel=0.01)
