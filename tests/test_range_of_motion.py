@@ -152,3 +152,14 @@ def test_both_engines_read_the_same_limits_and_agree():
         assert ja["time_outside_s"] == pytest.approx(jb["time_outside_s"], abs=0.05)
     assert a["max_excursion_deg"] > 45  # the wrist below -70 deg by more than 45 deg
     assert a["max_force_ratio"] == pytest.approx(b["max_force_ratio"], rel=0.01)
+
+
+def test_the_report_lists_the_flags_beside_the_verdict(tmp_path):
+    from reacharm.outputs import report
+
+    doc = {"name": "narrow", "model": {"thetaMax[3]": 0.4}, "controller": {"k": 10, "ke": 25},
+           "targets": {"points": {"short": [-0.2, 0.4]}}, "simulation": {"t_end": 0.3}}
+    (result,) = ra.run(doc, engine="fmu", out_dir=tmp_path, plots=False)
+    assert result.passed
+    page = report.render(tmp_path)
+    assert page.count('(flag: default.range_of_motion)</span>') == 1
