@@ -123,8 +123,8 @@ def test_workspace_figure_marks_the_runs_outside(tmp_path, monkeypatch):
         return {"final_error_m": 0.001, "settling_time_s": {"x": 1.0, "y": 1.0},
                 "range_of_motion": {"outside": outside, "over_Fmax": over}}
 
-    figures_workspace.plot_workspace_heatmap(grid, [(Spec("a"), metrics(True, False)), (Spec("b"), metrics(False, True))],
-                                             tmp_path / "w.png")
+    runs = [(Spec("a"), metrics(True, False)), (Spec("b"), metrics(False, True))]
+    figures_workspace.plot_workspace_heatmap(grid, runs, tmp_path / "w.png")
     fig = figs[-1]
     for ax in fig.axes[:2]:  # settling time and final error: both rows carry the marks
         crossed = [p for p in ax.patches if p.get_hatch() == "xx"]

@@ -109,12 +109,13 @@ def _same(a, b) -> bool:
 class Check:
     """One pass/fail criterion on a single run, from a ``checks`` entry."""
 
-    kind: str  # convergence | settling_time.x | settling_time.y | overshoot | max_force | energy_monotone,
+    kind: str  # convergence | settling_time.x | settling_time.y | overshoot | max_force | energy_monotone |
+    #            range_of_motion | physiological_force (HUMAN_LIMITS, flag only),
     #            or one of _BOUNDED: speed_settling_time | speed_peaks | path_deviation.{left,right,max} |
     #            final_wrist_angle (a {min, max} range)
     limit: Mapping[str, float]
     where: Selector
-    source: str  # field path in the file, e.g. "checks[1].settling_time.x"
+    source: str  # field path in the file, e.g. "checks[1].settling_time.x"; "default.<kind>" for a default check
     claim: str = ""  # the paper's claim the entry tests (its `claim` field), for the reproduction report
     regression: str = ""  # what of our own results the entry holds (its `regression` field)
 

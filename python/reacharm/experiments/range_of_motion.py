@@ -47,7 +47,8 @@ def range_of_motion(time, theta, F, theta_min, theta_max, f_max) -> dict:
     for j, name in enumerate(JOINTS):
         joints[name] = {
             "range_min_deg": float(np.degrees(lo[j])), "range_max_deg": float(np.degrees(hi[j])),
-            "angle_min_deg": float(np.degrees(theta[:, j].min())), "angle_max_deg": float(np.degrees(theta[:, j].max())),
+            "angle_min_deg": float(np.degrees(theta[:, j].min())),
+            "angle_max_deg": float(np.degrees(theta[:, j].max())),
             "time_outside_s": float(step[outside[:, j]].sum()),
             "max_excursion_deg": float(np.degrees(excess[:, j].max())),
         }
