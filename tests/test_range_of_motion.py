@@ -52,6 +52,8 @@ def test_limits_come_from_the_fmu_with_the_run_overrides(plant_fmu):
     over = rom.limits_of(str(plant_fmu), {"thetaMax[3]": 0.4, "Fmax[7]": 5.0})
     assert over["thetaMax"][2] == 0.4 and over["Fmax"][6] == 5.0 and over["thetaMax"][0] == lim["thetaMax"][0]
     assert rom.limits_of("", {}) is None  # a result without an FMU (built by hand): no metric
+    with pytest.raises(ValueError, match=r"thetaMin\[2\] = 1 > thetaMax\[2\] = 0.5; Fmax\[4\] = 0 \(expected > 0 N\)"):
+        rom.limits_of(str(plant_fmu), {"thetaMin[2]": 1.0, "thetaMax[2]": 0.5, "Fmax[4]": 0.0})
 
 
 def test_every_scenario_has_the_flag_only_defaults_unless_turned_off(tmp_path):

@@ -255,7 +255,8 @@ def _human_limits(kind: str, rom: Mapping | None) -> dict:
 
 
 def counts_toward_pass(outcome: Mapping) -> bool:
-    """Whether a check or comparison outcome counts toward passing: a claim's does not (it flags)."""
+    """Whether a check or comparison outcome counts toward passing: a claim's and a human-limit
+    check's (:data:`HUMAN_LIMITS`) do not (they flag)."""
     return not outcome.get("flag_only", False)
 
 

@@ -85,13 +85,22 @@ def _array(values: Mapping[str, float], name: str, n: int) -> np.ndarray | None:
 def limits_of(fmu: str, overrides: Mapping[str, float]) -> dict[str, np.ndarray] | None:
     """``thetaMin``, ``thetaMax`` (rad) and ``Fmax`` (N) a run of ``fmu`` used: its ``overrides``
     over the FMU's defaults. None when the file is gone or does not declare them (an FMU built
-    before the range of motion was a model parameter)."""
+    before the range of motion was a model parameter); ValueError naming the parameters when a
+    range is empty or an Fmax is not positive."""
     if not fmu or not os.path.isfile(fmu):
         return None
     values = {**_fmu_defaults(str(fmu), os.stat(fmu).st_mtime_ns), **dict(overrides)}
     out = {"thetaMin": _array(values, "thetaMin", 3), "thetaMax": _array(values, "thetaMax", 3),
            "Fmax": _array(values, "Fmax", 9)}
-    return None if any(v is None for v in out.values()) else out
+    if any(v is None for v in out.values()):
+        return None
+    # until the FMU declares their ranges, say here which values make no range or no ratio
+    bad = [f"thetaMin[{i + 1}] = {lo:g} > thetaMax[{i + 1}] = {hi:g}"
+           for i, (lo, hi) in enumerate(zip(out["thetaMin"], out["thetaMax"])) if not lo <= hi]
+    bad += [f"Fmax[{i + 1}] = {f:g} (expected > 0 N)" for i, f in enumerate(out["Fmax"]) if not f > 0]
+    if bad:
+        raise ValueError(f"{os.path.basename(fmu)}: range-of-motion parameters: {'; '.join(bad)}")
+    return out
 
 
 def of_run(result) -> dict | None:
