@@ -165,3 +165,19 @@ def test_the_report_lists_the_flags_beside_the_verdict(tmp_path):
     assert result.passed
     page = report.render(tmp_path)
     assert page.count('(flag: default.range_of_motion)</span>') == 1
+
+
+def test_a_study_samples_the_flag_and_the_flag_fails_no_sample():
+    """A study over the wrist's upper limit: below the start angle (0.4 rad < 30 deg) the run is
+    flagged, above it clean; neither sample fails, and the study table has the metric."""
+    doc = {"name": "rom_study", "controller": {"k": 10, "ke": 25}, "targets": {"points": {"short": [-0.2, 0.4]}},
+           "simulation": {"t_end": 0.3}, "checks": [{"max_force": 1000}],
+           "study": {"design": "grid", "parameters": {"thetaMax[3]": {"min": 0.4, "max": 2.0, "n": 2}},
+                     "analyse": ["final_error_m"]}}
+    result = ra.study(doc, engine="fmu", plots=False)
+    narrow, wide = result.rows
+    key = "short_k10_ke25_zeta0"
+    assert narrow[f"{key}.default.range_of_motion.passed"] is False and narrow[f"{key}.range_of_motion.outside"]
+    assert wide[f"{key}.default.range_of_motion.passed"] is True and not wide[f"{key}.range_of_motion.outside"]
+    assert narrow[f"{key}.range_of_motion.joints.theta3.range_max_deg"] == pytest.approx(math.degrees(0.4))
+    assert narrow["passed"] and wide["passed"]

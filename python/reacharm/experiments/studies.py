@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics
-from .checks import Check, _metric_value
+from .checks import HUMAN_LIMITS, Check, _metric_value
 from .design import CENSORED_METRICS, Design, Study, points
 from .runs import RunOutcome, Task
 from .scenario import RunSpec, Scenario
@@ -284,7 +284,7 @@ def sample_row(index: int, values, outcomes: Sequence[RunOutcome], scenario: Sce
         for c in o.checks:
             row[f"{o.run_id}.{c['source']}.passed"] = c["passed"]
             row[f"{o.run_id}.{c['source']}.value"] = c.get("value")
-            passed = passed and c["passed"] is not False
+            passed = passed and (c["passed"] is not False or c["check"] in HUMAN_LIMITS)  # those flag, never fail
     mets = {o.run_id: o.metrics for o in outcomes}
     for cmp in scenario.comparisons:
         pairs = cmp.evaluate(mets, scenario.runs)
