@@ -93,7 +93,8 @@ def study_lines(result) -> str:
     from ..experiments.studies import claims_passing
 
     passing = claims_passing(result)
-    claims = [(c.source, c.claim or c.kind, f"{passing[c.source]} of {len(rows)}") for c in result.scenario.checks]
+    claims = [(c.source, c.claim or c.kind + (" (flags, does not fail)" if c.flags_only else ""),
+               f"{passing[c.source]} of {len(rows)}") for c in result.scenario.checks]
     claims += [(c.source, c.description or f"{c.metric} comparison", f"{passing[c.source]} of {len(rows)}")
                for c in result.scenario.comparisons]
     if claims:
