@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics
-from .checks import Check, _metric_value
+from .checks import Check, _metric_value, counts_toward_pass
 from .design import CENSORED_METRICS, Design, Study, points
 from .runs import RunOutcome, Task
 from .scenario import RunSpec, Scenario
@@ -282,14 +282,14 @@ def sample_row(index: int, values, outcomes: Sequence[RunOutcome], scenario: Sce
         if o.metrics is not None:
             _flatten(o.run_id, o.metrics, row)
         for c in o.checks:
-            row[f"{o.run_id}.{c['source']}.passed"] = c["passed"]
-            row[f"{o.run_id}.{c['source']}.value"] = c.get("value")
-            passed = passed and c["passed"] is not False
+            row[f"{o.run_id}.{c.source}.passed"] = c.passed
+            row[f"{o.run_id}.{c.source}.value"] = c.value
+            passed = passed and (c.passed is not False or not counts_toward_pass(c))  # claims and limits flag
     mets = {o.run_id: o.metrics for o in outcomes}
     for cmp in scenario.comparisons:
         pairs = cmp.evaluate(mets, scenario.runs)
         row[f"{cmp.source}.passed"] = all(e["passed"] for e in pairs)
-        passed = passed and row[f"{cmp.source}.passed"]
+        passed = passed and (row[f"{cmp.source}.passed"] or not cmp.claim)  # a claim flags, never fails
         for e in pairs:
             key = f"{cmp.source}.{e['less_run']}.{e['than_run']}"
             row[f"{key}.passed"], row[f"{key}.less_value"], row[f"{key}.than_value"] = (

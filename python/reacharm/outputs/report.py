@@ -100,7 +100,9 @@ def _scenario_html(d: Path, s: dict, base: Path, embed: bool, problems: dict[Pat
                      f"<td>{_num(m['max_force_N'], 1, 1)}</td>",
                      f"<td>{_num(m['energy_monotone']['value'])}</td>"]
         failed = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False and not ch.get("flag_only")]
+        flags = [ch["source"] for ch in r.get("checks", []) if ch["passed"] is False and ch.get("flag_only")]
         checks = (_verdict(r["passed"]) + (" " + html.escape(", ".join(failed)) if failed else "")
+                  + (f' <span class="note">(flag: {html.escape(", ".join(flags))})</span>' if flags else "")
                   + f' <span class="note">({len(r.get("checks", []))})</span>')
         bad = [f"{p.name}: {problems[p]}" for p, _ in _files_of(d, r) if p in problems]
         mark = "".join(f' <span class="fail">{html.escape(b)}</span>' for b in bad)

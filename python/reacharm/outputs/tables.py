@@ -39,10 +39,12 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
             continue
         failed = [c.source for c in o.checks if c.passed is False and counts_toward_pass(c)]
         idle = [c.source for c in o.checks if c.passed is None]
-        flagged = [c.source for c in o.checks if c.passed is False and not counts_toward_pass(c)]
+        flagged = [c for c in o.checks if c.passed is False and not counts_toward_pass(c)]
         verdict = "pass" if not failed else "FAIL " + ",".join(failed)
-        if flagged:
-            verdict += " (claim not held: " + ",".join(flagged) + ")"
+        if any(c.claim for c in flagged):
+            verdict += " (claim not held: " + ",".join(c.source for c in flagged if c.claim) + ")"
+        if any(not c.claim for c in flagged):  # e.g. outside the human range of motion
+            verdict += " (flag: " + ",".join(c.source for c in flagged if not c.claim) + ")"
         if idle:
             verdict += " (not applicable: " + ",".join(idle) + ")"
         if not o.checks:
@@ -91,7 +93,8 @@ def study_lines(result) -> str:
     from ..experiments.studies import claims_passing
 
     passing = claims_passing(result)
-    claims = [(c.source, c.claim or c.kind, f"{passing[c.source]} of {len(rows)}") for c in result.scenario.checks]
+    claims = [(c.source, c.claim or c.kind + (" (flags, does not fail)" if c.flags_only else ""),
+               f"{passing[c.source]} of {len(rows)}") for c in result.scenario.checks]
     claims += [(c.source, c.description or f"{c.metric} comparison", f"{passing[c.source]} of {len(rows)}")
                for c in result.scenario.comparisons]
     if claims:
