@@ -38,18 +38,21 @@ def test_build_is_incremental(source, tmp_path, capsys):
     assert "building" not in capsys.readouterr().err
     # a change to the model (a new default) rebuilds it
     muscle = source / "ReachingArm" / "Muscles" / "HillMashimaMuscle.mo"
-    muscle.write_text(muscle.read_text().replace("c0(unit = \"N.s/m\") = 0.2", "c0(unit = \"N.s/m\") = 0.3"))
+    text = muscle.read_text()
+    assert 'c0(unit = "N.s/m", min = 0) = 0.2' in text
+    muscle.write_text(text.replace('c0(unit = "N.s/m", min = 0) = 0.2', 'c0(unit = "N.s/m", min = 0) = 0.3'))
     assert run_build(source, out) == 0
     assert fmu.stat().st_mtime_ns != first
     assert "building" in capsys.readouterr().err
 
 
 def test_modelica_syntax_error_names_the_file(source, tmp_path, capsys):
-    path = source / "ReachingArm" / "Muscles" / "MonoArticularPath.mo"
-    path.write_text(path.read_text().replace("port.l = l;", "port.l = l"))
+    path = source / "ReachingArm" / "Interfaces" / "PartialMusclePath.mo"
+    assert "port.l = l;" in path.read_text()
+    path.write_text(path.read_text().replace("port.l = l;", "port.l = = l;"))
     assert run_build(source, tmp_path / "build") == 2
     err = capsys.readouterr().err
-    assert "MonoArticularPath.mo" in err and "syntax error" in err and "line" in err
+    assert "PartialMusclePath.mo" in err and "syntax error" in err and "line" in err
     assert not (tmp_path / "build" / "MusculoskeletalArm.fmu").exists()
 
 

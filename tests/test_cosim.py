@@ -47,9 +47,11 @@ def test_reach_converges_and_energy_never_increases(plant):
 
 
 def test_energy_check_can_fail(plant):
-    """A run whose energy rises (strongly negative muscle viscosity c0) fails the same check."""
-    r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.5, parameters={"c0": -100.0})
-    assert not metrics.of_run(r)["energy_monotone"]["value"]
+    """The energy check fails on an energy that rises: a real run's E (Eq. 19) played backwards (a
+    negative viscosity c0 would make one, but the FMU now refuses c0 < 0, its declared range)."""
+    r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.5)
+    assert metrics.energy_monotone(r.E, r.saturated)["value"]
+    assert not metrics.energy_monotone(r.E[::-1], r.saturated[::-1])["value"]
 
 
 def test_logged_force_is_that_of_the_held_input(plant):
@@ -97,16 +99,14 @@ def test_start_point_follows_theta0(plant):
     np.testing.assert_allclose(got, ra.end_point(theta0), atol=1e-12)
 
 
-def test_diverging_run_names_run_and_time_and_the_plant_recovers(plant):
+def test_a_refused_run_names_run_time_and_reason_and_the_plant_recovers(plant):
     with pytest.raises(SimulationError) as info:
-        # a negative hand mass: the integration breaks down after a while
+        # a negative hand mass: outside the FMU's declared range, refused before the run starts
         plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=1.0, run_id="broken",
-                 parameters={"m[3]": -0.35})
+                  parameters={"m[3]": -0.35})
     err = info.value
-    assert "run 'broken' failed at t = " in str(err) and "FMU error" in str(err)
-    assert err.run_id == "broken" and 0.05 <= err.time <= 1.0
-    assert "step size" in err.reason  # the FMU's own message is kept
-    assert len(err.result.time) == round(err.time / 1e-3)  # the samples before the failure
+    assert "run 'broken' failed at t = 0.0000 s" in str(err) and err.run_id == "broken" and err.time == 0.0
+    assert "m[3]" in err.reason and "range" in err.reason  # the FMU's own message is kept
     # the next run on the same plant is unaffected
     r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=0.2)
     np.testing.assert_allclose(r.x[0], [0.0, 0.60], atol=1e-4)

@@ -119,7 +119,7 @@ def test_the_readme_runs_as_written(tmp_path, plant_fmu):
 
 def test_the_example_scenario_passes_its_checks(tmp_path, plant_fmu):
     """scenarios/README.md's scenario example, as a file, passes its own checks."""
-    (yaml,) = [body for lang, body in blocks("scenarios/README.md") if lang == "yaml"]
+    yaml = next(body for lang, body in blocks("scenarios/README.md") if lang == "yaml")  # the first: the example
     (tmp_path / "my_sweep.yaml").write_text(yaml)
     printed = _run([str(ROOT / ".venv" / "bin" / "reacharm"), "run", "my_sweep.yaml", "--out", "results"],
                    tmp_path)

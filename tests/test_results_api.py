@@ -84,7 +84,8 @@ def test_load_results_returns_what_run_returned(written):
     for a, b in zip(on_disk, back):
         assert (b.run_id, b.error, b.passed) == (a.run_id, None, True)
         assert same(b.metrics, a.metrics) and same([c.to_dict() for c in b.checks], [c.to_dict() for c in a.checks])
-        (ca,), (cb,) = a.checks, b.checks  # typed outcomes, in memory and read back
+        own = lambda o: [c for c in o.checks if not c.source.startswith("default.")]  # noqa: E731
+        (ca,), (cb,) = own(a), own(b)  # typed outcomes, in memory and read back
         assert (cb.check, cb.status, cb.passed, cb.limit) == (ca.check, ca.status, ca.passed, ca.limit) \
             == ("max_force", "pass", True, {"max_N": 1000.0})
         assert cb.value == pytest.approx(ca.value, rel=1e-11) and 10.0 < ca.value < 1000.0

@@ -280,7 +280,7 @@ def test_shipped_scenarios_pass_their_checks(tmp_path, plant):
     # the paper's claims that our defaults do not reproduce flag, they do not fail
     flagged = [c for c in comparisons if not c["passed"] and c.get("flag_only")]
     assert flagged and all(c.get("claim") for c in flagged)
-    assert len(rows) == 42 and len(comparisons) == 73
+    assert len(rows) == 42 and len(comparisons) == 89
     # and they give the numbers of tests/data/reference_metrics.json (see tests/compare_summaries.py)
     import compare_summaries
 

@@ -28,6 +28,7 @@ def fmi_parameters() -> dict[str, float]:
 
 
 PARAMS = fmi_parameters()
+PARAMS["l0Scale"] = 1.0  # the FMUs' knob on the rest lengths (the reference model takes l0 itself)
 
 
 class ReferenceModel:

@@ -15,6 +15,7 @@ Everything the command line does is a call here; the names are re-exported by
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path

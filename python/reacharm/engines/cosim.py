@@ -169,7 +169,7 @@ class CosimEngine(FmuSession):
             values = self._start(parameters, tolerance)
         except FMICallException as e:
             self._state = "error"
-            raise SimulationError(run_id, 0.0, f"FMU initialisation failed: {e}") from None
+            raise self.failure(run_id, 0.0, f"FMU initialisation failed: {e}", None) from None
         reach = arm_reach(values)
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 

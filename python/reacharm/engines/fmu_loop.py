@@ -134,7 +134,7 @@ class FmuLoopEngine(FmuSession):
             self.restart(values, tolerance)
         except FMICallException as e:
             self._state = "error"
-            raise SimulationError(run_id, 0.0, f"FMU initialisation failed: {e}") from None
+            raise self.failure(run_id, 0.0, f"FMU initialisation failed: {e}", None) from None
         reach = arm_reach({**self.parameter_defaults, **dict(parameters or {})})
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 
