@@ -350,3 +350,23 @@ def test_python_engine_follows_the_continuous_loop_in_every_shipped_scenario(pla
     name = max(worst, key=worst.get)
     print(f"{len(worst)} runs, largest path difference {worst[name] * 1e3:.3f} mm ({name})")
     assert len(worst) == 42 and worst[name] < 1e-3
+
+
+def test_leaving_the_reach_stops_at_the_first_sample_outside(fmu_engine, monkeypatch):
+    """The end point is checked against the reach in blocks of samples: a run that leaves it is
+    reported at the first sample outside, with the samples before it, as a per-sample check gives."""
+    from reacharm.engines import fmu_loop
+
+    c = Controller(k=10.0, ke=5.0)
+    outwards = (0.05, 0.68)  # farther from the shoulder than the start
+    whole = fmu_engine.run(outwards, c, t_end=1.0)
+    r = np.linalg.norm(whole.x, axis=1)
+    limit = 0.5 * (r[0] + r.max())  # a reach the path crosses part-way through a block
+    first = int(np.flatnonzero(r > limit * (1 + 1e-6))[0])
+    assert first % fmu_loop._BLOCK not in (0, fmu_loop._BLOCK - 1)
+    monkeypatch.setattr(fmu_loop, "arm_reach", lambda values: limit)
+    with pytest.raises(SimulationError) as info:
+        fmu_engine.run(outwards, c, t_end=1.0, run_id="far")
+    err = info.value
+    assert f"failed at t = {first * 1e-3:.4f} s" in str(err) and "beyond reach" in str(err)
+    np.testing.assert_array_equal(err.result.x, whole.x[:first])

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import time as _time
+from ctypes import c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,8 @@ CONTROLLER_PARAMETERS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("xd", (2,)), ("k", ()), ("ke", (N_MUSCLES,)), ("zeta", ()),
 )
 """Parameters of ClosedLoopReach.fmu set from the target and the controller of each run."""
+
+_BLOCK = 64  # samples between the vectorised reach checks of a run
 
 # FMU outputs logged at every communication point, in this order.
 LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -138,31 +141,57 @@ class FmuLoopEngine(FmuSession):
         reach = arm_reach({**self.parameter_defaults, **dict(parameters or {})})
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 
+        # The FMU writes each sample straight into its row of the log through functions that
+        # take plain addresses (FmuSession.c_function): per step one fmi2DoStep and one
+        # fmi2GetReal of every logged output, no Python object built. The end point is checked
+        # against the reach in blocks, vectorised; a run that leaves it stops within a block
+        # and is reported at the first sample outside, as a per-step check would.
         log = np.empty((n + 1, self._n_out))
+        base, row = log.ctypes.data, self._n_out * 8
         sx = self._layout["x"][0]
         comp = self._slave.component
-        get, step = self._slave.fmi2GetReal, self._slave.fmi2DoStep
-        vr_out, out_buf, out, n_out = self._vr_out, self._out_buf, self._out, self._n_out
+        get = self.c_function("fmi2GetReal", (c_void_p, c_void_p, c_size_t, c_void_p))
+        do_step = self.c_function("fmi2DoStep", (c_void_p, c_double, c_double, c_int))
+        vr, n_out = ctypes.addressof(self._vr_out), self._n_out
+        messages = self._messages
+        heard = np.zeros(n + 1, dtype=np.int64)  # FMU messages logged up to each sample
 
-        def fail(i, reason):
+        def fail(i, reason, beyond=False):
+            if beyond:  # what the FMU said after sample i belongs to no step a per-step check takes
+                del messages[heard[i]:]
             partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
                                    log[:i], wall0)
             return self.failure(run_id, i * dt, reason, partial)
 
-        i = 0
-        try:
-            while True:
-                get(comp, vr_out, n_out, out_buf)
-                log[i] = out
-                x = out[sx]
-                if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
-                    raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
-                if i == n:
-                    break
-                step(comp, i * dt, dt, 1)  # fmi2True: no rollback ever
-                i += 1
-        except FMICallException as e:
-            raise fail(i, f"FMU error: {e}") from None
+        def first_outside(lo, hi):
+            """The first sample of lo..hi whose end point is beyond reach or not finite, or None."""
+            x = log[lo:hi + 1, sx]
+            bad = np.flatnonzero(~(np.einsum("ij,ij->i", x, x) <= reach2))  # NaN compares False
+            return lo + int(bad[0]) if len(bad) else None
+
+        def stop(i, reason):
+            j = first_outside(checked, i)
+            if j is not None:
+                x = log[j, sx]
+                raise fail(j, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite", beyond=True)
+            if reason is not None:
+                raise fail(i, reason)
+
+        checked = 0
+        if get(comp, vr, n_out, base) > 1:
+            raise fail(0, "FMU error: fmi2GetReal failed")
+        heard[0] = len(messages)
+        for i in range(n):
+            if do_step(comp, i * dt, dt, 1) > 1:  # fmi2True: no rollback ever
+                stop(i, "FMU error: fmi2DoStep failed")
+            if get(comp, vr, n_out, base + (i + 1) * row) > 1:
+                stop(i, None)
+                raise fail(i + 1, "FMU error: fmi2GetReal failed")
+            heard[i + 1] = len(messages)
+            if i % _BLOCK == _BLOCK - 1:
+                stop(i + 1, None)
+                checked = i + 2
+        stop(n, None)
         if not np.isfinite(log).all():
             raise fail(int(np.flatnonzero(~np.isfinite(log).all(1))[0]), "non-finite values in the outputs")
         return self._result(run_id, target, controller, parameters, t_end, dt, tolerance, log, wall0)

@@ -7,6 +7,7 @@ what an engine needs from modelDescription.xml without instantiating anything.
 
 from __future__ import annotations
 
+import ctypes
 import re
 import time as _time
 from pathlib import Path
@@ -189,6 +190,15 @@ class FmuSession:
         """The FMU's C function ``name`` itself (argument types set by fmpy), for hot loops:
         it returns the fmi2Status instead of raising; > 1 (fmi2Error, fmi2Fatal) is a failure."""
         return self._slave._functions[name]
+
+    def c_function(self, name: str, argtypes):
+        """The FMU's C function ``name`` as a new ctypes function with these ``argtypes``
+        (e.g. ``c_void_p`` for pointers, which then take plain integer addresses: a hot loop
+        passes ``array.ctypes.data + offset`` without building a ctypes object per call); it
+        returns the fmi2Status. fmpy's own function objects keep their argument types."""
+        f = self._slave.dll[name]  # indexing makes a new function object; attribute access is cached
+        f.argtypes, f.restype = tuple(argtypes), ctypes.c_int
+        return f
 
     def failure(self, run_id: str, t: float, reason: str, partial: RunResult | None):
         """The :class:`SimulationError` of a run that stopped at ``t``, with the FMU's last messages."""
