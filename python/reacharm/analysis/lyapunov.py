@@ -36,7 +36,17 @@ def choose_beta(k: float, jhj_max: float) -> float:
 def lyapunov_V(result, beta: float) -> np.ndarray:
     """V(t) of Eq. (29) along a run, from its logged J and momentum H theta_dot."""
     dx = result.x - result.target
-    return result.E + beta * result.controller.k * np.einsum("ti,tij,tj->t", dx, result["J"], result["momentum"])
+    # dx' J H theta_dot per sample, as two pairwise products (a three-operand einsum is slower)
+    JtDx = np.einsum("ti,tij->tj", dx, result["J"])
+    return result.E + beta * result.controller.k * np.einsum("tj,tj->t", JtDx, result["momentum"])
+
+
+def _eig2(S) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest eigenvalue of each symmetric 2 x 2 matrix of ``S`` (t, 2, 2), in
+    closed form (LAPACK's per-matrix call costs more than the arithmetic)."""
+    mean = 0.5 * (S[:, 0, 0] + S[:, 1, 1])
+    radius = np.hypot(0.5 * (S[:, 0, 0] - S[:, 1, 1]), S[:, 0, 1])
+    return mean - radius, mean + radius
 
 
 def along_run(result, *, beta: float | None = None) -> dict:
@@ -50,13 +60,13 @@ def along_run(result, *, beta: float | None = None) -> dict:
     """
     k = result.controller.k
     J, H = result["J"], result["H"]
-    JHJ = np.einsum("tij,tjk,tlk->til", J, H, J)
-    jhj_max = float(np.linalg.eigvalsh(JHJ)[:, -1].max())
+    JHJ = np.matmul(np.matmul(J, H), J.transpose(0, 2, 1))
+    jhj_max = float(_eig2(JHJ)[1].max())
     rule = "given"
     if beta is None:
         beta = choose_beta(k, jhj_max)
         rule = "1/2 min(1/sqrt(k max lambda_max(J H J^T)), 4/k) (Eq. 33, 34)"
-    cond33 = float(np.linalg.eigvalsh(np.eye(2) - beta ** 2 * k * JHJ)[:, 0].min())
+    cond33 = float(_eig2(np.eye(2) - beta ** 2 * k * JHJ)[0].min())
     E = result.E
     V = lyapunov_V(result, beta)
     t = result.time

@@ -143,46 +143,57 @@ def prominent_peaks(x, min_prominence: float) -> np.ndarray:
         return np.array([], dtype=int)
     nxt = nz[np.searchsorted(nz, rise_fall, side="right")]
     peaks = (rise_fall + 1 + nxt) // 2  # the middle of the flat top [rise + 1, fall]
-    # nearest strictly higher sample on each side (monotonic stacks), then the lowest in between
-    left = np.full(n, -1)
-    stack: list[int] = []
-    for i in range(n):
-        while stack and x[stack[-1]] <= x[i]:
-            stack.pop()
-        left[i] = stack[-1] if stack else -1
-        stack.append(i)
-    right = np.full(n, n)
-    stack = []
-    for i in range(n - 1, -1, -1):
-        while stack and x[stack[-1]] <= x[i]:
-            stack.pop()
-        right[i] = stack[-1] if stack else n
-        stack.append(i)
-    lo = _range_min(x)
-    base_left = lo(left[peaks] + 1, peaks)
-    base_right = lo(peaks, right[peaks] - 1)
+    table = _SparseTable(x)
+    left = table.nearest_higher(peaks, -1)
+    right = table.nearest_higher(peaks, +1)
+    base_left = table.min(left + 1, peaks)
+    base_right = table.min(peaks, right - 1)
     prom = x[peaks] - np.maximum(base_left, base_right)
     return peaks[prom >= min_prominence]
 
 
-def _range_min(x):
-    """Minimum of ``x[a..b]`` (inclusive) for arrays of bounds, from a sparse table."""
-    table = [x]
-    while 2 ** len(table) <= len(x):
-        prev, h = table[-1], 2 ** (len(table) - 1)
-        table.append(np.minimum(prev[:-h], prev[h:]))
+class _SparseTable:
+    """Range minima and maxima of ``x`` in O(1) per query, every query vectorised.
 
-    def query(a, b):
-        a, b = np.asarray(a), np.asarray(b)
-        k = np.floor(np.log2(b - a + 1)).astype(int)
-        out = np.empty(len(a))
-        for level in np.unique(k):
-            m = k == level
-            t = table[level]
-            out[m] = np.minimum(t[a[m]], t[b[m] - 2 ** level + 1])
-        return out
+    Row ``k`` of each table holds the extreme of the 2**k samples from each index on
+    (padded past the end so that every row has n entries); the search for a peak's nearest
+    strictly higher sample descends over the powers of two, all peaks at once.
+    """
 
-    return query
+    def __init__(self, x):
+        n = len(x)
+        self.x, self.n = x, n
+        levels = max(1, int(n).bit_length())
+        self.lo = np.full((levels, n), np.inf)
+        self.hi = np.full((levels, n), -np.inf)
+        self.lo[0], self.hi[0] = x, x
+        for k in range(1, levels):
+            h = 1 << (k - 1)
+            self.lo[k, :n - h] = np.minimum(self.lo[k - 1, :n - h], self.lo[k - 1, h:])
+            self.hi[k, :n - h] = np.maximum(self.hi[k - 1, :n - h], self.hi[k - 1, h:])
+
+    def min(self, a, b):
+        """Minimum of ``x[a..b]`` (inclusive) for arrays of bounds."""
+        k = np.log2(b - a + 1).astype(int)  # exact for the powers of two, floor otherwise
+        return np.minimum(self.lo[k, a], self.lo[k, b - (1 << k) + 1])
+
+    def nearest_higher(self, peaks, side: int):
+        """Index of the nearest sample strictly higher than each peak on ``side`` (-1: left,
+        +1: right); -1 or n where there is none."""
+        x, n = self.x, self.n
+        height = x[peaks]
+        pos = peaks.copy()  # x[pos..peak] (left) or x[peak..pos] (right) stays <= the peak
+        for k in range(len(self.hi) - 1, -1, -1):
+            w = 1 << k
+            if side < 0:
+                ok = pos - w >= 0
+                start = np.where(ok, pos - w, 0)
+            else:
+                ok = pos + w <= n - 1
+                start = np.where(ok, pos + 1, 0)
+            ok &= self.hi[k, start] <= height
+            pos = np.where(ok, pos + side * w, pos)
+        return pos + side
 
 
 def overshoot(x, target) -> float:
