@@ -357,7 +357,7 @@ def test_leaving_the_reach_stops_at_the_first_sample_outside(fmu_engine, monkeyp
     reported at the first sample outside, with the samples before it, as a per-sample check gives."""
     from reacharm.engines import fmu_loop
 
-    c = Controller(k=10.0, ke=5.0)
+    c = TaskSpaceController(k=10.0, ke=5.0)
     outwards = (0.05, 0.68)  # farther from the shoulder than the start
     whole = fmu_engine.run(outwards, c, t_end=1.0)
     r = np.linalg.norm(whole.x, axis=1)
