@@ -523,7 +523,9 @@ def block_figures(R: Results, fmu=None) -> str:
 def block_readme_reproduction(R: Results, fmu=None) -> str:
     figs = R.figures(fmu)
     count = {v: sum(f.verdict == v for f in figs) for v in
-             ("reproduced", "partly reproduced", "not reproduced", "not comparable")}
+             ("reproduced", "partly reproduced", "not reproduced", "not comparable", "not testable as published",
+              "not measured")}
+    others = "".join(f", {count[v]} {v}" for v in ("not testable as published", "not measured") if count[v])
     sh, mid = _sweep(R, "paper_short_range", "short"), _sweep(R, "paper_middle_range", "middle")
     ks = _straightest(sh)
     dev = lambda sw, ke: mm(sw[ke]["max_path_deviation_m"], 0)  # noqa: E731
@@ -532,6 +534,7 @@ def block_readme_reproduction(R: Results, fmu=None) -> str:
     g = _ring_facts(R)
     removed = [t for t in g.overshooting(g.s) if t not in g.overshooting(g.d)]
     over_s = g.overshooting(g.s)
+    added = [f"{t} ({mm(g.d[t]['overshoot_m'])} mm)" for t in g.overshooting(g.d) if t not in over_s]
     (kx_s, tx_s), (kx_m, tx_m) = _fastest(sh, "x"), _fastest(mid, "x")
     e25 = mid[25]["ellipsoid"]
     a = e25["major_Ns_per_m"]
@@ -544,7 +547,7 @@ def block_readme_reproduction(R: Results, fmu=None) -> str:
         f"In {monotone} of the {len(runs)} paper runs E (Eq. 19) never increases while no input saturates, as "
         f"Section 3 proves; {settled} of them settle within their run. "
         f"Of {len(figs)} figures, {count['reproduced']} are reproduced, {count['partly reproduced']} partly, "
-        f"{count['not reproduced']} not, and {count['not comparable']} are illustrations. In short:", "",
+        f"{count['not reproduced']} not{others}, and {count['not comparable']} are illustrations. In short:", "",
         f"- Largest deviation from the line on the middle range {dev(mid, 5)} mm at ke = 5, {dev(mid, 30)} mm at "
         f"ke = 30 (Fig. 12); on the short range the straightest path is at ke = {ks} ({dev(sh, ks)} mm), and "
         f"{dev(sh, 30)} mm at ke = 30 (Fig. 6). Peak speed falls with ke (Figs. 7, 13: short range "
@@ -553,7 +556,8 @@ def block_readme_reproduction(R: Results, fmu=None) -> str:
         f"- The virtual damper (Eq. 43) with Table 4's gains: largest muscle force {with_['max_force_N']:.1f} N "
         f"against {without['max_force_N']:.1f} N (Figs. 22, 23), wrist at {with_['final_wrist_angle_deg']:.1f} deg "
         f"against {without['final_wrist_angle_deg']:.1f} deg (Figs. 20, 21). At the ring targets (Fig. 24) the "
-        f"spring alone overshoots at {words(over_s)}, and the damper removes the overshoot at {words(removed)}.",
+        f"spring alone overshoots at {words(over_s)}, and the damper removes the overshoot at {words(removed)}"
+        + (f" and adds some at {words(added)}." if added else "."),
         f"- Settling times: our fastest x settles at ke = {kx_s} on the short range ({tx_s:.2f} s) and at "
         f"ke = {kx_m} on the middle range ({tx_m:.2f} s), the paper's at ke = 30 (Fig. 8); middle range, ke = 25: "
         f"x {secs(mid[25]['settling_time_s']['x'])} s, y {secs(mid[25]['settling_time_s']['y'])} s. Of the "
