@@ -148,7 +148,8 @@ def ensure_fmu(
         raise BuildError(f"unknown FMI version {fmi!r}; known versions: "
                          f"{', '.join(map(str, fmu_package.FMI_VERSIONS))}")
     config = MODELS[model]
-    build_dir = Path(build_dir or resources.default_fmu_dir())
+    # absolute: the built binary is instantiated from its unpacked folder, which a host names by a file URI
+    build_dir = Path(build_dir or resources.default_fmu_dir()).absolute()
     modelica_dir = Path(modelica_dir or resources.modelica_dir())
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if not modelica_dir.is_dir():
