@@ -119,19 +119,30 @@ def _jobs(text: str) -> int:
     return n
 
 
+def _dask_problem(args) -> str | None:
+    """Why ``--dask`` (with ``--jobs``) cannot be used as given, or None."""
+    from .experiments import parallel
+
+    if args.dask is None:
+        return None
+    if args.dask != "local" and args.jobs is not None:
+        return "--jobs sets the workers of --dask local; a cluster at a scheduler address has its own"
+    try:
+        parallel.require_dask()
+    except parallel.DaskError as e:
+        return str(e)
+    return None
+
+
 def _cmd_run(args) -> int:
     from .experiments import parallel
     from .experiments.sweep import Interrupted
     from .outputs.progress import Progress
     from .outputs.tables import comparison_lines, run_table
 
-    if args.dask is not None:
-        if args.dask != "local" and args.jobs is not None:
-            return _error("--jobs sets the workers of --dask local; a cluster at a scheduler address has its own")
-        try:
-            parallel.require_dask()
-        except parallel.DaskError as e:
-            return _error(e)
+    problem = _dask_problem(args)
+    if problem:
+        return _error(problem)
     engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
     try:
         _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir)
@@ -197,19 +208,13 @@ def _cmd_study(args) -> int:
     from .outputs.progress import Progress
     from .outputs.tables import study_lines
 
-    if args.dask is not None:
-        if args.dask != "local" and args.jobs is not None:
-            return _error("--jobs sets the workers of --dask local; a cluster at a scheduler address has its own")
-        try:
-            parallel.require_dask()
-        except parallel.DaskError as e:
-            return _error(e)
+    problem = _dask_problem(args)
+    if problem:
+        return _error(problem)
+    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
     try:
-        from .engines import ArmModel, EngineSpec
-
-        spec = EngineSpec.resolve(args.engine, args.fmu, args.plant_fmu, fmu_dir=args.fmu_dir)
-        with ArmModel(spec.plant_fmu) as model:
-            studies = [api.load_scenario(p, model=model) for p in args.studies]
+        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir)
+        studies = api.load_scenarios(args.studies, **engine_args)
         for s in studies:
             if s.study is None:
                 raise ScenarioError(s.path, "study", "", message="expected a study file: a scenario with a "
@@ -222,8 +227,8 @@ def _cmd_study(args) -> int:
     failed = 0
     for scenario in studies:
         try:
-            result = api.study(scenario, engine=spec.kind, fmu=spec.fmu, plant_fmu=spec.plant_fmu, jobs=args.jobs,
-                               dask=args.dask, out_dir=args.out, plots=not args.no_plots, progress=Progress())
+            result = api.study(scenario, **engine_args, jobs=args.jobs, dask=args.dask, out_dir=args.out,
+                               plots=not args.no_plots, progress=Progress())
         except (FmuError, ScenarioError, parallel.DaskError) as e:
             return _error(e)
         except OSError as e:

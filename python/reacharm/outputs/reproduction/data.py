@@ -190,52 +190,42 @@ def _missing(what: str, e: BaseException | None = None):
     return Missing(f"{what}: {detail}" if detail else what)
 
 
+_READ_ERRORS = (KeyError, ValueError, FileNotFoundError, OSError, EOFError)
+
+
+def _lookup(read, scenario: str, rid: str, file: str, absent: str):
+    """``read(scenario, rid)``, or :class:`~.verdicts.Missing` naming what the results lack."""
+    try:
+        value = read(scenario, rid)
+    except _READ_ERRORS as e:
+        raise _missing(f"{scenario}/{rid}{file}", e) from None
+    if value is None:
+        raise _missing(f"{scenario}: {absent} {rid}")
+    return value
+
+
 def metrics(R: Results, scenario: str, rid: str) -> dict:
     """The metrics of run ``rid`` (:class:`~.verdicts.Missing` when the results lack the run)."""
-    try:
-        m = R.metrics(scenario, rid)
-    except (KeyError, ValueError, FileNotFoundError, OSError) as e:
-        raise _missing(f"{scenario}/{rid}", e) from None
-    if m is None:
-        raise _missing(f"{scenario}: no metrics of run {rid}")
-    return m
+    return _lookup(R.metrics, scenario, rid, "", "no metrics of run")
 
 
 def entry(R: Results, scenario: str, rid: str) -> dict:
-    try:
-        e = R.entry(scenario, rid)
-    except (KeyError, ValueError, FileNotFoundError, OSError) as e:
-        raise _missing(f"{scenario}/{rid}", e) from None
-    if e is None:
-        raise _missing(f"{scenario}: no run {rid}")
-    return e
+    return _lookup(R.entry, scenario, rid, "", "no run")
 
 
 def series(R: Results, scenario: str, rid: str) -> dict:
     """The samples of run ``rid`` (Missing when its run file is absent or unreadable)."""
-    try:
-        s = R.series(scenario, rid)
-    except (KeyError, ValueError, FileNotFoundError, OSError, EOFError) as e:
-        raise _missing(f"{scenario}/{rid}: run file", e) from None
-    if s is None:
-        raise _missing(f"{scenario}: no readable run file of {rid}")
-    return s
+    return _lookup(R.series, scenario, rid, ": run file", "no readable run file of")
 
 
 def ellipsoid(R: Results, scenario: str, rid: str) -> dict:
-    try:
-        e = R.ellipsoid(scenario, rid)
-    except (KeyError, ValueError, FileNotFoundError, OSError, EOFError) as e:
-        raise _missing(f"{scenario}/{rid}: ellipsoid file", e) from None
-    if e is None:
-        raise _missing(f"{scenario}: no ellipsoid file of {rid}")
-    return e
+    return _lookup(R.ellipsoid, scenario, rid, ": ellipsoid file", "no ellipsoid file of")
 
 
 def by_id(R: Results, scenario: str) -> dict[str, dict]:
     """Every run's metrics of ``scenario`` by run id (failed runs left out)."""
     try:
         runs = R.summary(scenario)["runs"]
-    except (KeyError, ValueError, FileNotFoundError, OSError, TypeError) as e:
+    except (*_READ_ERRORS, TypeError) as e:
         raise _missing(f"{scenario}: summary.json", e) from None
     return {r["id"]: r["metrics"] for r in runs if r.get("metrics") is not None}
