@@ -28,13 +28,13 @@ fmu: $(SETUP)
 # figure-by-figure reproduction (results/reproduction.html), with the calibrated scenarios
 # (scenarios/calibrated/, made by `reacharm calibrate`) for its second verdict column and the
 # studies of what the verdicts depend on (scenarios/study_*_range.yaml). The stability runs are longer than
-# the reaches so that one mode is left in the decay the linear analysis is compared with.
+# the reaches (each file's `stability: {t_end}`) so that one mode is left in the decay the linear
+# analysis is compared with.
 paper: fmu
 	$(BIN)/reacharm run scenarios/paper_*.yaml scenarios/all_range.yaml --out $(OUT)
 	$(BIN)/reacharm run scenarios/calibrated/*.yaml --out $(OUT)/calibrated --no-plots
 	$(BIN)/reacharm study scenarios/study_short_range.yaml scenarios/study_middle_range.yaml --out $(OUT)
-	$(BIN)/reacharm stability scenarios/paper_*.yaml --out $(OUT) --t-end 20
-	$(BIN)/reacharm stability scenarios/all_range.yaml --out $(OUT) --t-end 60
+	$(BIN)/reacharm stability scenarios/paper_*.yaml scenarios/all_range.yaml --out $(OUT)
 	$(BIN)/reacharm report $(OUT)
 	$(BIN)/reacharm reproduce $(OUT)
 

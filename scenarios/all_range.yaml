@@ -13,6 +13,7 @@ targets:
   ring: {n: 8, radius: 0.10, center: start, start_angle_deg: 180,
          labels: [A, B, C, D, E, F, G, H]}
 simulation: {t_end: 6.0, dt: 0.001, tolerance: 1.0e-6}
+stability: {t_end: 60.0}   # `reacharm stability` runs on to rest; the ring's slowest runs need 60 s
 plots: {runs: false}                    # Figs. 24-27 are the paths and speeds only
 # What our defaults reproduce of Section 6 (measured values in the comments; see README.md).
 # An entry with a `claim` holds a statement of the paper; the reproduction report

@@ -11,6 +11,7 @@ targets:
 outputs: {ellipsoids: true}             # damping ellipsoids along every run (Figs. 16-18)
 plots: {runs: {ke: [5, 25]}, ellipsoids: {ke: [10, 25]}}   # Figs. 10, 11; Figs. 17, 18
 simulation: {t_end: 8.0, dt: 0.001, tolerance: 1.0e-6}
+stability: {t_end: 20.0}   # `reacharm stability` runs on to rest, until one mode is left in the decay
 # A `claim` tests a statement of the paper with a limit read from its words (it flags, never
 # fails); a `regression` holds a value of our own results (see paper_short_range.yaml).
 checks:

@@ -11,6 +11,7 @@ targets:
 outputs: {ellipsoids: true}             # damping ellipsoids along every run (Figs. 16-18)
 plots: {runs: {ke: [5, 25]}, ellipsoids: {ke: [10, 25]}}   # Figs. 4, 5; Figs. 17, 18 on this range
 simulation: {t_end: 6.0, dt: 0.001, tolerance: 1.0e-6}
+stability: {t_end: 20.0}   # `reacharm stability` runs on to rest, until one mode is left in the decay
 # Two kinds of entries. A `claim` tests a statement of the paper with a limit read from the
 # paper's words (the reading rules of `reacharm reproduce`: "straight" is a deviation below
 # 10 % of the reach, "smooth" one speed peak, "about X s" within 25 %); a claim that does not

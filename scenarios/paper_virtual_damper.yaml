@@ -11,6 +11,7 @@ targets:
 outputs: {ellipsoids: true}             # damping ellipsoids along every run (Figs. 16-18)
 plots: {runs: {target: middle, ke: [5, 25]}, ellipsoids: {target: middle, ke: [5, 25]}}   # Figs. 20-23
 simulation: {t_end: 8.0, dt: 0.001, tolerance: 1.0e-6}
+stability: {t_end: 20.0}   # `reacharm stability` runs on to rest, until one mode is left in the decay
 # What our defaults reproduce of Section 6 (measured values in the comments; see README.md).
 # An entry with a `claim` holds a statement of the paper; the reproduction report
 # (`reacharm reproduce`) shows each beside the paper's figure, with its verdict.

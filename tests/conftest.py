@@ -32,7 +32,8 @@ PAPER_SCENARIOS = ("paper_short_range", "paper_middle_range", "paper_virtual_dam
 @pytest.fixture(scope="session")
 def paper_results(tmp_path_factory, plant_fmu) -> Path:
     """The result files of `make paper` without its figures and reports: the paper's four files
-    on the python engine, their stability to 20 s (the ring to 60 s) on the closed-loop FMU.
+    on the python engine, their stability (to 20 s, the ring to 60 s: each file's stability.t_end)
+    on the closed-loop FMU.
     About 30 s on 2 cores, once per session."""
     from reacharm import cli
 
@@ -40,8 +41,7 @@ def paper_results(tmp_path_factory, plant_fmu) -> Path:
     files = [str(ROOT / "scenarios" / f"{name}.yaml") for name in PAPER_SCENARIOS]
     common = ["--out", str(out), "--jobs", "2", "--fmu-dir", str(plant_fmu.parent)]
     assert cli.main(["run", *files, "--no-plots", *common]) == 0
-    assert cli.main(["stability", *files[:3], "--t-end", "20", *common]) == 0
-    assert cli.main(["stability", files[3], "--t-end", "60", *common]) == 0
+    assert cli.main(["stability", *files, *common]) == 0
     return out
 
 

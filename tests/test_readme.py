@@ -40,8 +40,8 @@ NOT_RUN = {
         "needs a Dask scheduler at that address",
     ("scenarios/README.md", ".venv/bin/reacharm run scenarios/paper_*.yaml scenarios/all_range.yaml --out results"):
         _PAPER,
-    ("scenarios/README.md", ".venv/bin/reacharm stability scenarios/paper_*.yaml --out results --t-end 20"): _PAPER,
-    ("scenarios/README.md", ".venv/bin/reacharm stability scenarios/all_range.yaml --out results --t-end 60"): _PAPER,
+    ("scenarios/README.md", ".venv/bin/reacharm stability scenarios/paper_*.yaml scenarios/all_range.yaml --out results"):
+        _PAPER,
     ("scenarios/README.md", ".venv/bin/reacharm report results"): _PAPER,
     ("scenarios/README.md", ".venv/bin/reacharm reproduce results"): _PAPER,
 }

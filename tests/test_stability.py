@@ -142,6 +142,29 @@ def test_a_t_end_off_the_step_grid_is_refused_before_anything_runs(plant_fmu, sc
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_scenario_sets_the_stability_horizon_and_the_command_line_overrides_it(plant_fmu, tmp_path, capsys):
+    """`stability: {t_end}` in the file is the horizon `reacharm stability` simulates (the same
+    entries as `--t-end` with that value, recorded in stability.json); `--t-end` wins over it."""
+    path = tmp_path / "stab_middle.yaml"
+    path.write_text(SCENARIO.format(target=MIDDLE, t_end=1.0) + "stability: {t_end: 2.5}\n")
+    with ArmModel(plant_fmu) as model:
+        sc = load(path, model)
+    assert sc.stability_t_end == 2.5 and sc.t_end == 1.0
+    by_file = api.stability(sc, plant_fmu=plant_fmu, jobs=1, out_dir=tmp_path / "a")
+    by_flag = api.stability(sc, plant_fmu=plant_fmu, jobs=1, t_end=2.5)
+    assert [e.to_dict() for e in by_file] == [e.to_dict() for e in by_flag]
+    assert json.loads((tmp_path / "a" / "stab_middle" / "stability.json").read_text())["t_end_override_s"] == 2.5
+    shorter = api.stability(sc, plant_fmu=plant_fmu, jobs=1, t_end=1.5)
+    assert [e.to_dict() for e in shorter] != [e.to_dict() for e in by_file]
+    for bad, expected in (("{t_end: 2.0005}", "stability.t_end: expected a whole number of steps"),
+                          ("{t_end: -1}", "stability.t_end"), ("{}", "stability"), ("{t_end: 2, dt: 1}", "dt")):
+        path.write_text(SCENARIO.format(target=MIDDLE, t_end=1.0) + f"stability: {bad}\n")
+        rc = cli.main(["stability", str(path), "--out", str(tmp_path / "b"), "--fmu", str(plant_fmu)])
+        err = capsys.readouterr().err
+        assert rc == 2 and expected in err and str(path) in err and "Traceback" not in err, err
+    assert not (tmp_path / "b").exists()
+
+
 def test_cli_bad_scenario_file(plant_fmu, tmp_path, capsys):
     path = tmp_path / "bad.yaml"
     path.write_text("name: bad\ncontroller: {k: 10}\n")

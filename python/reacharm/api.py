@@ -403,7 +403,8 @@ def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None 
     :class:`~reacharm.experiments.stability_runs.StabilityEntry` per run (for a list, one list
     per scenario); a failed run or a missing equilibrium is an entry with its ``status``, not
     an exception. With ``out_dir`` the files of :mod:`reacharm.outputs.stability` are written
-    to ``out_dir/<scenario name>/``. ``t_end`` simulates every run that long instead (a whole
+    to ``out_dir/<scenario name>/``. Each run is simulated over the scenario's ``stability.t_end``
+    (its reach's ``t_end`` without one); ``t_end`` simulates every run that long instead (a whole
     number of each scenario's steps). ``plant_fmu`` is the arm FMU to linearise (default: the
     built one); the trajectories come from ``engine``: the fmu engine by default (the
     continuous closed loop, three times faster on the long runs this needs), the python engine
@@ -431,7 +432,8 @@ def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None 
         from .outputs.stability import write_outputs
 
         for scenario, entries in zip(loaded, every):
-            write_outputs(Path(out_dir), scenario, entries, fmu=spec.fmu, t_end=t_end, defaults=defaults)
+            write_outputs(Path(out_dir), scenario, entries, fmu=spec.fmu,
+                          t_end=stability_runs.horizon(scenario, t_end), defaults=defaults)
     return every if many else every[0]
 
 

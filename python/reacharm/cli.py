@@ -422,8 +422,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO", help="scenario YAML file(s)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     p.add_argument("--t-end", type=float, default=None, dest="t_end",
-                   help="simulate every run this long instead of the scenario's t_end (s), e.g. to "
-                        "fit the late-time decay of slow runs")
+                   help="simulate every run this long (s) instead of the scenario's stability.t_end "
+                        "(default: that, else its simulation.t_end), e.g. to fit the late-time decay of slow runs")
     p.add_argument("--fmu", type=Path, default=None,
                    help="arm FMU to use (default: MusculoskeletalArm.fmu in the FMU directory, built if missing)")
     p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",

@@ -28,6 +28,7 @@ into a sweep grid; each grid point and target is one :class:`RunSpec`. Example::
     compare:                    # relations between runs, paired by target
       - {metric: max_force_N, less: {ke: 5, zeta: 1}, than: {ke: 25, zeta: 0}}
     outputs: {ellipsoids: false, lyapunov: true}   # the defaults
+    stability: {t_end: 20.0}    # optional: how long `reacharm stability` simulates each run
     plots:                      # which runs get figures of their own; default: every run
       runs: {ke: [5, 25]}       # stick figure and muscle forces (true: all, false: none, or a `where`)
       ellipsoids: {ke: [10, 25]}  # panels of the damping-ellipsoid figure (same forms)
@@ -105,6 +106,7 @@ class Scenario:
     notes: list[str] = field(default_factory=list)  # how ambiguous fields were read
     plots: Mapping[str, Selector | bool] = field(default_factory=dict)  # plots.runs / plots.ellipsoids
     study: Study | None = None  # the `study:` block of a study file (reacharm.experiments.design)
+    stability_t_end: float | None = None  # stability.t_end: the horizon of `reacharm stability` (s)
 
     def plotted(self, kind: str, spec: RunSpec) -> bool:
         """Whether run ``spec`` gets the figure ``kind`` (``runs``: its stick figure and forces;
@@ -132,7 +134,7 @@ class Scenario:
 
 # ---------------------------------------------------------------------- the loader
 _TOP = ("name", "description", "model", "controller", "targets", "simulation", "metrics", "checks", "compare",
-        "outputs", "plots", "study")
+        "outputs", "plots", "study", "stability")
 _PLOTS = ("runs", "ellipsoids")
 _GROUP = ("k", "ke", "zeta", "targets")
 
@@ -203,14 +205,7 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
                tolerance)
     if not dt <= t_end:
         r.fail("simulation.dt", f"a step no longer than t_end = {t_end:g} s", dt)
-    steps = t_end / dt
-    if steps > LIMITS["samples"]:
-        r.fail("simulation.t_end", "", message=f"expected at most "
-               f"{LIMITS['samples']:,} steps of dt = {dt:g} s per run (the samples of one run are kept in "
-               f"memory), got t_end = {t_end:g} s: {steps:.3g} steps")
-    steps = round(steps)
-    if steps < 1 or abs(steps * dt - t_end) > 1e-9 * t_end:
-        r.fail("simulation.t_end", f"a whole number of steps dt = {dt:g} s", t_end)
+    _whole_steps(r, t_end, dt, "simulation.t_end")
     hold = sim.get("hold", "linear")
     if hold not in HOLDS:
         r.fail("simulation.hold", f"one of {', '.join(HOLDS)}", hold)
@@ -286,10 +281,27 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
         r.fail("plots.ellipsoids", "", message="selects ellipsoid panels, but the runs compute no ellipsoids "
                "(set outputs: {ellipsoids: true})")
     study = read_study(r, doc["study"], model, overrides, runs) if "study" in doc else None
+    stability_t_end = None
+    if "stability" in doc:
+        stab = r.mapping(doc["stability"], "stability", ("t_end",), required=("t_end",))
+        stability_t_end = r.number(stab["t_end"], "stability.t_end", positive=True)
+        _whole_steps(r, stability_t_end, dt, "stability.t_end")
     return Scenario(path=path, name=name, description=description, parameters=overrides,
                     targets=targets, runs=runs, checks=checks, comparisons=comparisons,
                     t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
-                    grid=grid, notes=notes, plots=plots, study=study)
+                    grid=grid, notes=notes, plots=plots, study=study, stability_t_end=stability_t_end)
+
+
+def _whole_steps(r: Reader, t_end: float, dt: float, path: str) -> None:
+    """``t_end`` at ``path``: a whole number of steps dt, and no more than a run may hold."""
+    steps = t_end / dt
+    if steps > LIMITS["samples"]:
+        r.fail(path, "", message=f"expected at most "
+               f"{LIMITS['samples']:,} steps of dt = {dt:g} s per run (the samples of one run are kept in "
+               f"memory), got t_end = {t_end:g} s: {steps:.3g} steps")
+    steps = round(steps)
+    if steps < 1 or abs(steps * dt - t_end) > 1e-9 * t_end:
+        r.fail(path, f"a whole number of steps dt = {dt:g} s", t_end)
 
 
 def _plots(r: Reader, doc, targets, runs) -> dict[str, Selector | bool]:

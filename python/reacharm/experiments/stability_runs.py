@@ -63,14 +63,20 @@ class StabilityEntry:
         return {**self.run, "status": self.status, "error": self.error, **self.analysis}
 
 
+def horizon(scenario: Scenario, t_end: float | None = None) -> float | None:
+    """How long the stability runs of ``scenario`` simulate instead of its ``simulation.t_end``:
+    ``t_end`` when given (the command line's ``--t-end``), else the scenario's ``stability.t_end``;
+    None: the reach's own ``t_end``."""
+    return t_end if t_end is not None else scenario.stability_t_end
+
+
 def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Path | None = None,
                       engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
                       fmu_dir: Path | None = None,
                       finished: Callable[[int, int, str, StabilityEntry], None] | None = None):
     """Run every run of ``scenario`` and analyse it where it ran.
 
-    Returns one :class:`StabilityEntry` per run. ``t_end`` simulates every run that long
-    instead. The runs and their analyses spread over ``jobs`` worker processes (default: one
+    Returns one :class:`StabilityEntry` per run, simulated over :func:`horizon`. The runs and their analyses spread over ``jobs`` worker processes (default: one
     per core); only the entries travel back. Given a list of scenarios, returns one list of
     entries each. ``finished(done, total, label, entry)`` is told about each run as it comes in.
 
@@ -86,7 +92,8 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Pat
     scenarios = list(scenario) if many else [scenario]
     horizons = []
     for s in scenarios:
-        h = s if t_end is None else s.with_simulation(t_end=t_end)
+        te = horizon(s, t_end)
+        h = s if te is None else s.with_simulation(t_end=te)
         horizons.append(dataclasses.replace(h, lyapunov=False, ellipsoids=False, checks=[], comparisons=[]))
     engine = engine or ("python" if plant_fmu is not None else "fmu")
     if engine == "fmu" and plant_fmu is not None:
