@@ -62,14 +62,17 @@ def load_scenario(source, *, model: ArmModel | None = None) -> Scenario:
 
 
 def check_fmus(engine: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,
-               fmu_dir: Path | None = None, options: Mapping[str, str] | None = None) -> EngineSpec:
+               fmu_dir: Path | None = None, options: Mapping[str, str] | None = None,
+               fmi: int | None = None) -> EngineSpec:
     """The FMUs of ``engine`` checked before any run: each against its role (variables, causality,
     FMI kind) and its binary loaded once in a child process, where a damaged one cannot take this
     process down (:func:`reacharm.engines.roles.ready_for`). Returns the engine's spec; raises
-    FmuError naming the FMU (and ``options[name]``, e.g. the command-line option that gave it)."""
+    FmuError naming the FMU (and ``options[name]``, e.g. the command-line option that gave it).
+    ``fmi``: the FMI version of the default FMUs (2, or 3 for those of ``build-fmu --fmi 3``), and
+    the version a given FMU must have."""
     from .engines.roles import ready_for
 
-    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     options = dict(options or {})
     if spec.kind == "fmu":
         ready_for(spec.fmu, "closed loop", options.get("fmu"))
@@ -80,13 +83,18 @@ def check_fmus(engine: str = "python", fmu: Path | None = None, plant_fmu: Path 
 
 
 def load_scenarios(sources, *, engine: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
-                   fmu_dir: Path | None = None) -> list[Scenario]:
+                   fmu_dir: Path | None = None, fmi: int | None = None) -> list[Scenario]:
     """The scenarios of ``sources`` (paths, dicts or :class:`Scenario` objects), each validated
     against the plant of ``engine`` as :func:`run` would: load them first to report bad input
     before anything is written."""
-    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    from .engines.cosim import HOLDS
+
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
-        return _loaded(sources, model)
+        loaded = _loaded(sources, model)
+    if spec.kind == "python":  # the first-order hold needs FMI 2.0: say so before anything is written
+        _check_holds(loaded, HOLDS[spec.fmi], spec.fmu)
+    return loaded
 
 
 def _loaded(sources, model: ArmModel) -> list[Scenario]:
@@ -94,16 +102,29 @@ def _loaded(sources, model: ArmModel) -> list[Scenario]:
     return [s if isinstance(s, Scenario) else load_scenario(s, model=model) for s in items]
 
 
-def _check_scenarios(scenarios: Sequence[Scenario], simulator) -> None:
-    """Raise ScenarioError for duplicate scenario names, and for overrides or controller holds
-    that ``simulator`` (an open engine) cannot take."""
+def _check_holds(scenarios: Sequence[Scenario], offered, fmu: Path) -> None:
+    """ScenarioError for a run whose hold the python engine does not offer on ``fmu`` (``offered``:
+    :data:`reacharm.engines.cosim.HOLDS` of its FMI version; None: any)."""
+    from .engines.cosim import hold_refused
+
+    for s in scenarios:
+        if offered is not None and any(r.hold not in offered for r in s.runs):
+            raise ScenarioError(s.path, "simulation.hold", "", message=hold_refused(fmu))
+
+
+def _check_scenarios(scenarios: Sequence[Scenario], simulator, *, holds: bool = True) -> None:
+    """Raise ScenarioError for duplicate scenario names, and for overrides or (``holds``) controller
+    holds that ``simulator`` (an open engine) cannot take: a hold with the fmu engine, the
+    first-order hold with the python engine on an FMI 3.0 FMU (:func:`~reacharm.engines.cosim.hold_refused`)."""
     names: dict[str, Path] = {}
     for s in scenarios:
         if s.name in names:
             raise ScenarioError(s.path, "name", f"a scenario name not used by {names[s.name]}", s.name)
         names[s.name] = s.path
         held = next((r for r in s.runs if r.hold != "linear" or r.step is not None), None)
-        if simulator.kind == "fmu" and held is not None:
+        if holds and simulator.kind == "python":
+            _check_holds([s], getattr(simulator, "holds", None), simulator.path)
+        if holds and simulator.kind == "fmu" and held is not None:
             raise ScenarioError(s.path, "simulation.hold" if held.hold != "linear" else "simulation.step", "",
                                 message="expected no hold or step with the fmu engine: its controller is "
                                         "continuous, inside the FMU (they set the python engine's hold)")
@@ -116,7 +137,7 @@ def _check_scenarios(scenarios: Sequence[Scenario], simulator) -> None:
 def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
         outputs: Sequence[str] = (), ellipsoids: bool | None = None, out_dir: Path | None = None,
         plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
-        fmu_dir: Path | None = None, progress=None) -> ScenarioResult | list[ScenarioResult]:
+        fmu_dir: Path | None = None, progress=None, fmi: int | None = None) -> ScenarioResult | list[ScenarioResult]:
     """Run every run of one or more scenarios: one scenario in, one :class:`ScenarioResult` out.
 
     ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them (all are loaded
@@ -124,7 +145,10 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
     Python controller) or ``"fmu"`` (the closed-loop FMU). ``jobs``: worker processes (1:
     this process; None: one per core); ``dask``: a scheduler address or ``"local"``.
     ``outputs``: further FMU outputs to log in every run (``"lm"``, ``"tau"``, ...).
-    ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``.
+    ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``. ``fmi``: 3 runs the FMI 3.0
+    FMUs (``build-fmu --fmi 3``) instead of the FMI 2.0 ones, the plant of the monitors included;
+    the python engine then offers only ``hold: constant`` (FMI 3.0 Co-Simulation has no input
+    derivatives; a scenario with the default first-order hold is a ScenarioError before any run).
 
     A run is ``result[run_id]`` (a :class:`~reacharm.experiments.runs.RunOutcome`: metrics,
     checks, monitors) and its samples ``result[run_id].samples`` (a
@@ -136,7 +160,7 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
     ``finished(task, outcome, seconds)`` (e.g. :class:`reacharm.outputs.progress.Progress`). Ctrl-C raises
     :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
     """
-    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
         loaded = _loaded(scenarios, model)
         with spec.open() as eng:
@@ -164,7 +188,7 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
 
 def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
           out_dir: Path | None = None, plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
-          fmu_dir: Path | None = None, progress=None):
+          fmu_dir: Path | None = None, progress=None, fmi: int | None = None):
     """Run the parameter study of a study file (a path, a dict or a loaded :class:`Scenario` with a
     ``study`` block); returns a :class:`~reacharm.experiments.studies.StudyResult` in memory.
 
@@ -181,7 +205,7 @@ def study(source, *, engine: str = "python", jobs: int | None = 1, dask: str | N
     """
     from .experiments import studies
 
-    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
         scenario = source if isinstance(source, Scenario) else load_scenario(source, model=model)
         if scenario.study is None:
@@ -244,18 +268,22 @@ def _controller(controller) -> TaskSpaceController:
 def simulate(target, controller: TaskSpaceController | Mapping | None = None, *, engine: str = "python",
              t_end: float = 5.0, dt: float = 1e-3, parameters: Mapping[str, float] | None = None,
              tolerance: float = 1e-6, outputs: Sequence[str] = (), run_id: str = "run",
-             fmu: Path | None = None, plant_fmu: Path | None = None) -> RunResult:
+             fmu: Path | None = None, plant_fmu: Path | None = None, fmi: int | None = None,
+             hold: str | None = None, step: float | None = None) -> RunResult:
     """One reach to ``target`` (m) without a scenario: the engine's :class:`RunResult`.
 
     ``controller`` is a :class:`TaskSpaceController` or a mapping as a scenario's
     ``controller`` holds it (``{"k": 10, "ke": 25}``); default ``TaskSpaceController()``
     (k = 10, ke = 25, zeta = 0);
-    ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). For many
-    runs, open one engine (:func:`reacharm.engines.open_engine`) and call its ``run``.
+    ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). ``fmi=3`` runs
+    the FMI 3.0 FMUs; ``hold``/``step`` the python engine's hold (on FMI 3.0 only
+    ``hold="constant"``). For many runs, open one engine (:func:`reacharm.engines.open_engine`)
+    and call its ``run``.
     """
-    with open_engine(engine, fmu, plant_fmu) as eng:
+    held = {k: v for k, v in (("hold", hold), ("step", step)) if v is not None}
+    with open_engine(engine, fmu, plant_fmu, fmi=fmi) as eng:
         return eng.run(target, _controller(controller), t_end=t_end, dt=dt, parameters=parameters,
-                       tolerance=tolerance, run_id=run_id, outputs=outputs)
+                       tolerance=tolerance, run_id=run_id, outputs=outputs, **held)
 
 
 def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
@@ -301,7 +329,8 @@ def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None
 
 
 def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenarios_dir: Path | None = None,
-              engine: str = "fmu", max_evals: int | None = None, fmu_dir: Path | None = None, progress=None):
+              engine: str = "fmu", max_evals: int | None = None, fmu_dir: Path | None = None, progress=None,
+              fmi: int | None = None):
     """Find the parameters the paper leaves open that best reproduce it (``objective="paper"``), or
     the ke vector of the most human-like middle-range reach (``"humanlike"``); see
     :mod:`reacharm.experiments.calibration`. Returns the
@@ -319,7 +348,7 @@ def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenario
     names = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range") \
         if objective == "paper" else ("paper_middle_range",)
     files = {n: source / f"{n}.yaml" for n in names}
-    spec = EngineSpec.resolve(engine, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve(engine, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
         loaded = {n: load_scenario(f, model=model) for n, f in files.items()}
     with spec.open() as eng:
@@ -389,14 +418,21 @@ def linearize(run, *, at: str = "equilibrium", rest: str = "average", plant_fmu:
 
 
 def _plant_of(result: RunResult) -> Path:
-    """The plant FMU a run used (the fmu engine's FMU is the closed loop: use the default plant)."""
+    """The plant FMU a run used (the fmu engine's FMU is the closed loop: use the default plant of
+    its FMI version)."""
     if result.engine == "python" and result.fmu:
         return Path(result.fmu)
-    return ArmModel.default().path
+    fmi = 2
+    if result.fmu and Path(result.fmu).is_file():
+        from .engines import fmu_fmi_version
+
+        fmi = fmu_fmi_version(Path(result.fmu))
+    return ArmModel.default(fmi).path
 
 
 def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None = None, engine: str | None = None,
-              t_end: float | None = None, jobs: int | None = None, fmu_dir: Path | None = None, finished=None):
+              t_end: float | None = None, jobs: int | None = None, fmu_dir: Path | None = None, finished=None,
+              fmi: int | None = None):
     """Simulate every run of the scenarios and analyse its stability where it ran (``reacharm stability``).
 
     ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them. Returns one
@@ -409,24 +445,25 @@ def stability(scenarios, *, out_dir: Path | None = None, plant_fmu: Path | None 
     continuous closed loop, three times faster on the long runs this needs), the python engine
     when ``plant_fmu`` is given. ``jobs``: worker processes (default: one per core).
     ``finished(done, total, label, entry)`` is told about each run as it comes in.
+    ``fmi=3``: the FMI 3.0 FMUs, for the trajectories and the linearisation alike.
     Raises ScenarioError, FmuError, and ValueError for a ``t_end`` or ``engine`` that cannot be used.
     """
     from .experiments import stability_runs
 
     many = isinstance(scenarios, (list, tuple))
-    spec = EngineSpec.resolve("python", plant_fmu, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve("python", plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
         loaded = _loaded(scenarios, model)
         defaults = model.parameter_defaults
     with spec.open() as eng:
-        _check_scenarios(loaded, eng)
+        _check_scenarios(loaded, eng, holds=(engine or ("python" if plant_fmu else "fmu")) == "python")
     if t_end is not None:
         for s in loaded:
             steps = round(t_end / s.dt)
             if not t_end > 0 or steps < 1 or abs(steps * s.dt - t_end) > 1e-9 * t_end:
                 raise ValueError(f"t_end {t_end:g}: expected a whole number of steps dt = {s.dt:g} s of {s.path}")
     every = stability_runs.stability_entries(loaded, plant_fmu=plant_fmu, engine=engine, t_end=t_end, jobs=jobs,
-                                             fmu_dir=fmu_dir, finished=finished)
+                                             fmu_dir=fmu_dir, finished=finished, fmi=fmi)
     if out_dir is not None:
         from .outputs.stability import write_outputs
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from . import api
 from .compiler import MODELS, BuildError
-from .engines import ENGINES, FmuError
+from .engines import ENGINES, FMI_VERSIONS, FmuError
 from .experiments.scenario import ScenarioError
 
 __all__ = ["main", "EXIT_STATUS"]
@@ -88,10 +88,10 @@ def _os_error(e: OSError) -> str:
     return f"{final_path(e.filename)}: {e.strerror}" if e.filename and e.strerror else str(e.strerror or e)
 
 
-def _check_fmus(engine, fmu, plant_fmu, fmu_dir, plant_option="--plant-fmu") -> None:
+def _check_fmus(engine, fmu, plant_fmu, fmu_dir, plant_option="--plant-fmu", fmi=None) -> None:
     """The engine's FMUs checked against their roles, each binary loaded once where a crash cannot
     take this process down (:func:`reacharm.api.check_fmus`), the messages naming the options."""
-    api.check_fmus(engine, fmu, plant_fmu, fmu_dir=fmu_dir,
+    api.check_fmus(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi,
                    options={"fmu": "--fmu", "plant_fmu": plant_option})
 
 
@@ -143,9 +143,9 @@ def _cmd_run(args) -> int:
     problem = _dask_problem(args)
     if problem:
         return _error(problem)
-    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
+    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir, fmi=args.fmi)
     try:
-        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir)
+        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir, fmi=args.fmi)
         scenarios = api.load_scenarios(args.scenarios, **engine_args)
     except (FmuError, ScenarioError) as e:
         return _error(e)
@@ -211,9 +211,9 @@ def _cmd_study(args) -> int:
     problem = _dask_problem(args)
     if problem:
         return _error(problem)
-    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir)
+    engine_args = dict(engine=args.engine, fmu=args.fmu, plant_fmu=args.plant_fmu, fmu_dir=args.fmu_dir, fmi=args.fmi)
     try:
-        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir)
+        _check_fmus(args.engine, args.fmu, args.plant_fmu, args.fmu_dir, fmi=args.fmi)
         studies = api.load_scenarios(args.studies, **engine_args)
         for s in studies:
             if s.study is None:
@@ -255,11 +255,12 @@ def _cmd_stability(args) -> int:
     from .outputs.stability import format_table
 
     try:
-        _check_fmus("python", args.fmu, None, args.fmu_dir)
+        _check_fmus("python", args.fmu, None, args.fmu_dir, fmi=args.fmi)
         if (args.engine or ("python" if args.fmu else "fmu")) == "fmu":
-            _check_fmus("fmu", None, args.fmu, args.fmu_dir, plant_option="--fmu")
+            _check_fmus("fmu", None, args.fmu, args.fmu_dir, plant_option="--fmu", fmi=args.fmi)
         every = api.stability(list(args.scenarios), out_dir=args.out, plant_fmu=args.fmu, engine=args.engine,
-                              t_end=args.t_end, jobs=args.jobs, fmu_dir=args.fmu_dir, finished=_stability_line)
+                              t_end=args.t_end, jobs=args.jobs, fmu_dir=args.fmu_dir, finished=_stability_line,
+                              fmi=args.fmi)
     except (FmuError, ScenarioError, ValueError) as e:
         return _error(e)
     except OSError as e:
@@ -312,7 +313,7 @@ def _cmd_calibrate(args) -> int:
         return _error(f"--out {args.out}: expected a directory, got a file")
     try:
         result = api.calibrate(args.objective, out_dir=args.out, engine=args.engine, max_evals=args.max_evals,
-                               fmu_dir=args.fmu_dir, progress=progress)
+                               fmu_dir=args.fmu_dir, progress=progress, fmi=args.fmi)
     except (FmuError, ScenarioError, ValueError) as e:
         return _error(e)
     except OSError as e:
@@ -335,7 +336,7 @@ def _cmd_export_ssp(args) -> int:
     if args.out.exists() and not args.force:
         return _error(f"--out {args.out}: the file exists; give --force to replace it")
     try:
-        path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir)
+        path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir, fmi=args.fmi or 2)
     except (FmuError, ScenarioError, BuildError) as e:
         return _error(e)
     except OSError as e:
@@ -345,16 +346,26 @@ def _cmd_export_ssp(args) -> int:
 
 
 # ---------------------------------------------------------------------- the parser
-def _fmu_dir(p) -> None:
+def _fmu_dir(p, fmi: str | None = None) -> None:
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="where the FMUs are built and found (default: fmu/build of a source checkout, "
                         "else the user cache; or $REACHARM_FMU_DIR)")
+    if fmi is not None:
+        p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=None,
+                       help="FMI version of the FMUs: 2 (default) or 3, the FMUs of `build-fmu --fmi 3` "
+                            "(FMU_DIR/fmi3/, built if missing); an FMU given with an option must then be of that "
+                            "version. " + fmi)
+
+
+_FMI_ENGINES = ("Both engines run on FMI 3.0 as on FMI 2.0; the python engine then offers only the "
+                "zero-order hold (a scenario needs simulation: {hold: constant}: FMI 3.0 Co-Simulation has no "
+                "input derivatives), the fmu engine is unchanged; the monitors use the FMI 3.0 plant.")
 
 
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(
         prog="reacharm",
-        description="Reaching movements of a musculo-skeletal redundant arm (FMI 2.0 co-simulation).",
+        description="Reaching movements of a musculo-skeletal redundant arm (FMI 2.0 or 3.0 co-simulation).",
         epilog=EXIT_STATUS,
     )
     sub = top.add_subparsers(dest="command", required=True)
@@ -386,7 +397,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--plant-fmu", type=Path, default=None,
                    help="with --engine fmu: the plant FMU used for E, V and the ellipsoids "
                         "(default: MusculoskeletalArm.fmu in the FMU directory)")
-    _fmu_dir(p)
+    _fmu_dir(p, _FMI_ENGINES)
     ell = p.add_mutually_exclusive_group()
     ell.add_argument("--ellipsoids", dest="ellipsoids", action="store_true", default=None,
                      help="compute and draw the damping ellipsoid along every run (Eq. 41)")
@@ -409,7 +420,7 @@ def parser() -> argparse.ArgumentParser:
                    help="python: the plant FMU under the Python controller block (default); fmu: the closed-loop FMU")
     p.add_argument("--fmu", type=Path, default=None, help="FMU of the engine (default: built in the FMU directory)")
     p.add_argument("--plant-fmu", type=Path, default=None, help="with --engine fmu: the plant FMU")
-    _fmu_dir(p)
+    _fmu_dir(p, _FMI_ENGINES)
     p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
                    help="run the runs in N local worker processes (default: one per core; 1: in this process); "
                         "with --dask local, the number of Dask workers")
@@ -430,7 +441,7 @@ def parser() -> argparse.ArgumentParser:
                    help="worker processes that run and analyse the runs (default: one per core; 1: this process)")
     p.add_argument("--engine", choices=ENGINES, default=None,
                    help="where the trajectories come from (default: fmu, the closed-loop FMU; python with --fmu)")
-    _fmu_dir(p)
+    _fmu_dir(p, "The trajectories and the linearisation both use the FMI 3.0 FMUs.")
     p.set_defaults(func=_cmd_stability)
 
     p = sub.add_parser("report", help="one HTML page of every scenario in DIR",
@@ -463,7 +474,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--max-evals", type=_jobs, default=None, metavar="N",
                    help="evaluations of the objective (default: 60 for paper, 200 for humanlike)")
     p.add_argument("--engine", choices=ENGINES, default="fmu", help="engine of the runs (default: fmu)")
-    _fmu_dir(p)
+    _fmu_dir(p, _FMI_ENGINES)
     p.set_defaults(func=_cmd_calibrate)
 
     p = sub.add_parser("export-ssp", help="one run of a scenario as an SSP 1.0 system: plant FMU, controller "
@@ -475,7 +486,7 @@ def parser() -> argparse.ArgumentParser:
                    help="the .ssp archive to write (an existing file is refused unless --force)")
     p.add_argument("--force", action="store_true", help="replace FILE.ssp if it exists (atomically: "
                                                         "the old file stays if the export fails)")
-    _fmu_dir(p)
+    _fmu_dir(p, "With 3 the archive is an SSP 2.0 system of the FMI 3.0 FMUs, with array connectors.")
     p.set_defaults(func=_cmd_export_ssp)
     return top
 

@@ -9,7 +9,9 @@ Two implementations of one declared interface, :class:`Engine`:
 plus point evaluation of an FMU (:class:`.modelexchange.ModelExchange`), the arm's
 description for validation (:class:`.model.ArmModel`) and the errors
 (:class:`FmuError`, :class:`SimulationError`). :class:`EngineSpec` names an engine and its
-FMU files: it is what a worker process receives and opens.
+FMU files: it is what a worker process receives and opens. Both engines run FMI 2.0 and
+FMI 3.0 FMUs (the version is the file's own); ``fmi=3`` chooses the FMI 3.0 FMUs built by
+``reacharm build-fmu --fmi 3`` as the defaults.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from .errors import FmuError, SimulationError
 from .model import ArmModel, arm_reach
 from .result import RunResult, step_count
 
-__all__ = ["Engine", "EngineSpec", "ENGINES", "open_engine", "ArmModel", "arm_reach", "RunResult",
+__all__ = ["Engine", "EngineSpec", "ENGINES", "FMI_VERSIONS", "fmu_fmi_version", "open_engine", "ArmModel", "arm_reach", "RunResult",
            "FmuError", "SimulationError", "step_count"]
 
 ENGINES = ("python", "fmu")
@@ -56,13 +58,33 @@ class Engine(Protocol):
         """Free the FMU instance (its unpacked files stay in the shared cache of :mod:`.verify`)."""
 
 
-def _ensure(model: str, fmu_dir: Path | None) -> Path:
+FMI_VERSIONS = (2, 3)
+
+
+def _ensure(model: str, fmu_dir: Path | None, fmi: int | None = None) -> Path:
     from ..compiler import BuildError, ensure_fmu
 
     try:
-        return ensure_fmu(model, build_dir=fmu_dir)
+        return ensure_fmu(model, build_dir=fmu_dir, fmi=fmi or 2)
     except BuildError as e:
-        raise FmuError(f"cannot build {model}.fmu: {e}") from None
+        raise FmuError(f"cannot build {'fmi3/' if fmi == 3 else ''}{model}.fmu: {e}") from None
+
+
+def fmu_fmi_version(fmu: Path) -> int:
+    """2 or 3: the FMI version of an FMU file, from its modelDescription.xml (FmuError if unreadable)."""
+    from .session import read_description
+    from .variables import fmi_version
+
+    return fmi_version(read_description(fmu))
+
+
+def _check_version(fmu: Path, fmi: int | None) -> Path:
+    if fmi is not None:
+        found = fmu_fmi_version(fmu)
+        if found != fmi:
+            raise FmuError(f"{fmu}: an FMI {found}.0 FMU, but FMI {fmi}.0 was asked for (--fmi {fmi}); "
+                           f"give an FMI {fmi}.0 FMU or leave --fmi out")
+    return fmu
 
 
 @dataclass(frozen=True)
@@ -75,15 +97,31 @@ class EngineSpec:
 
     @classmethod
     def resolve(cls, kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
-                *, fmu_dir: Path | None = None) -> "EngineSpec":
-        """The FMU files of ``kind``; the default ones (in ``fmu_dir``) are built first if missing or stale."""
+                *, fmu_dir: Path | None = None, fmi: int | None = None) -> "EngineSpec":
+        """The FMU files of ``kind``; the default ones (in ``fmu_dir``) are built first if missing or stale.
+
+        ``fmi``: the FMI version of the default FMUs, 2 (None: the default) or 3 (``fmu_dir/fmi3/``);
+        given 2 or 3, an FMU passed as ``fmu`` or ``plant_fmu`` must be of that version (FmuError).
+        An engine runs an FMU of either version; what it is comes from the file itself.
+        """
         if kind not in ENGINES:
             raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {kind!r}")
+        if fmi is not None and fmi not in FMI_VERSIONS:
+            raise ValueError(f"fmi must be one of {', '.join(map(str, FMI_VERSIONS))}, got {fmi!r}")
+        given = {}
+        for name, path in (("fmu", fmu), ("plant_fmu", plant_fmu)):
+            given[name] = None if path is None else _check_version(Path(path), fmi)
+        fmu, plant_fmu = given["fmu"], given["plant_fmu"]
         if kind == "fmu":
-            return cls(kind, Path(fmu or _ensure("ClosedLoopReach", fmu_dir)),
-                       Path(plant_fmu or _ensure("MusculoskeletalArm", fmu_dir)))
-        fmu = Path(fmu or plant_fmu or _ensure("MusculoskeletalArm", fmu_dir))
+            return cls(kind, Path(fmu or _ensure("ClosedLoopReach", fmu_dir, fmi)),
+                       Path(plant_fmu or _ensure("MusculoskeletalArm", fmu_dir, fmi)))
+        fmu = Path(fmu or plant_fmu or _ensure("MusculoskeletalArm", fmu_dir, fmi))
         return cls(kind, fmu, fmu)
+
+    @property
+    def fmi(self) -> int:
+        """The FMI version of the engine's FMU (2 or 3)."""
+        return fmu_fmi_version(self.fmu)
 
     def open(self) -> Engine:
         """Extract and instantiate the engine (:class:`FmuError` if an FMU is unusable or does not
@@ -103,6 +141,7 @@ class EngineSpec:
 
 
 def open_engine(kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,
-                fmu_dir: Path | None = None) -> Engine:
-    """An instantiated engine of ``kind`` (``"python"`` or ``"fmu"``); use it as a context manager."""
-    return EngineSpec.resolve(kind, fmu, plant_fmu, fmu_dir=fmu_dir).open()
+                fmu_dir: Path | None = None, fmi: int | None = None) -> Engine:
+    """An instantiated engine of ``kind`` (``"python"`` or ``"fmu"``) on the FMUs of FMI version
+    ``fmi`` (default 2; see :meth:`EngineSpec.resolve`); use it as a context manager."""
+    return EngineSpec.resolve(kind, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi).open()

@@ -1,4 +1,4 @@
-"""The python engine: the arm FMU (FMI 2.0 Co-Simulation) in closed loop with the Python controller.
+"""The python engine: the arm FMU (Co-Simulation) in closed loop with the Python controller.
 
 One communication step of length ``dt`` is
 
@@ -11,6 +11,11 @@ its exact rate by default (``hold="linear"``, first-order hold), or held constan
 and every step is logged into preallocated arrays. A :class:`CosimEngine` holds one
 extracted and instantiated FMU and resets it (``fmi2Reset``) between runs, so a sweep
 extracts and loads the FMU once per worker.
+
+An FMI 3.0 arm FMU works too, with the zero-order hold only (:data:`HOLDS`): FMI 3.0
+Co-Simulation has no input derivatives, so the first-order hold is refused
+(:func:`hold_refused`) rather than approximated; with ``hold="constant"`` the results are
+those of the FMI 2.0 FMU (the same C layer, the same integrator).
 """
 
 from __future__ import annotations
@@ -23,12 +28,12 @@ from fmpy.fmi2 import fmi2True
 
 from ..arm import N_MUSCLES
 from ..controllers import TaskSpaceController
-from .errors import SimulationError
+from .errors import FmuError, SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count
 from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
 
-__all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "hold_samples"]
+__all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "HOLDS", "hold_refused", "hold_samples"]
 
 # FMU outputs and states logged at every communication point, in this order. Matrices are
 # read row by row (J[1,1], J[1,2], ...), so a reshape gives the matrix. The muscle forces F
@@ -50,6 +55,20 @@ INPUTS = tuple(f"abar[{i}]" for i in range(1, N_MUSCLES + 1))
 
 DEFAULT_STEP = {"linear": 0.005, "constant": 0.0}
 """Default (largest) controller step (s) of each hold; 0: every sample (dt)."""
+
+HOLDS = {2: ("linear", "constant"), 3: ("constant",)}
+"""The holds the engine offers on an FMU of each FMI version. The first-order hold ramps the
+input over a step with fmi2SetRealInputDerivatives; FMI 3.0 Co-Simulation has no input
+derivatives (its inputs are held over a step, or changed in intermediate update mode, which
+the FMUs do not provide), so on FMI 3.0 only the zero-order hold is exact."""
+
+
+def hold_refused(fmu) -> str:
+    """Why the first-order hold cannot run on the FMI 3.0 FMU ``fmu``, and what to do instead."""
+    return (f"the python engine's default first-order hold (hold: linear) ramps the arm's input over each step "
+            f"with fmi2SetRealInputDerivatives, and FMI 3.0 Co-Simulation has no input derivatives, so it "
+            f"cannot run on the FMI 3.0 FMU {fmu}; set `simulation: {{hold: constant}}` (the zero-order hold, "
+            f"exact on FMI 3.0), or use the fmu engine (--engine fmu), or the FMI 2.0 FMUs (without --fmi 3)")
 
 DEFAULT_INPUT_TOL = 0.01
 """Input tolerance (N) of the first-order hold's step control: each controller step is
@@ -79,32 +98,41 @@ class CosimEngine(FmuSession):
         names, _, _ = layout(LOGGED)
         super().__init__(fmu_path, instance_name, needed=names + list(INPUTS))
         self.parameter_defaults = real_parameters(self.model_description)
-        self._vr_in = (ctypes.c_uint * N_MUSCLES)(*[self.value_references[n] for n in INPUTS])
+        vrs, n_in, positions = self.variables.read_plan(INPUTS)
+        if n_in != N_MUSCLES or positions != list(range(N_MUSCLES)):
+            raise FmuError(f"{self.path}: the inputs {', '.join(INPUTS)} are not one array of {N_MUSCLES} elements "
+                           f"or {N_MUSCLES} scalars")
+        self._vr_in = self.vr_array(vrs)
         self._in_buf = (ctypes.c_double * N_MUSCLES)()
         self._in = np.frombuffer(self._in_buf, dtype=np.float64)
-        # the first-order hold: d(v, J, W, p)/dt from the FMU, dabar/dt back to it
-        rate_names = [n for name in ("v", "J", "W", "p") for n in scalar_names(name, dict(LOGGED)[name])]
-        self._vr_rate = (ctypes.c_uint * len(rate_names))(*[self.value_references[n] for n in rate_names])
-        self._rate_buf = (ctypes.c_double * len(rate_names))()
-        self._rate = np.frombuffer(self._rate_buf, dtype=np.float64)
-        self._ones = (ctypes.c_int * len(rate_names))(*([1] * len(rate_names)))  # derivative order 1
-        self._du_buf = (ctypes.c_double * N_MUSCLES)()
-        self._du = np.frombuffer(self._du_buf, dtype=np.float64)
+        self.holds = HOLDS[self.fmi]
+        if "linear" in self.holds:
+            # the first-order hold: d(v, J, W, p)/dt from the FMU, dabar/dt back to it
+            rate_names = [n for name in ("v", "J", "W", "p") for n in scalar_names(name, dict(LOGGED)[name])]
+            self._vr_rate = (ctypes.c_uint * len(rate_names))(*[self.value_references[n] for n in rate_names])
+            self._rate_buf = (ctypes.c_double * len(rate_names))()
+            self._rate = np.frombuffer(self._rate_buf, dtype=np.float64)
+            self._ones = (ctypes.c_int * len(rate_names))(*([1] * len(rate_names)))  # derivative order 1
+            self._du_buf = (ctypes.c_double * N_MUSCLES)()
+            self._du = np.frombuffer(self._du_buf, dtype=np.float64)
         self._configure(())
 
     def _configure(self, outputs) -> None:
         """Buffers for the logged outputs plus ``outputs`` ((name, shape) pairs) after F."""
-        names = self._lay_out(LOGGED, outputs)
+        vrs = self._lay_out(LOGGED, outputs)
         start = self._n_out
+        # the values before F (one value reference each in FMI 2.0, one per array in FMI 3.0)
         n_pre = self._layout[LOGGED[_PRE_INPUT][0]][0].start
-        vrs = [self.value_references[n] for n in names]
-        self._vr_pre = (ctypes.c_uint * n_pre)(*vrs[:n_pre])
-        self._vr_post = (ctypes.c_uint * (start - n_pre))(*vrs[n_pre:])
+        k_pre = len(self.variables.read_plan([n for name, shape in LOGGED[:_PRE_INPUT]
+                                              for n in scalar_names(name, shape)])[0])
+        self._vr_pre = self.vr_array(vrs[:k_pre])
+        self._vr_post = self.vr_array(vrs[k_pre:])
+        self._n_pre, self._n_post = n_pre, start - n_pre  # numbers of values
         self._out_buf = (ctypes.c_double * start)()
         # numpy views sharing memory with the ctypes buffers: no copies per step
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
         self._post_buf = (ctypes.c_double * (start - n_pre)).from_buffer(self._out_buf, n_pre * 8)
-        self._vr_all = (ctypes.c_uint * start)(*vrs)
+        self._vr_all = self.vr_array(vrs)
 
     def _start(self, parameters, tolerance):
         """Bring the FMU to the start of a run: reset, the overrides, initialisation.
@@ -121,9 +149,11 @@ class CosimEngine(FmuSession):
         """The logged outputs at t = 0 (arm at rest at ``theta0``, zero input)."""
         try:
             self._start(parameters, None)
-            c = self._slave.component
-            self._slave.fmi2GetReal(c, self._vr_pre, len(self._vr_pre), self._out_buf)
-            self._slave.fmi2GetReal(c, self._vr_post, len(self._vr_post), self._post_buf)
+            c, get = self._slave.component, self.raw("fmi2GetReal")
+            for vr, n, buf in ((self._vr_pre, self._n_pre, self._out_buf), (self._vr_post, self._n_post, self._post_buf)):
+                status = get(c, vr, n, buf)
+                if status > 1:
+                    raise FMICallException("fmi2GetReal", status)
         except FMICallException:
             self._state = "error"
             raise
@@ -157,6 +187,8 @@ class CosimEngine(FmuSession):
         """
         if hold not in DEFAULT_STEP:
             raise ValueError(f"hold must be one of {', '.join(DEFAULT_STEP)}, got {hold!r}")
+        if hold not in self.holds:
+            raise ValueError(hold_refused(self.path))
         n = step_count(t_end, dt)
         m = hold_samples(step if step is not None else max(dt, DEFAULT_STEP[hold]), dt, t_end)
         linear = hold == "linear"
@@ -191,13 +223,14 @@ class CosimEngine(FmuSession):
         sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
         comp = self._slave.component
         get, put, do_step = (self.raw(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
-        put_rate, get_rate = self.raw("fmi2SetRealInputDerivatives"), self.raw("fmi2GetRealOutputDerivatives")
         vr_pre, vr_post, vr_all, vr_in = self._vr_pre, self._vr_post, self._vr_all, self._vr_in
-        n_pre, n_post, n_all = len(vr_pre), len(vr_post), len(vr_all)
+        n_pre, n_post, n_all = self._n_pre, self._n_post, self._n_out  # numbers of values
         out_buf, post_buf, in_buf, out, u = self._out_buf, self._post_buf, self._in_buf, self._out, self._in
-        rate_buf, rate, ones = self._rate_buf, self._rate, self._ones
-        vr_rate, n_rate = self._vr_rate, len(self._vr_rate)
-        du_buf, du = self._du_buf, self._du
+        if linear:
+            put_rate, get_rate = self.raw("fmi2SetRealInputDerivatives"), self.raw("fmi2GetRealOutputDerivatives")
+            rate_buf, rate, ones = self._rate_buf, self._rate, self._ones
+            vr_rate, n_rate = self._vr_rate, len(self._vr_rate)
+            du_buf, du = self._du_buf, self._du
         solve, ramp = controller.solve, controller.rate
         W_shape = (3, N_MUSCLES)
 

@@ -78,9 +78,9 @@ class FmuLoopEngine(FmuSession):
         self._configure(())
 
     def _configure(self, outputs) -> None:
-        names = self._lay_out(LOGGED, outputs)
+        vrs = self._lay_out(LOGGED, outputs)  # FMI 3.0: one per array, a row of whole arrays
         start = self._n_out
-        self._vr_out = (ctypes.c_uint * start)(*[self.value_references[n] for n in names])
+        self._vr_out = self.vr_array(vrs)
         self._out_buf = (ctypes.c_double * start)()
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
 
@@ -105,7 +105,7 @@ class FmuLoopEngine(FmuSession):
         values = self._values(parameters)
         try:
             self.restart(values, None)
-            return np.array(self._slave.getReal([self.value_references["x[1]"], self.value_references["x[2]"]]))
+            return self.get_values(["x[1]", "x[2]"])
         except FMICallException:
             self._state = "error"
             raise

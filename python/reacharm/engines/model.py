@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .session import read_description, real_parameters
+from .variables import Variables, fmi_version
 
 __all__ = ["ArmModel", "arm_reach"]
 
@@ -39,21 +40,23 @@ class ArmModel:
     def __init__(self, fmu: str | Path):
         self.path = Path(fmu)
         md = read_description(self.path)
+        self.fmi = fmi_version(md)
         self.parameter_defaults = real_parameters(md)
-        self.units = {v.name: v.unit or "" for v in md.modelVariables}
-        self.bounds = {v.name: (_float(v.min), _float(v.max)) for v in md.modelVariables
-                       if v.name in self.parameter_defaults and (v.min is not None or v.max is not None)}
+        scalars = Variables(md).scalars  # FMI 2.0 scalar names on either version
+        self.units = {n: s.variable.unit or "" for n, s in scalars.items()}
+        self.bounds = {n: (_float(s.min), _float(s.max)) for n, s in scalars.items()
+                       if n in self.parameter_defaults and (s.min is not None or s.max is not None)}
         self._me = None
         self._starts: dict[tuple, np.ndarray] = {}
 
     @classmethod
-    def default(cls) -> "ArmModel":
-        """The model of the default plant FMU (built first if it is missing or stale)."""
+    def default(cls, fmi: int = 2) -> "ArmModel":
+        """The model of the default plant FMU of FMI version ``fmi`` (built first if it is missing or stale)."""
         from ..compiler import BuildError, ensure_fmu
         from .errors import FmuError
 
         try:
-            return cls(ensure_fmu("MusculoskeletalArm"))
+            return cls(ensure_fmu("MusculoskeletalArm", fmi=fmi))
         except BuildError as e:
             raise FmuError(f"cannot build MusculoskeletalArm.fmu: {e}") from None
 

@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.fmi2 import FMU2Model
+from fmpy.fmi3 import FMU3Model
 
 from .errors import FmuError
-from .session import FMICallException, collecting_callbacks, read_description
+from .session import FMICallException, collecting_callbacks, fmi3_logger, get_by_name, read_description, set_by_name
+from .variables import Variables, element_names, fmi_version
 from .verify import load_ready
 
 __all__ = ["ModelExchange"]
@@ -32,35 +34,45 @@ class ModelExchange:
         self.md = read_description(self.path)
         if self.md.modelExchange is None:
             raise FmuError(f"{self.path}: the FMU has no Model Exchange interface")
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.variables = {v.name: v for v in self.md.modelVariables}
-        self.state_names = [d.variable.derivative.name for d in self.md.derivatives]
-        self.derivative_names = [d.variable.name for d in self.md.derivatives]
-        self.input_names = [v.name for v in self.md.modelVariables if v.causality == "input"]
-        self.output_names = [v.name for v in self.md.modelVariables if v.causality == "output"]
-        self.parameter_names = [v.name for v in self.md.modelVariables if v.causality == "parameter"]
+        self.fmi = fmi_version(self.md)
+        self.variables = Variables(self.md)
+        scalars = self.variables.scalars
+        self.vr = {n: sc.vr for n, sc in scalars.items()}  # FMI 3.0: the value reference of the element's array
+
+        def expand(v):
+            return element_names(v.name, tuple(int(d.start) for d in v.dimensions)) if self.fmi == 3 else [v.name]
+
+        self.state_names = [n for d in self.md.derivatives for n in expand(d.variable.derivative)]
+        self.derivative_names = [n for d in self.md.derivatives for n in expand(d.variable)]
+        self.input_names = [n for n, sc in scalars.items() if sc.causality == "input"]
+        self.output_names = [n for n, sc in scalars.items() if sc.causality == "output"]
+        self.parameter_names = [n for n, sc in scalars.items() if sc.causality == "parameter"]
         self.nx = len(self.state_names)
         self._unzip = str(load_ready(self.path, self.md))  # shared: never deleted here
-        self._fmu = FMU2Model(
-            guid=self.md.guid,
-            unzipDirectory=self._unzip,
-            modelIdentifier=self.md.modelExchange.modelIdentifier,
-            instanceName=instance_name,
-        )
         self.messages: list[str] = []  # the FMU's warnings and errors, newest last
-        self._callbacks = collecting_callbacks(self.messages)
-        self._fmu.instantiate(callbacks=self._callbacks)
+        kwargs = dict(guid=self.md.guid, unzipDirectory=self._unzip,
+                      modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=instance_name)
+        if self.fmi == 3:
+            self._fmu = FMU3Model(**kwargs)
+            self._fmu.instantiate(logMessage=fmi3_logger(self.messages))
+        else:
+            self._fmu = FMU2Model(**kwargs)
+            self._callbacks = collecting_callbacks(self.messages)
+            self._fmu.instantiate(callbacks=self._callbacks)
         self._x = (ctypes.c_double * self.nx)()
         self._dx = (ctypes.c_double * self.nx)()
         self._initialise(parameters)
 
     def _initialise(self, parameters) -> None:
-        self._fmu.setupExperiment(startTime=0.0)
-        self._fmu.enterInitializationMode()
+        if self.fmi == 3:
+            self._fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self._fmu.setupExperiment(startTime=0.0)
+            self._fmu.enterInitializationMode()
         if parameters:
             self.set_by_name(parameters)
         self._fmu.exitInitializationMode()
-        self._fmu.enterContinuousTimeMode()
+        self._fmu.enterContinuousTimeMode()  # from event mode, where initialisation ends
         self._fmu.getContinuousStates(self._x, self.nx)
         self._x0 = np.array(self._x)
 
@@ -76,13 +88,14 @@ class ModelExchange:
             raise FmuError(f"{self.path}: no variable named {exc.args[0]!r}") from None
 
     def set_by_name(self, values: dict[str, float]) -> None:
-        names = list(values)
-        self._fmu.setReal(self.vrs(names), [float(values[n]) for n in names])
+        self.vrs(values)  # FmuError for an unknown name
+        set_by_name(self._fmu, self.variables, values)
 
     def get_by_name(self, names) -> dict[str, float]:
         """Current values of variables (parameters included) by name."""
         names = list(names)
-        return dict(zip(names, self._fmu.getReal(self.vrs(names))))
+        self.vrs(names)
+        return dict(zip(names, get_by_name(self._fmu, self.variables, names)))
 
     def initial_state(self) -> np.ndarray:
         """The state the FMU computed at initialisation (from its parameters)."""
@@ -93,36 +106,47 @@ class ModelExchange:
         self._x[:] = [float(v) for v in x]
         self._fmu.setContinuousStates(self._x, self.nx)
         if self.input_names:
-            self._fmu.setReal(self.vrs(self.input_names), [float(v) for v in u])
+            set_by_name(self._fmu, self.variables, dict(zip(self.input_names, (float(v) for v in u))))
 
     def derivatives(self, x, u) -> np.ndarray:
         self.set_point(x, u)
-        self._fmu.getDerivatives(self._dx, self.nx)
+        if self.fmi == 3:
+            self._fmu.getContinuousStateDerivatives(self._dx, self.nx)
+        else:
+            self._fmu.getDerivatives(self._dx, self.nx)
         return np.array(self._dx)
 
     def outputs(self, x, u, names=None) -> dict[str, float]:
         names = list(names or self.output_names)
+        self.vrs(names)
         self.set_point(x, u)
-        return dict(zip(names, self._fmu.getReal(self.vrs(names))))
+        return dict(zip(names, get_by_name(self._fmu, self.variables, names)))
+
+    def _directional(self, unknowns: list[str], knowns: list[str], seed) -> np.ndarray:
+        """d(unknowns)/d(knowns) . seed (FMI 2.0 scalar names; one seed value per known)."""
+        if self.fmi == 2:
+            return np.array(self._fmu.getDirectionalDerivative(self.vrs(unknowns), self.vrs(knowns),
+                                                               [float(v) for v in seed]), dtype=float)
+        self.vrs(unknowns), self.vrs(knowns)
+        uv, n_u, at_u = self.variables.read_plan(unknowns)
+        kv, n_k, at_k = self.variables.read_plan(knowns)
+        full = np.zeros(n_k)
+        for k, v in zip(at_k, seed):
+            full[k] += float(v)
+        got = np.array(self._fmu.getDirectionalDerivative(uv, kv, list(full), n_u), dtype=float)
+        return got[at_u]
 
     def jacobian(self, x, u, unknowns: list[str], knowns: list[str]) -> np.ndarray:
         """d(unknowns)/d(knowns) at (x, u) from fmi2GetDirectionalDerivative, one column per known."""
         self.set_point(x, u)
-        uv, kv = self.vrs(unknowns), self.vrs(knowns)
-        cols = []
-        for j in range(len(kv)):
-            seed = [0.0] * len(kv)
-            seed[j] = 1.0
-            cols.append(self._fmu.getDirectionalDerivative(uv, kv, seed))
-        return np.array(cols, dtype=float).T.reshape(len(uv), len(kv))
+        cols = [self._directional(unknowns, knowns, np.eye(len(knowns))[j]) for j in range(len(knowns))]
+        return np.array(cols, dtype=float).T.reshape(len(unknowns), len(knowns))
 
     def rates(self, x, u, unknowns: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """``(dx/dt, d(unknowns)/dt)`` at (x, u) with the inputs held: the state derivatives and
         one directional derivative of the unknowns along them (fmi2GetDirectionalDerivative)."""
         dx = self.derivatives(x, u)
-        states = self.state_names
-        d = self._fmu.getDirectionalDerivative(self.vrs(unknowns), self.vrs(states), [float(v) for v in dx])
-        return dx, np.array(d, dtype=float)
+        return dx, self._directional(unknowns, self.state_names, dx)
 
     def close(self) -> None:
         if self._fmu is not None:

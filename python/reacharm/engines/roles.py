@@ -18,10 +18,11 @@ from . import cosim, fmu_loop
 from .errors import FmuError
 from .result import layout, scalar_names
 from .session import read_description
+from .variables import Variables
 
 __all__ = ["Role", "ROLES", "check_role", "ready_for"]
 
-_READ = ("output", "local")  # what an engine may read with fmi2GetReal
+_READ = ("output", "local")  # what an engine may read with fmi2GetReal / fmi3GetFloat64
 _SETTABLE = ("fixed", "tunable")  # a parameter set before initialisation
 
 
@@ -56,12 +57,13 @@ ROLES: dict[str, Role] = {
 
 def _problems(md, role: Role) -> list[str]:
     found = []
-    if md.fmiVersion != "2.0":
-        found.append(f"it is an FMI {md.fmiVersion} FMU, expected FMI 2.0")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        found.append(f"it is an FMI {md.fmiVersion} FMU, expected FMI 2.0 or 3.0")
+        return found
     for interface in role.interfaces:
         if getattr(md, interface) is None:
             found.append(f"it has no {interface[0].upper()}{interface[1:]} interface")
-    variables = {v.name: v for v in md.modelVariables}
+    variables = Variables(md).scalars  # FMI 2.0 scalar names, the elements of FMI 3.0 arrays too
     wanted = [(n, ("input",), ("continuous",)) for n in role.inputs]
     wanted += [(n, ("parameter",), _SETTABLE) for n in role.parameters]
     wanted += [(n, _READ, None) for n in role.outputs]
@@ -69,8 +71,8 @@ def _problems(md, role: Role) -> list[str]:
         v = variables.get(name)
         if v is None:
             found.append(f"it has no variable {name}")
-        elif v.type != "Real":
-            found.append(f"{name} is of type {v.type}, expected Real")
+        elif not v.real:
+            found.append(f"{name} is of type {v.variable.type}, expected {'Float64' if md.fmiVersion == '3.0' else 'Real'}")
         elif v.causality not in causalities:
             found.append(f"{name} has causality {v.causality!r}, expected {' or '.join(map(repr, causalities))}")
         elif variabilities and v.variability not in variabilities:

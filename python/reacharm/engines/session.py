@@ -3,6 +3,12 @@
 :class:`FmuSession` instantiates a Co-Simulation FMU once (from the verified, unpacked copy
 of :mod:`.verify`) and resets it between runs; :func:`read_description`, :func:`real_parameters` and :func:`array_variables` read
 what an engine needs from modelDescription.xml without instantiating anything.
+
+FMI 2.0 and FMI 3.0 FMUs both work: the version comes from the FMU itself. The engines
+address variables by FMI 2.0 scalar names (``x[1]``, ``ke[3]``) either way;
+:mod:`.variables` maps them onto the array variables of an FMI 3.0 FMU, and :meth:`FmuSession.raw`
+and :meth:`FmuSession.c_function` give the hot loops the FMI 3.0 functions behind the FMI 2.0
+call signatures they use (fmi3GetFloat64 for fmi2GetReal, fmi3DoStep for fmi2DoStep, ...).
 """
 
 from __future__ import annotations
@@ -17,13 +23,15 @@ from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 
 from .errors import FmuError
-from .result import RunResult, layout, scalar_names
+from .result import RunResult, scalar_names
+from .variables import Variables, fmi_version
 from .verify import load_ready
 
 __all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
-           "FMICallException", "collecting_callbacks"]
+           "FMICallException", "collecting_callbacks", "fmi3_logger", "set_by_name", "get_by_name", "fmi_version"]
 
 _INDEXED = re.compile(r"^(.*)\[(\d+)(?:,(\d+))?\]$")
 
@@ -36,13 +44,14 @@ def read_description(fmu: str | Path):
     try:
         return read_model_description(str(fmu))
     except Exception as exc:  # fmpy raises zipfile, XML and its own errors
-        raise FmuError(f"{fmu}: not a readable FMI 2.0 FMU: {exc}") from None
+        raise FmuError(f"{fmu}: not a readable FMI 2.0 or 3.0 FMU: {exc}") from None
 
 
 def real_parameters(md) -> dict[str, float]:
-    """Real parameters of a model description and their default (start) values."""
-    return {v.name: float(v.start) for v in md.modelVariables
-            if v.causality == "parameter" and v.type == "Real"}
+    """Real parameters of a model description and their default (start) values, by FMI 2.0
+    scalar name (the elements of an FMI 3.0 array parameter one by one: ``L[1]``, ``L[2]``, ...)."""
+    return {n: float(s.start) for n, s in Variables(md).scalars.items()
+            if s.causality == "parameter" and s.real and s.start is not None}
 
 
 def array_variables(md, causalities=("output", "local")) -> dict[str, tuple[int, ...]]:
@@ -52,12 +61,12 @@ def array_variables(md, causalities=("output", "local")) -> dict[str, tuple[int,
     largest index of each base name.
     """
     shapes: dict[str, list[int]] = {}
-    for v in md.modelVariables:
-        if v.causality not in causalities or v.type != "Real" or v.name.startswith("der("):
+    for name, s in Variables(md).scalars.items():
+        if s.causality not in causalities or not s.real or name.startswith("der("):
             continue
-        m = _INDEXED.match(v.name)
+        m = _INDEXED.match(name)
         if m is None:
-            shapes.setdefault(v.name, [])
+            shapes.setdefault(name, [])
             continue
         dims = [int(m.group(2))] + ([int(m.group(3))] if m.group(3) else [])
         old = shapes.setdefault(m.group(1), [0] * len(dims))
@@ -71,7 +80,7 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
     Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name.
     """
     arrays = array_variables(md)
-    scalars = {v.name for v in md.modelVariables if v.type == "Real"}
+    scalars = {n for n, s in Variables(md).scalars.items() if s.real}
     out = []
     for name in names:
         if name in arrays:
@@ -102,13 +111,66 @@ def collecting_callbacks(messages: list[str]) -> fmi2CallbackFunctions:
     return callbacks
 
 
+def fmi3_logger(messages: list[str]):
+    """The FMI 3.0 logMessage callback that appends the FMU's warnings and errors to ``messages``
+    (FMI 3.0 messages are plain text: nothing to unescape). fmpy's instantiate keeps it alive."""
+    def log(environment, status, category, message):
+        if status >= 1:  # fmi3Warning and worse
+            messages.append(message.decode("utf-8", "replace"))
+
+    return log
+
+
+def set_by_name(fmu, variables: Variables, values: dict[str, float]) -> None:
+    """Set Real variables by FMI 2.0 scalar name on an fmpy FMU instance of either version.
+
+    FMI 3.0 sets whole arrays: the elements not given keep their current value, read from the
+    FMU first (allowed from initialisation mode on), so ``L[3]`` alone changes only ``L[3]``.
+    The arrays given whole go first, then those given in part; among the latter the parameters
+    computed from others (``l0`` from ``theta0``: "Computed from ... unless set" in their
+    description) come last, so that their elements not given are read at the new values of
+    what they are computed from, as the FMI 2.0 FMU computes them.
+    """
+    if not values:
+        return
+    if variables.fmi == 2:
+        names = list(values)
+        fmu.setReal([variables[n].vr for n in names], [float(values[n]) for n in names])
+        return
+    groups: dict[int, dict[int, float]] = {}
+    for n, value in values.items():
+        s = variables[n]
+        groups.setdefault(s.vr, {})[s.index] = float(value)
+    whole = [vr for vr, given in groups.items() if len(given) == variables.size_of(vr)]
+    partial = [vr for vr in groups if vr not in whole]
+    partial.sort(key=lambda vr: "Computed from" in (variables.by_vr[vr].description or ""))
+    if whole:
+        fmu.setFloat64(whole, [groups[vr][k] for vr in whole for k in range(variables.size_of(vr))])
+    for vr in partial:
+        current = list(fmu.getFloat64([vr], variables.size_of(vr)))
+        for k, value in groups[vr].items():
+            current[k] = value
+        fmu.setFloat64([vr], current)
+
+
+def get_by_name(fmu, variables: Variables, names) -> list[float]:
+    """Values of Real variables by FMI 2.0 scalar name from an fmpy FMU instance of either version."""
+    names = list(names)
+    if variables.fmi == 2:
+        return list(fmu.getReal([variables[n].vr for n in names]))
+    vrs, total, positions = variables.read_plan(names)
+    got = fmu.getFloat64(vrs, total) if vrs else []
+    return [float(got[k]) for k in positions]
+
+
 class FmuSession:
     """One Co-Simulation instance of an FMU, extracted and instantiated once, reset between runs.
 
     The life cycle shared by both engines: load with a logger that keeps the FMU's own
     messages for the :class:`~reacharm.engines.errors.SimulationError`, :meth:`restart` for
     each run (reset, or a fresh instance after an fmi2Error), :meth:`close`. Use as a
-    context manager.
+    context manager. FMI 2.0 or FMI 3.0, as the FMU is (:attr:`fmi`); variables by FMI 2.0
+    scalar name either way (:attr:`variables`).
     """
 
     def __init__(self, fmu_path, instance_name: str, needed=()):
@@ -117,15 +179,18 @@ class FmuSession:
         if md.coSimulation is None:
             raise FmuError(f"{self.path}: the FMU has no Co-Simulation interface")
         self.model_description = md
+        self.fmi = fmi_version(md)
+        self.variables = Variables(md)
         self.instance_name = instance_name
-        self.value_references = {v.name: v.valueReference for v in md.modelVariables}
-        self.units = {v.name: (v.unit or (v.declaredType.unit if v.declaredType else None) or "")
-                      for v in md.modelVariables}
+        # by FMI 2.0 scalar name; in FMI 3.0 the value reference of the element's array
+        self.value_references = {n: s.vr for n, s in self.variables.scalars.items()}
+        self.units = {n: s.unit for n, s in self.variables.scalars.items()}
         missing = [n for n in needed if n not in self.value_references]
         if missing:
             raise FmuError(f"{self.path}: the FMU lacks the variables {', '.join(missing)}")
+        self._vr_arrays: dict[int, tuple[int, object]] = {}  # address of a vr_array -> (length, the array)
         self._unzipdir = load_ready(self.path, md)  # shared with other processes: never deleted here
-        self._slave: FMU2Slave | None = None
+        self._slave: FMU2Slave | FMU3Slave | None = None
         self._state = "closed"
         try:
             self._instantiate()
@@ -135,14 +200,16 @@ class FmuSession:
     def _instantiate(self):
         md = self.model_description
         self._messages: list[str] = []
-        self._callbacks = collecting_callbacks(self._messages)
-        self._slave = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(self._unzipdir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=self.instance_name,
-        )
-        self._slave.instantiate(callbacks=self._callbacks)
+        kwargs = dict(guid=md.guid, unzipDirectory=str(self._unzipdir),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.instance_name)
+        if self.fmi == 3:
+            self._slave = FMU3Slave(**kwargs)
+            self._slave.instantiate(logMessage=fmi3_logger(self._messages))
+        else:
+            self._callbacks = collecting_callbacks(self._messages)
+            self._slave = FMU2Slave(**kwargs)
+            self._slave.instantiate(callbacks=self._callbacks)
+        self._adapters: dict[str, object] = {}
         self._state = "instantiated"
 
     def _free(self):
@@ -159,7 +226,8 @@ class FmuSession:
     def restart(self, values: dict[str, float], tolerance) -> None:
         """Bring the FMU to the start of a run: reset (or reload after an error), set
         ``values`` (every parameter: a run never inherits the previous run's values,
-        whatever the FMU's reset does), initialise."""
+        whatever the FMU's reset does), initialise. FMI 3.0 sets them in initialisation mode,
+        where the elements of an array not given can be read first (:func:`set_by_name`)."""
         if self._state == "error":
             # after fmi2Error only freeing is always allowed: load a new instance
             # from the same extracted files
@@ -170,11 +238,19 @@ class FmuSession:
             self._slave.reset()
         elif self._state == "closed":
             raise RuntimeError(f"{self.path.name} has been closed")
-        self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
-        self._slave.setReal([self.value_references[n] for n in values], list(values.values()))
-        self._slave.enterInitializationMode()
+        if self.fmi == 3:
+            self._slave.enterInitializationMode(tolerance=tolerance, startTime=0.0)
+            set_by_name(self._slave, self.variables, values)
+        else:
+            self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+            set_by_name(self._slave, self.variables, values)
+            self._slave.enterInitializationMode()
         self._slave.exitInitializationMode()
         self._state = "running"
+
+    def get_values(self, names) -> np.ndarray:
+        """The current values of these variables (FMI 2.0 scalar names); slow: not for hot loops."""
+        return np.array(get_by_name(self._slave, self.variables, names), dtype=float)
 
     def close(self):
         """Free the FMU instance (the unpacked files stay in the cache of :mod:`.verify`)."""
@@ -186,19 +262,70 @@ class FmuSession:
     def __exit__(self, *exc):
         self.close()
 
+    def vr_array(self, vrs):
+        """A ctypes array of value references for :meth:`raw` and :meth:`c_function`'s getters and
+        setters (which, on FMI 3.0, look up how many value references it holds by its address)."""
+        array = (ctypes.c_uint * len(vrs))(*vrs)
+        self._vr_arrays[ctypes.addressof(array)] = (len(vrs), array)
+        return array
+
     def raw(self, name: str):
         """The FMU's C function ``name`` itself (argument types set by fmpy), for hot loops:
-        it returns the fmi2Status instead of raising; > 1 (fmi2Error, fmi2Fatal) is a failure."""
+        it returns the fmi2Status instead of raising; > 1 (fmi2Error, fmi2Fatal) is a failure.
+
+        On FMI 3.0, ``fmi2GetReal``, ``fmi2SetReal`` and ``fmi2DoStep`` give fmi3GetFloat64,
+        fmi3SetFloat64 and fmi3DoStep behind the FMI 2.0 signatures: the value references an
+        array of :meth:`vr_array`, the count the number of *values* (all elements of each
+        array); the statuses compare alike (fmi3Error 3, fmi3Fatal 4)."""
+        if self.fmi == 3:
+            return self._fmi3(name)
         return self._slave._functions[name]
 
     def c_function(self, name: str, argtypes):
         """The FMU's C function ``name`` as a new ctypes function with these ``argtypes``
         (e.g. ``c_void_p`` for pointers, which then take plain integer addresses: a hot loop
         passes ``array.ctypes.data + offset`` without building a ctypes object per call); it
-        returns the fmi2Status. fmpy's own function objects keep their argument types."""
+        returns the fmi2Status. fmpy's own function objects keep their argument types.
+        On FMI 3.0 the FMI 2.0 names map as in :meth:`raw` (``argtypes`` then fixed there)."""
+        if self.fmi == 3:
+            return self._fmi3(name)
         f = self._slave.dll[name]  # indexing makes a new function object; attribute access is cached
         f.argtypes, f.restype = tuple(argtypes), ctypes.c_int
         return f
+
+    def _fmi3(self, name: str):
+        """The FMI 3.0 function behind the FMI 2.0 ``name``, with the FMI 2.0 call signature."""
+        if name in self._adapters:
+            return self._adapters[name]
+        from ctypes import c_double, c_int, c_size_t, c_void_p
+
+        dll, arrays = self._slave.dll, self._vr_arrays
+
+        def count(vr):
+            return arrays[vr if isinstance(vr, int) else ctypes.addressof(vr)][0]
+
+        if name in ("fmi2GetReal", "fmi2SetReal"):
+            f = dll["fmi3GetFloat64" if name == "fmi2GetReal" else "fmi3SetFloat64"]
+            f.argtypes, f.restype = (c_void_p, c_void_p, c_size_t, c_void_p, c_size_t), c_int
+
+            def adapter(instance, vr, n_values, values):
+                return f(instance, vr, count(vr), values, n_values)
+        elif name == "fmi2DoStep":
+            f = dll["fmi3DoStep"]
+            f.argtypes = (c_void_p, c_double, c_double, ctypes.c_bool, c_void_p, c_void_p, c_void_p, c_void_p)
+            f.restype = c_int
+            flags = (ctypes.c_int * 3)()  # eventHandlingNeeded, terminateSimulation, earlyReturn
+            last = ctypes.c_double()  # lastSuccessfulTime
+            a, b, c, d = (ctypes.addressof(flags), ctypes.addressof(flags) + 4, ctypes.addressof(flags) + 8,
+                          ctypes.addressof(last))
+            keep = (flags, last)
+
+            def adapter(instance, t, h, no_set_prior, _keep=keep):
+                return f(instance, t, h, no_set_prior, a, b, c, d)
+        else:
+            raise FmuError(f"{self.path.name}: an FMI 3.0 FMU has no counterpart of {name}")
+        self._adapters[name] = adapter
+        return adapter
 
     def failure(self, run_id: str, t: float, reason: str, partial: RunResult | None):
         """The :class:`SimulationError` of a run that stopped at ``t``, with the FMU's last messages."""
@@ -216,13 +343,15 @@ class FmuSession:
         if unknown:
             raise KeyError(f"{self.path.name}: unknown FMU parameter(s) {', '.join(unknown)}")
 
-    def _lay_out(self, logged, outputs) -> list[str]:
+    def _lay_out(self, logged, outputs) -> list[int]:
         """Rows of the log: the engine's ``logged`` outputs, then the user's ``outputs`` ((name,
-        shape) pairs) not among them. Sets the layout and row width; returns the scalar names."""
+        shape) pairs) not among them. Sets the layout and row width (:meth:`Variables.layout`:
+        on FMI 3.0 a row holds whole arrays); returns the value references one row reads, in order."""
         known = dict(logged)
-        names, self._layout, self._n_out = layout(tuple(logged) + tuple(o for o in outputs if o[0] not in known))
+        vrs, self._layout, self._n_out = self.variables.layout(
+            tuple(logged) + tuple(o for o in outputs if o[0] not in known))
         self._outputs = tuple(outputs)
-        return names
+        return vrs
 
     def column(self, log: np.ndarray, name: str) -> np.ndarray:
         """The samples of logged variable ``name`` from the rows of ``log`` (one row per sample)."""

@@ -157,7 +157,7 @@ def probe(path: Path, md, unzipdir: Path) -> None:
     marker = unzipdir / _PROBED
     if marker.is_file():
         return
-    spec = {"guid": md.guid,
+    spec = {"guid": md.guid, "fmi": 3 if str(md.fmiVersion).startswith("3") else 2,
             "cs": md.coSimulation.modelIdentifier if md.coSimulation else None,
             "me": md.modelExchange.modelIdentifier if md.modelExchange else None}
     child = Path(__file__).with_name("load_probe.py")

@@ -66,7 +66,8 @@ class StabilityEntry:
 def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Path | None = None,
                       engine: str | None = None, t_end: float | None = None, jobs: int | None = None,
                       fmu_dir: Path | None = None,
-                      finished: Callable[[int, int, str, StabilityEntry], None] | None = None):
+                      finished: Callable[[int, int, str, StabilityEntry], None] | None = None,
+                      fmi: int | None = None):
     """Run every run of ``scenario`` and analyse it where it ran.
 
     Returns one :class:`StabilityEntry` per run. ``t_end`` simulates every run that long
@@ -77,7 +78,8 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Pat
     ``plant_fmu`` is the arm FMU to linearise (default: the built one). The trajectories come from
     ``engine``: by default the fmu engine (the continuous closed loop, three times faster on
     the long runs this needs), or the python engine when ``plant_fmu`` is given (ClosedLoopReach.fmu
-    is built from the default arm, not from another FMU).
+    is built from the default arm, not from another FMU). ``fmi``: the FMI version of the default
+    FMUs (3: those of ``build-fmu --fmi 3``, for the runs and the linearisation alike).
     """
     from ..analysis import feasibility, lyapunov
     from .sweep import Collect
@@ -92,7 +94,7 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Pat
     if engine == "fmu" and plant_fmu is not None:
         raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
                          f"{plant_fmu}, use the python engine")
-    spec = EngineSpec.resolve(engine, None if engine == "fmu" else plant_fmu, fmu_dir=fmu_dir)
+    spec = EngineSpec.resolve(engine, None if engine == "fmu" else plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     finish = _AnalyseWhereRun(str(spec.plant_fmu))
 
     class Sink(Collect):

@@ -58,7 +58,7 @@ from ..experiments.checks import counts_toward_pass
 from .atomic import clean_stale, staging_dir, swap_in, write_bytes
 
 __all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",
-           "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance",
+           "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance", "fmu_stamp",
            "run_entry", "summary", "ScenarioWriter", "WriteRunFiles", "save", "RunFile", "load"]
 
 CSV_COLUMNS = (
@@ -189,16 +189,37 @@ def _shape_of(names: Sequence[str]) -> tuple[int, ...]:
     return tuple(max(d[j] for d in dims) for j in range(len(dims[0])))
 
 
-def provenance(scenario, fmu) -> dict:
-    """Header of every result file of a scenario: what was run, from which file, with which FMU."""
-    return {
+def fmu_stamp(fmu, key: str = "fmu") -> dict:
+    """Which FMU file a result came from: ``{key: path, key_sha256: its content hash,
+    key_fmi_version: "2.0" or "3.0"}`` (hash and version None for a file no longer there)."""
+    if not fmu:
+        return {key: None}
+    digest = version = None
+    try:
+        from ..compiler import file_hash
+        from ..engines.session import read_description
+
+        digest = file_hash(Path(fmu))
+        version = str(read_description(Path(fmu)).fmiVersion)
+    except Exception:  # a path recorded elsewhere (a Dask worker's copy), or removed since
+        pass
+    return {key: str(fmu), f"{key}_sha256": digest, f"{key}_fmi_version": version}
+
+
+def provenance(scenario, fmu, plant_fmu=None) -> dict:
+    """Header of every result file of a scenario: what was run, from which file, with which FMU
+    (its path, SHA-256 and FMI version; and the plant FMU of the monitors when it is another file)."""
+    doc = {
         "scenario": scenario.name,
         "description": scenario.description,
         "file": str(scenario.path),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "reacharm_version": __version__,
-        "fmu": str(fmu) if fmu else None,
+        **fmu_stamp(fmu),
     }
+    if plant_fmu and str(plant_fmu) != str(fmu):
+        doc.update(fmu_stamp(plant_fmu, "plant_fmu"))
+    return doc
 
 
 def run_entry(o) -> dict:
@@ -217,9 +238,10 @@ def run_entry(o) -> dict:
     return jsonio.jsonable(entry)
 
 
-def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu, engine: str = "") -> dict:
+def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu, engine: str = "",
+            plant_fmu=None) -> dict:
     return jsonio.jsonable({
-        **provenance(scenario, fmu),
+        **provenance(scenario, fmu, plant_fmu),
         "engine": engine,
         "timing_fields": list(TIMING_FIELDS),
         "parameters": scenario.parameters,
@@ -380,8 +402,8 @@ class ScenarioWriter:
             entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
             for part in (tmp / "runs").glob(".*"):  # the temporary file of a worker killed mid-write
                 part.unlink()
-            text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu, result.engine),
-                                digits=None)
+            text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu, result.engine,
+                                        result.plant_fmu), digits=None)
             (tmp / "summary.json").write_text(text)
             name = result.scenario.name
             dest, attempt = self.out_dir / name, self.out_dir / (name + FAILED_SUFFIX)
@@ -502,5 +524,5 @@ def load(out_dir: Path) -> list[ScenarioResult]:
                            reload=RunFile.of(path.parent, spec, engine, fmu) if e["error"] is None else None)
                 for spec, e in zip(specs, doc["runs"])]
         results.append(ScenarioResult(scenario, runs, doc["comparisons"], engine=engine, fmu=fmu,
-                                      written_to=path.parent))
+                                      plant_fmu=doc.get("plant_fmu", fmu), written_to=path.parent))
     return results

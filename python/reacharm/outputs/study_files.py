@@ -27,6 +27,7 @@ from .._version import __version__
 from ..experiments.studies import StudyResult, claims_passing
 from . import jsonio
 from .atomic import clean_stale, write_atomically
+from .results import fmu_stamp
 
 __all__ = ["StudyWriter", "write_study", "STUDY_CSV", "STUDY_JSON", "PARTIAL_CSV", "STUDY_OUTPUTS", "NOTES"]
 
@@ -153,7 +154,7 @@ def summary(result: StudyResult) -> dict:
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "reacharm_version": __version__,
         "engine": result.engine,
-        "fmu": result.fmu,
+        **fmu_stamp(result.fmu),
         **result.study.describe(),
         "complete": result.complete,
         "samples_done": len(result.rows),
