@@ -334,7 +334,7 @@ def test_missing_fmu_is_a_clear_error(tmp_path):
         ModelExchange(tmp_path / "nothing.fmu")
     bad = tmp_path / "broken.fmu"
     bad.write_text("not a zip")
-    with pytest.raises(FmuError, match="not a readable FMI 2.0 FMU"):
+    with pytest.raises(FmuError, match="not a readable FMI 2.0 or 3.0 FMU"):
         read_description(bad)
 
 

@@ -70,10 +70,18 @@ def check_fmus(engine: str = "python", fmu: Path | None = None, plant_fmu: Path 
     FmuError naming the FMU (and ``options[name]``, e.g. the command-line option that gave it).
     ``fmi``: the FMI version of the default FMUs (2, or 3 for those of ``build-fmu --fmi 3``), and
     the version a given FMU must have."""
+    from .engines import fmu_fmi_version
     from .engines.roles import ready_for
 
-    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     options = dict(options or {})
+    for name, path in (("fmu", fmu), ("plant_fmu", plant_fmu)):
+        if path is not None and fmi is not None and Path(path).is_file():
+            found = fmu_fmi_version(Path(path))
+            if found != fmi:
+                given = f"{options[name]} " if name in options else ""
+                raise FmuError(f"{given}{path}: an FMI {found}.0 FMU, but FMI {fmi}.0 was asked for (--fmi {fmi}); "
+                               f"give an FMI {fmi}.0 FMU or leave --fmi out")
+    spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     if spec.kind == "fmu":
         ready_for(spec.fmu, "closed loop", options.get("fmu"))
         ready_for(spec.plant_fmu, "plant", options.get("plant_fmu"))
@@ -305,27 +313,30 @@ def load_results(results_dir: Path) -> list[ScenarioResult]:
 
 
 def export_ssp(scenario, run_id: str, path: Path, *, fmu_dir: Path | None = None,
-               plant_fmu: Path | None = None, controller_fmu: Path | None = None) -> Path:
-    """Write run ``run_id`` of ``scenario`` as a self-contained SSP 1.0 archive; returns its path.
+               plant_fmu: Path | None = None, controller_fmu: Path | None = None, fmi: int | None = None) -> Path:
+    """Write run ``run_id`` of ``scenario`` as a self-contained SSP archive; returns its path.
 
     ``scenario``: a :class:`Scenario`, a path or a dict. The archive holds the plant and the
     controller FMU (``TaskSpaceController.fmu``), every connection between them, and the run's
     target, gains and plant overrides both as a parameter set bound in the system and as the
-    start values of the FMU copies (see :mod:`reacharm.outputs.ssp`). Run it with
-    ``fmpy.ssp.simulate_ssp(path, stop_time=..., step_size=...)`` or turn it into one FMU with
-    ``fmucontainer``. Raises ScenarioError (bad scenario, unknown run id), FmuError, OSError.
+    start values of the FMU copies (see :mod:`reacharm.outputs.ssp`). ``fmi``: 2 (default) for
+    the FMI 2.0 FMUs in an SSP 1.0 system, 3 for the FMI 3.0 FMUs in an SSP 2.0 system (array
+    connectors). Run an SSP 1.0 archive with ``fmpy.ssp.simulate_ssp(path, stop_time=...,
+    step_size=...)`` or turn it into one FMU with ``fmucontainer``. Raises ScenarioError (bad
+    scenario, unknown run id), FmuError, OSError.
     """
     from .outputs import ssp
 
     try:
-        plant = Path(plant_fmu) if plant_fmu else ensure_fmu("MusculoskeletalArm", build_dir=fmu_dir)
-        controller = Path(controller_fmu) if controller_fmu else ensure_fmu("TaskSpaceController", build_dir=fmu_dir)
+        plant = Path(plant_fmu) if plant_fmu else ensure_fmu("MusculoskeletalArm", build_dir=fmu_dir, fmi=fmi or 2)
+        controller = Path(controller_fmu) if controller_fmu else ensure_fmu("TaskSpaceController", build_dir=fmu_dir,
+                                                                           fmi=fmi or 2)
     except BuildError as e:
         raise FmuError(f"cannot build the FMUs: {e}") from None
     if not isinstance(scenario, Scenario):
         with ArmModel(plant) as model:
             scenario = load_scenario(scenario, model=model)
-    return ssp.export(scenario, run_id, path, plant_fmu=plant, controller_fmu=controller)
+    return ssp.export(scenario, run_id, path, plant_fmu=plant, controller_fmu=controller, fmi=fmi)
 
 
 def calibrate(objective: str = "paper", *, out_dir: Path | None = None, scenarios_dir: Path | None = None,

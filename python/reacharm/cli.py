@@ -336,7 +336,7 @@ def _cmd_export_ssp(args) -> int:
     if args.out.exists() and not args.force:
         return _error(f"--out {args.out}: the file exists; give --force to replace it")
     try:
-        path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir, fmi=args.fmi or 2)
+        path = api.export_ssp(args.scenario, args.run, args.out, fmu_dir=args.fmu_dir, fmi=args.fmi)
     except (FmuError, ScenarioError, BuildError) as e:
         return _error(e)
     except OSError as e:
@@ -477,8 +477,9 @@ def parser() -> argparse.ArgumentParser:
     _fmu_dir(p, _FMI_ENGINES)
     p.set_defaults(func=_cmd_calibrate)
 
-    p = sub.add_parser("export-ssp", help="one run of a scenario as an SSP 1.0 system: plant FMU, controller "
-                                          "FMU, their connections and the run's parameters")
+    p = sub.add_parser("export-ssp", help="one run of a scenario as an SSP system: plant FMU, controller "
+                                          "FMU, their connections and the run's parameters (SSP 1.0 of the "
+                                          "FMI 2.0 FMUs, or SSP 2.0 of the FMI 3.0 FMUs with --fmi 3)")
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
     p.add_argument("--run", required=True, metavar="RUN_ID", help="id of the run to export (as `reacharm run` "
                                                                   "lists them, e.g. middle_k10_ke25_zeta0)")

@@ -1,4 +1,10 @@
-"""One run of a scenario as an SSP 1.0 system: the plant FMU, the controller FMU and their wiring.
+"""One run of a scenario as an SSP system: the plant FMU, the controller FMU and their wiring.
+
+The FMI 2.0 FMUs give an SSP 1.0 system of scalar connectors; the FMI 3.0 FMUs (``fmi=3``,
+``reacharm export-ssp --fmi 3``) an SSP 2.0 system of array connectors (SSP 2.0 supports FMI
+3.0: ``ssc:Float64`` connectors with ``ssc:Dimension`` elements, connections of whole arrays,
+array parameters in the ``.ssv`` as space-separated values in row-major order, as in FMI), in
+the same namespaces; everything below holds for both, with ``x`` for ``x[1]``, ``x[2]``.
 
 :func:`export` writes a self-contained ``.ssp`` archive::
 
@@ -42,6 +48,7 @@ from ..arm import N_MUSCLES
 from ..engines.errors import FmuError
 from ..engines.modelexchange import ModelExchange
 from ..engines.session import read_description
+from ..engines.variables import Variables, fmi_version
 from ..experiments.scenario import RunSpec, Scenario, ScenarioError
 from .atomic import replace_file
 
@@ -91,20 +98,32 @@ def controller_parameters(spec: RunSpec) -> dict[str, float]:
 
 
 def export(scenario: Scenario, run_id: str, path, *, plant_fmu: Path | None = None,
-           controller_fmu: Path | None = None, fmu_dir: Path | None = None) -> Path:
-    """Write run ``run_id`` of ``scenario`` as the SSP 1.0 archive ``path``; returns its path.
+           controller_fmu: Path | None = None, fmu_dir: Path | None = None, fmi: int | None = None) -> Path:
+    """Write run ``run_id`` of ``scenario`` as the SSP archive ``path``; returns its path.
 
     ``plant_fmu`` and ``controller_fmu`` default to ``MusculoskeletalArm.fmu`` and
-    ``TaskSpaceController.fmu`` in ``fmu_dir`` (built first if missing or stale). Raises
-    ScenarioError for an unknown run id, FmuError for an unusable or wrong FMU, OSError when ``path``
-    cannot be written (an existing archive is then left as it was).
+    ``TaskSpaceController.fmu`` of FMI version ``fmi`` (2, the default, or 3: ``fmu_dir/fmi3/``)
+    in ``fmu_dir`` (built first if missing or stale). Two FMI 2.0 FMUs give SSP 1.0, two FMI 3.0
+    FMUs SSP 2.0. Raises ScenarioError for an unknown run id, FmuError for an unusable or wrong FMU
+    (or FMUs of two versions, or not of version ``fmi``), OSError when ``path`` cannot be written
+    (an existing archive is then left as it was).
     """
     spec = run_of(scenario, run_id)
-    fmus = {PLANT: Path(plant_fmu) if plant_fmu else ensure_fmu(_MODELS[PLANT], build_dir=fmu_dir),
-            CONTROLLER: Path(controller_fmu) if controller_fmu else ensure_fmu(_MODELS[CONTROLLER], build_dir=fmu_dir)}
+    fmus = {PLANT: Path(plant_fmu) if plant_fmu else ensure_fmu(_MODELS[PLANT], build_dir=fmu_dir, fmi=fmi or 2),
+            CONTROLLER: Path(controller_fmu) if controller_fmu
+            else ensure_fmu(_MODELS[CONTROLLER], build_dir=fmu_dir, fmi=fmi or 2)}
     descriptions = {name: read_description(fmu) for name, fmu in fmus.items()}
+    versions = {name: fmi_version(md) for name, md in descriptions.items()}
+    for name, version in versions.items():
+        if fmi is not None and version != fmi:
+            raise FmuError(f"{fmus[name]}: an FMI {version}.0 FMU, but FMI {fmi}.0 was asked for (--fmi {fmi})")
+    if versions[PLANT] != versions[CONTROLLER]:
+        raise FmuError(f"{fmus[PLANT]} is an FMI {versions[PLANT]}.0 FMU and {fmus[CONTROLLER]} an FMI "
+                       f"{versions[CONTROLLER]}.0 one: the system joins two FMUs of one version")
     values = {PLANT: dict(spec.parameters), CONTROLLER: controller_parameters(spec)}
     starts = {PLANT: _all_parameters(fmus[PLANT], values[PLANT]), CONTROLLER: values[CONTROLLER]}
+    if versions[PLANT] == 3:  # an array parameter is set whole: each one given in part with all its values
+        values = {name: _whole_arrays(values[name], starts[name], descriptions[name]) for name in values}
     experiment = {"startTime": "0", "stopTime": repr(float(spec.t_end)), "tolerance": repr(float(spec.tolerance)),
                   "stepSize": repr(float(spec.dt))}
     ssv_name = f"resources/{spec.run_id}.ssv"
@@ -130,6 +149,32 @@ def _source(md) -> str:
     return f"resources/{md.coSimulation.modelIdentifier}.fmu"
 
 
+def _fmi3(md) -> bool:
+    return fmi_version(md) == 3
+
+
+def _dimensions(md) -> dict[str, list[int]]:
+    """The array sizes of each variable (FMI 3.0; [] for a scalar and every FMI 2.0 variable)."""
+    if not _fmi3(md):
+        return {v.name: [] for v in md.modelVariables}
+    return {v.name: [int(d.start) for d in v.dimensions] for v in md.modelVariables}
+
+
+def _whole_arrays(values: Mapping[str, float], starts: Mapping[str, float], md) -> dict[str, list[float] | float]:
+    """FMI 3.0: ``values`` (FMI 2.0 scalar names) as whole variables, by FMI 3.0 name: an array
+    given in part gets its other elements from ``starts`` (every value of the run)."""
+    scalars = Variables(md).scalars
+    touched = dict.fromkeys(scalars[n].variable.name for n in values)
+    out = {}
+    for name in touched:
+        elements = [n for n, sc in scalars.items() if sc.variable.name == name]
+        if len(elements) == 1 and elements[0] == name:
+            out[name] = float(values.get(name, starts.get(name)))
+        else:
+            out[name] = [float(values[n]) if n in values else float(starts[n]) for n in elements]
+    return out
+
+
 def _all_parameters(plant_fmu: Path, overrides: Mapping[str, float]) -> dict[str, float]:
     """Every plant parameter with the overrides set: those bound to them (l0 to theta0) follow."""
     with ModelExchange(plant_fmu, parameters=dict(overrides), instance_name="ssp_export") as me:
@@ -152,13 +197,10 @@ def _configured_copy(fmu: Path, starts: Mapping[str, float], experiment: Mapping
 
 def _with_starts(xml: bytes, starts: Mapping[str, float], experiment: Mapping[str, str], fmu: Path) -> bytes:
     root = ET.fromstring(xml)
-    variables = {sv.get("name"): sv for sv in root.iter("ScalarVariable")}
-    for name, value in starts.items():
-        real = variables[name].find("Real") if name in variables else None
-        if real is None or real.get("start") is None:
-            raise FmuError(f"{fmu}: expected a Real variable {name!r} with a start value to set")
-        if float(real.get("start")) != value:
-            real.set("start", repr(float(value)))
+    if root.get("fmiVersion", "").startswith("3"):
+        _with_fmi3_starts(root, starts, fmu)
+    else:
+        _with_fmi2_starts(root, starts, fmu)
     default = root.find("DefaultExperiment")
     if default is None:
         default = ET.SubElement(root, "DefaultExperiment")
@@ -166,9 +208,44 @@ def _with_starts(xml: bytes, starts: Mapping[str, float], experiment: Mapping[st
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _connector(parent: ET.Element, name: str, kind: str, unit: str | None) -> None:
+def _with_fmi3_starts(root: ET.Element, starts: Mapping[str, float], fmu: Path) -> None:
+    """FMI 3.0: each array's start is the space-separated list of its elements (FMI 2.0 names in ``starts``)."""
+    md = read_description(fmu)
+    scalars = Variables(md).scalars
+    elements = {v.get("name"): v for v in root.find("ModelVariables") if v.tag == "Float64"}
+    changed: dict[str, list[float]] = {}
+    for name, value in starts.items():
+        sc = scalars.get(name)
+        element = elements.get(sc.variable.name) if sc is not None else None
+        if element is None or element.get("start") is None:
+            raise FmuError(f"{fmu}: expected a Float64 variable for {name!r} with a start value to set")
+        if sc.variable.name not in changed:
+            current = [float(t) for t in element.get("start").split()]
+            changed[sc.variable.name] = current * sc.size if len(current) == 1 else current
+        changed[sc.variable.name][sc.index] = float(value)
+    for name, values in changed.items():
+        element = elements[name]
+        if [float(t) for t in element.get("start").split()] != values:
+            element.set("start", " ".join(repr(float(v)) for v in values))
+
+
+def _with_fmi2_starts(root: ET.Element, starts: Mapping[str, float], fmu: Path) -> None:
+    variables = {sv.get("name"): sv for sv in root.iter("ScalarVariable")}
+    for name, value in starts.items():
+        real = variables[name].find("Real") if name in variables else None
+        if real is None or real.get("start") is None:
+            raise FmuError(f"{fmu}: expected a Real variable {name!r} with a start value to set")
+        if float(real.get("start")) != value:
+            real.set("start", repr(float(value)))
+
+
+def _connector(parent: ET.Element, name: str, kind: str, unit: str | None, dims=None) -> None:
+    """A connector; ``dims`` None: an SSP 1.0 ``ssc:Real``; a list (FMI 3.0, SSP 2.0): ``ssc:Float64``
+    with one ``ssc:Dimension`` per size (none for a scalar)."""
     connector = ET.SubElement(parent, _ssd("Connector"), {"name": name, "kind": kind})
-    ET.SubElement(connector, _ssc("Real"), {"unit": unit} if unit else {})
+    ET.SubElement(connector, _ssc("Real" if dims is None else "Float64"), {"unit": unit} if unit else {})
+    for size in dims or ():
+        ET.SubElement(connector, _ssc("Dimension"), {"size": str(size)})
 
 
 def _wiring(descriptions) -> tuple[list[str], list[str]]:
@@ -194,8 +271,21 @@ def _system_structure(scenario: Scenario, spec: RunSpec, descriptions, ssv_name:
     to_controller, to_plant = _wiring(descriptions)
     units = {name: {v.name: v.unit for v in md.modelVariables} for name, md in descriptions.items()}
     shown = {name: _shown(md, name) for name, md in descriptions.items()}
+    arrays = _fmi3(descriptions[PLANT])
+    dims = {name: _dimensions(md) for name, md in descriptions.items()}
+    if arrays:
+        for sink, source in ((CONTROLLER, PLANT), (PLANT, CONTROLLER)):
+            wrong = [n for n in (to_controller if sink == CONTROLLER else to_plant) if dims[sink][n] != dims[source][n]]
+            if wrong:
+                raise FmuError(f"{descriptions[sink].modelName}: the inputs {', '.join(wrong)} have other dimensions "
+                               f"than the outputs of {descriptions[source].modelName}")
+
+    def connector(parent, component, name, kind):
+        _connector(parent, name, kind, units[component][name], dims[component][name] if arrays else None)
+
     root = ET.Element(_ssd("SystemStructureDescription"), {
-        "version": "1.0", "name": f"{scenario.name}.{spec.run_id}", "generationTool": f"reacharm {__version__}"})
+        "version": "2.0" if arrays else "1.0", "name": f"{scenario.name}.{spec.run_id}",
+        "generationTool": f"reacharm {__version__}"})
     system = ET.SubElement(root, _ssd("System"), {
         "name": SYSTEM,
         "description": f"Scenario {scenario.name}, run {spec.run_id}: the arm under the task-space "
@@ -204,7 +294,7 @@ def _system_structure(scenario: Scenario, spec: RunSpec, descriptions, ssv_name:
     connectors = ET.SubElement(system, _ssd("Connectors"))
     for component in (PLANT, CONTROLLER):
         for name in shown[component]:
-            _connector(connectors, name, "output", units[component][name])
+            connector(connectors, component, name, "output")
     bindings = ET.SubElement(system, _ssd("ParameterBindings"))
     ET.SubElement(bindings, _ssd("ParameterBinding"), {"source": ssv_name})
 
@@ -220,7 +310,7 @@ def _system_structure(scenario: Scenario, spec: RunSpec, descriptions, ssv_name:
             "source": _source(descriptions[component]), "implementation": "CoSimulation"})
         own = ET.SubElement(element, _ssd("Connectors"))
         for name, kind in ports[component]:
-            _connector(own, name, kind, units[component][name])
+            connector(own, component, name, kind)
 
     connections = ET.SubElement(system, _ssd("Connections"))
     for names, start, end in ((to_controller, PLANT, CONTROLLER), (to_plant, CONTROLLER, PLANT)):
@@ -262,20 +352,26 @@ def _units(parent: ET.Element, tag: str, used, descriptions) -> None:
 
 
 def _parameter_set(spec: RunSpec, values, descriptions) -> bytes:
-    """The run's values under their hierarchical names in the system (``controller.k``)."""
-    root = ET.Element(_ssv("ParameterSet"), {"version": "1.0", "name": spec.run_id,
+    """The run's values under their hierarchical names in the system (``controller.k``); with FMI
+    3.0 (SSP 2.0) an array parameter is one ``ssv:Float64`` of all its values with its ``ssc:Dimension``s."""
+    arrays = _fmi3(descriptions[PLANT])
+    root = ET.Element(_ssv("ParameterSet"), {"version": "2.0" if arrays else "1.0", "name": spec.run_id,
                                             "generationTool": f"reacharm {__version__}"})
     parameters = ET.SubElement(root, _ssv("Parameters"))
     used = set()
     for component in (CONTROLLER, PLANT):
         units = {v.name: v.unit for v in descriptions[component].modelVariables}
+        dims = _dimensions(descriptions[component])
         for name, value in values[component].items():
             parameter = ET.SubElement(parameters, _ssv("Parameter"), {"name": f"{component}.{name}"})
-            real = {"value": repr(float(value))}
+            shown = " ".join(repr(float(v)) for v in value) if isinstance(value, list) else repr(float(value))
+            real = {"value": shown}
             if units.get(name):
                 real["unit"] = units[name]
                 used.add(units[name])
-            ET.SubElement(parameter, _ssv("Real"), real)
+            ET.SubElement(parameter, _ssv("Float64" if arrays else "Real"), real)
+            for size in dims[name] if arrays else ():
+                ET.SubElement(parameter, _ssc("Dimension"), {"size": str(size)})
     _units(root, _ssv("Units"), used, descriptions)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
