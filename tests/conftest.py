@@ -26,6 +26,15 @@ def plant_fmu() -> Path:
     return compiler.ensure_fmu()
 
 
+@pytest.fixture(scope="session")
+def fmi3_fmus() -> dict[str, Path]:
+    """The three FMI 3.0 FMUs of ``reacharm build-fmu --fmi 3`` (``fmu/build/fmi3/``), built once per
+    session (or reused when up to date), by model name."""
+    from reacharm import api
+
+    return api.build_fmus("all", fmi=3)
+
+
 PAPER_SCENARIOS = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range")
 
 

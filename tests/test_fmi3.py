@@ -1,6 +1,8 @@
 """The FMI 3.0 FMUs (``reacharm build-fmu --fmi 3``): checked by fmpy, simulated in Model
 Exchange and Co-Simulation, against their FMI 2.0 twins built from the same Modelica source
-and model code, rebuilt from their sources as sources/buildDescription.xml says."""
+and model code, rebuilt from their sources as sources/buildDescription.xml says. (The engines
+on them: tests/test_fmi3_engines.py; their SSP export: tests/test_ssp.py.) The session fixture
+``fmi3_fmus`` is in conftest.py."""
 
 from __future__ import annotations
 
@@ -20,7 +22,6 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.validation import validate_fmu
 
-from reacharm import api
 from reacharm.compiler import MODELS, ensure_fmu, fmu_path
 
 # the paper's middle-range reach
@@ -28,12 +29,6 @@ TARGET = (-0.40, 0.20)
 GAINS = {"k": [10.0], "ke": [25.0] * 9, "zeta": [0.0]}
 ABAR = [30.0, 10.0, 50.0, 5.0, 20.0, 15.0, 40.0, 25.0, 10.0]  # a fixed input of the arm (N)
 RTOL = 1e-9
-
-
-@pytest.fixture(scope="session")
-def fmi3_fmus() -> dict[str, Path]:
-    """The three FMI 3.0 FMUs, built once (or reused when up to date)."""
-    return api.build_fmus("all", fmi=3)
 
 
 @pytest.fixture(scope="session")
