@@ -220,3 +220,122 @@ def test_the_wrong_fmu_is_refused(tmp_path, plant_fmu) -> None:
 def test_export_is_reproducible(tmp_path, middle) -> None:
     again = reacharm.export_ssp(MIDDLE, RUN, tmp_path / "again.ssp")
     assert again.read_bytes() == middle.read_bytes()
+
+
+# ---------------------------------------------------------------------- FMI 3.0: an SSP 2.0 system
+SSP2_SCHEMA = os.environ.get("SSP2_SCHEMA")  # a directory with the SSP 2.0 XSDs (SystemStructureDescription.xsd, ...)
+
+
+@pytest.fixture(scope="module")
+def middle3(tmp_path_factory, fmi3_fmus) -> Path:
+    out = tmp_path_factory.mktemp("middle3") / "loop3.ssp"
+    assert cli.main(["export-ssp", str(MIDDLE), "--run", RUN, "--out", str(out), "--fmi", "3"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def custom3(tmp_path_factory, fmi3_fmus) -> Path:
+    return reacharm.export_ssp(CUSTOM, CUSTOM_RUN, tmp_path_factory.mktemp("custom3") / "custom3.ssp", fmi=3)
+
+
+def _ssd_root(archive: Path) -> ET.Element:
+    with zipfile.ZipFile(archive) as zf:
+        return ET.fromstring(zf.read("SystemStructure.ssd"))
+
+
+def _dims(connector: ET.Element) -> list[int]:
+    return [int(d.get("size")) for d in connector.findall(f"{{{ssp.SSC_NS}}}Dimension")]
+
+
+@pytest.mark.skipif(not SSP2_SCHEMA, reason="set SSP2_SCHEMA to a directory with the SSP 2.0 schemas (the "
+                    "schema/ folder of the SSP standard's v2.0 release) to validate the FMI 3.0 export against them")
+def test_fmi3_archive_validates_against_the_ssp_2_0_schemas(middle3, custom3) -> None:
+    import xmlschema
+
+    ssd = xmlschema.XMLSchema(str(Path(SSP2_SCHEMA) / "SystemStructureDescription.xsd"))
+    ssv = xmlschema.XMLSchema(str(Path(SSP2_SCHEMA) / "SystemStructureParameterValues.xsd"))
+    for archive, run in ((middle3, RUN), (custom3, CUSTOM_RUN)):
+        with zipfile.ZipFile(archive) as zf:
+            ssd.validate(zf.read("SystemStructure.ssd").decode())
+            ssv.validate(zf.read(f"resources/{run}.ssv").decode())
+
+
+def test_fmi3_archive_is_ssp_2_0_with_array_connectors_wired_name_to_name(middle3, fmi3_fmus) -> None:
+    """SSP 1.0 connectors name single ScalarVariables; SSP 2.0 has array connectors (ssc:Float64 with
+    ssc:Dimension) and connections of whole arrays, which is what FMI 3.0 array variables need."""
+    with zipfile.ZipFile(middle3) as zf:
+        assert sorted(zf.namelist()) == ["SystemStructure.ssd", "resources/MusculoskeletalArm.fmu",
+                                         "resources/TaskSpaceController.fmu", f"resources/{RUN}.ssv"]
+    root = _ssd_root(middle3)
+    ns = {"ssd": ssp.SSD_NS, "ssc": ssp.SSC_NS}
+    assert root.tag == f"{{{ssp.SSD_NS}}}SystemStructureDescription" and root.get("version") == "2.0"
+    system = root.find("ssd:System", ns)
+    components = system.findall("ssd:Elements/ssd:Component", ns)
+    assert [c.get("name") for c in components] == ["controller", "plant"]
+    built = {"controller": fmi3_fmus["TaskSpaceController"], "plant": fmi3_fmus["MusculoskeletalArm"]}
+    for component in components:
+        md = read_model_description(str(built[component.get("name")]))
+        variables = {v.name: v for v in md.modelVariables}
+        assert component.get("source") == f"resources/{md.coSimulation.modelIdentifier}.fmu"
+        connectors = component.findall("ssd:Connectors/ssd:Connector", ns)
+        assert connectors
+        for c in connectors:  # each connector is one FMI 3.0 variable: kind, type, unit, dimensions
+            v = variables[c.get("name")]
+            assert c.get("kind") == v.causality
+            assert c.find("ssc:Float64", ns).get("unit") == v.unit
+            assert _dims(c) == [d.start for d in v.dimensions]
+        inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+        assert inputs <= {c.get("name") for c in connectors if c.get("kind") == "input"}
+    links = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+             for c in system.findall("ssd:Connections/ssd:Connection", ns)}
+    assert all(c.get("startIndices") is None and c.get("endIndices") is None
+               for c in system.findall("ssd:Connections/ssd:Connection", ns))  # whole arrays
+    assert {link for link in links if link[2] is not None} == {
+        *(("plant", n, "controller", n) for n in ("x", "v", "J", "W", "p")), ("controller", "abar", "plant", "abar")}
+    shown = {c.get("name"): _dims(c) for c in system.findall("ssd:Connectors/ssd:Connector", ns)}
+    assert shown == {"x": [2], "v": [2], "F": [9], "abar": [9]}
+    assert {(e, n) for e, n, end, _ in links if end is None} == {("plant", "x"), ("plant", "v"), ("plant", "F"),
+                                                                   ("controller", "abar")}
+    for member, fmu in (("resources/MusculoskeletalArm.fmu", built["plant"]),
+                        ("resources/TaskSpaceController.fmu", built["controller"])):
+        md, copy = description(middle3, member)
+        assert md.fmiVersion == "3.0" and validate_fmu(str(copy)) == [], member
+        assert md.guid == read_model_description(str(fmu)).guid
+        with zipfile.ZipFile(copy) as a, zipfile.ZipFile(fmu) as b:
+            binary = next(n for n in a.namelist() if n.endswith(".so"))
+            assert a.read(binary) == b.read(binary)
+
+
+def test_fmi3_run_values_are_whole_arrays_in_the_parameter_set_and_the_copies(custom3, fmi3_fmus) -> None:
+    with zipfile.ZipFile(custom3) as zf:
+        root = ET.fromstring(zf.read(f"resources/{CUSTOM_RUN}.ssv"))
+    assert root.get("version") == "2.0"
+    ns = {"ssv": ssp.SSV_NS, "ssc": ssp.SSC_NS}
+    bound = {p.get("name"): ([float(t) for t in p.find("ssv:Float64", ns).get("value").split()], _dims(p))
+             for p in root.findall("ssv:Parameters/ssv:Parameter", ns)}
+    theta0 = [math.radians(a) for a in (50.0, 60.0, 35.0)]
+    expected = {"controller.xd": ([-0.25, 0.45], [2]), "controller.k": ([12.0], []), "controller.zeta": ([0.5], []),
+                "controller.ke": ([19.0 + i for i in range(1, 10)], [9]), "plant.theta0": (theta0, [3]),
+                "plant.c0": ([0.3], []), "plant.L": ([0.31, 0.27, 0.16], [3])}  # L[3] alone: L whole
+    assert bound.keys() == expected.keys()
+    for name, (values, dims) in expected.items():
+        assert bound[name][1] == dims and bound[name][0] == pytest.approx(values, rel=1e-15), name
+    plant, _ = description(custom3, "resources/MusculoskeletalArm.fmu")
+    controller, _ = description(custom3, "resources/TaskSpaceController.fmu")
+    start = {md.modelName: {v.name: [float(t) for t in str(v.start).split()] for v in md.modelVariables
+                            if v.start is not None} for md in (plant, controller)}
+    assert start[controller.modelName]["ke"] == [19.0 + i for i in range(1, 10)]
+    assert start[plant.modelName]["theta0"] == pytest.approx(theta0, rel=1e-15)
+    assert start[plant.modelName]["L"] == [0.31, 0.27, 0.16]
+    with ModelExchange(fmi3_fmus["MusculoskeletalArm"], parameters={"theta0[1]": theta0[0], "theta0[2]": theta0[1],
+                                                                    "theta0[3]": theta0[2]}) as me:
+        l0 = list(me.get_by_name([f"l0[{i}]" for i in range(1, 10)]).values())
+    assert start[plant.modelName]["l0"] == pytest.approx(l0, rel=1e-15)  # as its binding gives it at the run's theta0
+
+
+def test_fmi3_export_refuses_fmus_of_another_or_of_two_versions(tmp_path, plant_fmu, fmi3_fmus) -> None:
+    with pytest.raises(reacharm.FmuError, match="an FMI 2.0 FMU, but FMI 3.0 was asked for"):
+        reacharm.export_ssp(MIDDLE, RUN, tmp_path / "x.ssp", fmi=3, plant_fmu=plant_fmu)
+    with pytest.raises(reacharm.FmuError, match="the system joins two FMUs of one version"):
+        reacharm.export_ssp(MIDDLE, RUN, tmp_path / "x.ssp", plant_fmu=fmi3_fmus["MusculoskeletalArm"])
+    assert not (tmp_path / "x.ssp").exists()

@@ -189,3 +189,51 @@ def test_sequential_container_is_the_python_engine(archives, python_paths, tmp_p
     """Controller first, then the plant: the controller sees the same point, as in the python engine."""
     path = container_path(build_container(archives[ke], tmp_path / "sequential", sequential=True))
     assert gap_mm(path, python_paths[ke, "constant", H]) < 1e-6
+
+
+# ---------------------------------------------------------------------- FMI 3.0: the SSP 2.0 system runs
+@pytest.fixture(scope="module")
+def archive3(tmp_path_factory, fmi3_fmus) -> Path:
+    """The middle-range reach with ke = 25 exported from the FMI 3.0 FMUs (SSP 2.0, array connectors)."""
+    return reacharm.export_ssp(SCENARIO, run_id(25), tmp_path_factory.mktemp("ssp3") / f"{run_id(25)}_fmi3.ssp",
+                               fmi=3)
+
+
+def build_container3(archive: Path, directory: Path, sequential: bool) -> Path:
+    """fmucontainer of the SSP 2.0 archive with an FMI 3.0 interface (an FMI 2.0 container cannot show arrays)."""
+    directory.mkdir()
+    shutil.copy(archive, directory)
+    if sequential:
+        from fmu_manipulation_toolbox.assembly import Assembly
+
+        assembly = Assembly(archive.name, fmu_directory=directory)
+        assembly.root.sequential = True
+        assembly.make_fmu(fmi_version=3)
+    else:
+        fmucontainer = Path(sys.executable).with_name("fmucontainer")
+        proc = subprocess.run([str(fmucontainer), "-container", archive.name, "-no-auto-input", "-no-auto-output",
+                               "-fmi", "3"], cwd=directory, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+    return directory / archive.with_suffix(".fmu").name
+
+
+def container3_path(fmu: Path) -> np.ndarray:
+    md = read_model_description(str(fmu))
+    assert md.fmiVersion == "3.0"
+    shown = {v.name: [d.start for d in v.dimensions] for v in md.modelVariables if v.causality == "output"}
+    assert shown == {"x": [2], "v": [2], "F": [9], "abar": [9]}  # the system's array connectors
+    r = simulate_fmu(str(fmu), stop_time=T_END, step_size=H, output_interval=H, output=["x"])
+    return np.asarray(r["x"])
+
+
+def test_the_fmi3_package_runs_sequentially_as_the_python_engine(archive3, python_paths, tmp_path) -> None:
+    """The FMU copies of the FMI 3.0 archive, wired by its SSD (whole arrays) and scheduled controller
+    first, give the python engine's reach (FMI 2.0, hold constant): measured 2e-13 mm over 8 s."""
+    path = container3_path(build_container3(archive3, tmp_path / "sequential3", sequential=True))
+    assert gap_mm(path, python_paths[25, "constant", H]) < 1e-6
+
+
+def test_the_fmi3_package_in_a_parallel_container_is_the_fmi2_ones_lag(archive3, plant_fmu, tmp_path) -> None:
+    """fmucontainer's Jacobi master on the FMI 3.0 package: the one-step lag of the FMI 2.0 one."""
+    path = container3_path(build_container3(archive3, tmp_path / "parallel3", sequential=False))
+    assert gap_mm(path, lagged_reference(plant_fmu, 25.0, H, initialised=True)) < 1e-6
