@@ -114,19 +114,27 @@ def test_the_first_order_hold_is_refused_on_fmi3_before_any_run(fmi3_fmus, held_
 
 def test_run_fmi3_jobs_2_on_both_engines_records_the_fmus_and_matches_fmi2(fmi3_fmus, plant_fmu, held_file,
                                                                            tmp_path, capsys) -> None:
-    """``reacharm run --fmi 3 --jobs 2``: the workers load the FMI 3.0 FMUs; the summary says which
-    FMU (path, SHA-256, FMI version) the results came from; the numbers are the FMI 2.0 run's."""
+    """``reacharm run --fmi 3 --jobs 2`` (and ``--dask local``, ``--fmu-dir``): the workers load the FMI
+    3.0 FMUs; the summary says which FMU (path, SHA-256, FMI version) the results came from; the
+    numbers are the FMI 2.0 run's."""
     from reacharm.compiler import file_hash
 
     fmu_file = tmp_path / "middle_fmu.yaml"
     fmu_file.write_text(HELD.replace("name: middle_held", "name: middle_fmu").replace(", hold: constant", ""))
+    workers = {"python": [["--jobs", "2"], ["--dask", "local", "--jobs", "2"]], "fmu": [["--jobs", "2"]]}
     for engine, scenario in (("python", held_file), ("fmu", fmu_file)):
         out = {}
         for fmi in ("2", "3"):
-            out[fmi] = tmp_path / f"{engine}{fmi}"
-            assert cli.main(["run", str(scenario), "--engine", engine, "--fmi", fmi, "--jobs", "2", "--no-plots",
-                             "--out", str(out[fmi])]) == 0, capsys.readouterr().err
-        docs = {fmi: json.loads((out[fmi] / scenario.stem / "summary.json").read_text()) for fmi in out}
+            for k, options in enumerate(workers[engine] if fmi == "3" else workers[engine][:1]):
+                key = fmi if k == 0 else f"{fmi}{options[1]}"
+                out[key] = tmp_path / f"{engine}{key}"
+                assert cli.main(["run", str(scenario), "--engine", engine, "--fmi", fmi, *options, "--no-plots",
+                                 "--fmu-dir", str(plant_fmu.parent), "--out", str(out[key])]) == 0, \
+                    capsys.readouterr().err
+        docs = {key: json.loads((out[key] / scenario.stem / "summary.json").read_text()) for key in out}
+        if "3local" in docs:  # Dask's workers loaded the FMI 3.0 FMU (shipped to them) and gave the same numbers
+            assert docs["3local"]["fmu"] == docs["3"]["fmu"]
+            assert [r["metrics"] for r in docs["3local"]["runs"]] == [r["metrics"] for r in docs["3"]["runs"]]
         engine_fmu = fmi3_fmus["MusculoskeletalArm" if engine == "python" else "ClosedLoopReach"]
         assert docs["3"]["fmu"] == str(engine_fmu) and docs["3"]["fmu_fmi_version"] == "3.0"
         assert docs["3"]["fmu_sha256"] == file_hash(engine_fmu) and docs["2"]["fmu_fmi_version"] == "2.0"
