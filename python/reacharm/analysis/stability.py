@@ -42,7 +42,8 @@ if TYPE_CHECKING:  # python-control takes ~1 s to import: .linear and .modes are
 __all__ = ["METHOD", "StabilityAnalysis", "analyze", "system_name", "WINDOW_SAMPLES"]
 
 METHOD = {
-    "plant": "A, B, C, D from fmi2GetDirectionalDerivative (Model Exchange) at the equilibrium; at rest "
+    "plant": "A, B, C, D from the FMU's directional derivatives (Model Exchange: fmi2GetDirectionalDerivative, "
+             "fmi3GetDirectionalDerivative for an FMI 3.0 FMU) at the equilibrium; at rest "
              "the average of the exact Jacobians at omega = +-1e-6 rad/s d (d with every vm_i != 0), "
              "because the FMU's derivative at exactly vm = 0 takes sign(0) = 0 and the shortening branch",
     "controller": "Eq. (14)/(43) differentiated by central differences with respect to x, v, J, W, p and x_d; "
