@@ -2,7 +2,7 @@
 
 pymoca 0.12 loses every component whose type is a short-class signal connector
 (``connector RealInput = input Real``) and names the casadi Function of a Modelica function
-after its dotted qualified name, which casadi 3.7 refuses. ``modelica_compile`` works around
+after its dotted qualified name, which casadi 3.7 refuses. ``modelica_compile.frontend`` works around
 both; these small packages fail without the workarounds.
 """
 
@@ -61,9 +61,9 @@ def test_signal_connectors_and_a_packaged_function_compile(package):
 
 def test_signal_connector_qualified_names_come_from_the_within_clause():
     text = 'within A.B;\nconnector RealInput = input Real "in";\n'
-    assert mc._signal_connectors(text) == {"A.B.RealInput": "input"}
-    assert mc._signal_connectors("connector RealOutput = output Real;\n") == {"RealOutput": "output"}
-    assert mc._signal_connectors("connector Pin\n  Real v;\n  flow Real i;\nend Pin;\n") == {}
+    assert mc.frontend._signal_connectors(text) == {"A.B.RealInput": "input"}
+    assert mc.frontend._signal_connectors("connector RealOutput = output Real;\n") == {"RealOutput": "output"}
+    assert mc.frontend._signal_connectors("connector Pin\n  Real v;\n  flow Real i;\nend Pin;\n") == {}
 
 
 DEFAULTS = {

@@ -79,8 +79,9 @@ def _fingerprint(model: str, config: ModelConfig, modelica_dir: Path, cc: str | 
     # inputs are named relative to their root, so that a checkout and a wheel hash alike
     inputs = [(modelica_dir, p) for p in sorted(modelica_dir.rglob("*.mo")) + sorted(modelica_dir.rglob("package.order"))]
     inputs += [(src.parent, p) for p in sorted(src.glob("*"))] + [(include.parent, p) for p in sorted(include.glob("*"))]
-    inputs += [(here, here / name) for name in ("modelica_compile.py", "fmu_package.py", "fmu_spec.py", "pipeline.py",
+    inputs += [(here, here / name) for name in ("fmu_package.py", "fmu_spec.py", "pipeline.py",
                                                 "fmu_description.py", "fmi2_description.py", "fmi3_description.py")]
+    inputs += [(here, p) for p in sorted((here / "modelica_compile").glob("*.py"))]
     for root, path in inputs:
         if path.is_file():
             h.update(path.relative_to(root).as_posix().encode())
