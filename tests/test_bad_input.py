@@ -196,16 +196,19 @@ def test_a_check_that_selects_no_run_is_refused(tmp_path, plant_fmu, results):
 def test_energy_monotone_is_not_applicable_when_every_step_saturates():
     e = energy_monotone(np.array([1.0, 2.0, 3.0]), np.array([True, True, True]))
     assert e["value"] is None and e["intervals_checked"] == 0
-    check = Check("energy_monotone", {}, Selector({}), "checks[0].energy_monotone")
-    out = check.evaluate(None, {"energy_monotone": e})
-    assert out.passed is None and out.status == "not applicable" and "saturated" in out.notes["why"]
+    from reacharm.experiments.records import EnergyMonotone, Metrics, PerAxis, PerSide
     from reacharm.experiments.runs import RunOutcome
     from reacharm.outputs.tables import run_table
 
-    o = RunOutcome(spec=type("S", (), {"run_id": "r"})(), result=None, error=None,
-                   metrics={"final_error_m": 0.0, "settling_time_s": {"x": 0.0, "y": 0.0}, "overshoot_m": 0.0,
-                            "peak_speed_mps": 0.0, "max_path_deviation_m": 0.0, "max_force_N": 0.0,
-                            "energy_monotone": e}, checks=[out])
+    m = Metrics(final_error_m=0.0, settling_time_s=PerAxis(0.0, 0.0), settling_band_m=PerAxis(1e-3, 1e-3),
+                settling_band_rule=PerAxis("", ""), speed_settling_time_s=0.0, speed_settling_threshold_mps=0.0,
+                speed_peaks=0, overshoot_m=0.0, peak_speed_mps=0.0, max_path_deviation_m=0.0,
+                path_deviation_m=PerSide(0.0, 0.0), max_force_N=0.0, energy_monotone=EnergyMonotone(**e),
+                saturated_fraction=1.0)
+    check = Check("energy_monotone", {}, Selector({}), "checks[0].energy_monotone")
+    out = check.evaluate(None, m)
+    assert out.passed is None and out.status == "not applicable" and "saturated" in out.notes["why"]
+    o = RunOutcome(spec=type("S", (), {"run_id": "r"})(), result=None, error=None, metrics=m, checks=[out])
     assert o.passed and "not applicable: checks[0].energy_monotone" in run_table([("s", o)])
     assert energy_monotone(np.array([1.0, 2.0]), np.array([False, False]))["value"] is False
 

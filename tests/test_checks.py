@@ -1,5 +1,5 @@
 """The check kinds that hold the paper's prose claims: reading them from a scenario file and
-evaluating them on metric dicts whose answers are known (no FMU needed)."""
+evaluating them on metrics whose answers are known (no FMU needed)."""
 
 from __future__ import annotations
 
@@ -8,21 +8,32 @@ import textwrap
 
 import pytest
 
+from reacharm.experiments.records import Metrics
 from test_scenario import BASE, error_of, load_text
 
 SWEEP = BASE.replace("ke: 25", "ke: [5, 15, 25]")
 
 
-def metrics(**over):
-    """A metrics dict as reach_metrics writes it, with the given values."""
+ENERGY = {"value": True, "max_increase_J": 0.0, "tolerance_J": 1e-9, "tolerance_rule": "1e-9 J",
+          "intervals_checked": 10, "intervals_total": 10, "E0_J": 1.0}
+
+
+def metric_dict(**over):
+    """The metrics block of summary.json, with the given values."""
     m = {"final_error_m": 0.0, "settling_time_s": {"x": 1.0, "y": 1.0}, "settling_band_m": {"x": 0.004, "y": 0.004},
-         "speed_settling_time_s": 2.0, "speed_peaks": 1, "overshoot_m": 0.0, "peak_speed_mps": 1.0,
+         "settling_band_rule": {"x": "band", "y": "band"}, "speed_settling_time_s": 2.0,
+         "speed_settling_threshold_mps": 0.02, "speed_peaks": 1, "overshoot_m": 0.0, "peak_speed_mps": 1.0,
          "max_path_deviation_m": 0.02, "path_deviation_m": {"left": 0.02, "right": 0.005}, "max_force_N": 10.0,
-         "final_wrist_angle_deg": 30.0,
+         "energy_monotone": ENERGY, "saturated_fraction": 0.0, "final_wrist_angle_deg": 30.0,
          "ellipsoid": {"minor_to_target_deg": 20.0, "major_to_shoulder_deg": 25.0, "axis_ratio": 3.0,
-                       "major_Ns_per_m": {"start": 2.0, "at_peak_speed": 8.0, "end": 12.0}}}
+                       "major_Ns_per_m": {"start": 2.0, "at_peak_speed": 8.0, "end": 12.0}, "rule": "medians"}}
     m.update(over)
     return m
+
+
+def metrics(**over) -> Metrics:
+    """Typed metrics, as reach_metrics gives them, with the given values."""
+    return Metrics.from_dict(metric_dict(**over))
 
 
 def checks_of(tmp_path, text):
@@ -108,13 +119,13 @@ def test_compare_the_smallest_of_a_sweep(tmp_path):
     by_id = {ids[5.0]: metrics(settling_time_s={"x": 2.0, "y": 1}), ids[15.0]: metrics(settling_time_s={"x": 1.5, "y": 1}),
              ids[25.0]: metrics(settling_time_s={"x": None, "y": 1})}
     out = cmp_.evaluate(by_id, s.runs)
-    assert [o["passed"] for o in out] == [True, True]  # 1.5 < 2.0; a run not settled is later still
+    assert [o.passed for o in out] == [True, True]  # 1.5 < 2.0; a run not settled is later still
     by_id[ids[25.0]] = metrics(settling_time_s={"x": 1.4, "y": 1})
-    assert [o["passed"] for o in cmp_.evaluate(by_id, s.runs)] == [True, False]
+    assert [o.passed for o in cmp_.evaluate(by_id, s.runs)] == [True, False]
     by_id[ids[25.0]] = None  # a run that failed proves nothing
-    assert [o["passed"] for o in cmp_.evaluate(by_id, s.runs)] == [True, False]
+    assert [o.passed for o in cmp_.evaluate(by_id, s.runs)] == [True, False]
     by_id[ids[15.0]] = metrics(settling_time_s={"x": None, "y": 1})
-    assert not any(o["passed"] for o in cmp_.evaluate(by_id, s.runs))
+    assert not any(o.passed for o in cmp_.evaluate(by_id, s.runs))
 
 
 def test_comparable_names_reach_nested_and_derived_metrics(tmp_path):
@@ -128,10 +139,10 @@ def test_comparable_names_reach_nested_and_derived_metrics(tmp_path):
     by_id = {ids[5.0]: metrics(final_wrist_angle_deg=-20.0, path_deviation_m={"left": 0.1, "right": 0.001}),
              ids[15.0]: metrics(), ids[25.0]: metrics(final_wrist_angle_deg=25.0)}
     values = [c.evaluate(by_id, s.runs)[0] for c in s.comparisons]
-    assert [v["less_value"] for v in values] == [20.0, 0.001, 8.0]
-    assert [v["than_value"] for v in values] == [25.0, 0.005, 8.0]
-    assert [v["passed"] for v in values] == [True, True, False]
-    assert math.isclose(values[0]["less_value"], 20.0)
+    assert [v.less_value for v in values] == [20.0, 0.001, 8.0]
+    assert [v.than_value for v in values] == [25.0, 0.005, 8.0]
+    assert [v.passed for v in values] == [True, True, False]
+    assert math.isclose(values[0].less_value, 20.0)
 
 
 class _Reach:
@@ -140,9 +151,6 @@ class _Reach:
     time = [0.0, 0.5, 1.0, 1.5, 2.0]
     target = [0.0, 0.0]
     x = [[0.01, 0.0], [0.01, 0.0], [0.001, 0.0], [0.001, 0.0], [0.001, 0.0]]
-
-
-ENERGY = {"tolerance_J": 1e-9, "max_increase_J": 0.0, "tolerance_rule": "1e-9 J", "value": True}
 
 
 # one case per check kind: the entry, metrics just inside its limit, metrics just outside it
@@ -164,9 +172,9 @@ ENERGY = {"tolerance_J": 1e-9, "max_increase_J": 0.0, "tolerance_rule": "1e-9 J"
     ("energy_monotone: true", "energy_monotone", {"energy_monotone": ENERGY},
      {"energy_monotone": {**ENERGY, "max_increase_J": 0.02, "value": False}}),
     ("ellipsoid: {axis_ratio: {min: 2.0}}", "ellipsoid.axis_ratio", {},
-     {"ellipsoid": {**metrics()["ellipsoid"], "axis_ratio": 1.8}}),
+     {"ellipsoid": {**metric_dict()["ellipsoid"], "axis_ratio": 1.8}}),
     ("ellipsoid: {minor_to_target_deg: 22}", "ellipsoid.minor_to_target_deg", {},
-     {"ellipsoid": {**metrics()["ellipsoid"], "minor_to_target_deg": 24.2}}),
+     {"ellipsoid": {**metric_dict()["ellipsoid"], "minor_to_target_deg": 24.2}}),
 ])
 def test_every_check_kind_fails_a_run_that_violates_it(tmp_path, entry, source, passing, failing):
     _, c = checks_of(tmp_path, f"checks:\n  - {entry}\n")

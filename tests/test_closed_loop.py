@@ -173,17 +173,17 @@ def test_engines_give_the_same_metrics(fmu_engine, python_engine, target, ke, ze
     c = TaskSpaceController(k=10.0, ke=ke, zeta=zeta)
     ma = metrics.of_run(fmu_engine.run(target, c))
     mb = metrics.of_run(python_engine.run(target, c))
-    assert abs(ma["final_error_m"] - mb["final_error_m"]) < 1e-4
+    assert abs(ma.final_error_m - mb.final_error_m) < 1e-4
     for axis in ("x", "y"):
-        assert abs(ma["settling_time_s"][axis] - mb["settling_time_s"][axis]) <= settle_tol, axis
-    assert ma["settling_band_m"] == mb["settling_band_m"]
-    assert abs(ma["overshoot_m"] - mb["overshoot_m"]) < 5e-4
-    assert abs(ma["max_force_N"] - mb["max_force_N"]) < 0.05
+        assert abs(getattr(ma.settling_time_s, axis) - getattr(mb.settling_time_s, axis)) <= settle_tol, axis
+    assert ma.settling_band_m == mb.settling_band_m
+    assert abs(ma.overshoot_m - mb.overshoot_m) < 5e-4
+    assert abs(ma.max_force_N - mb.max_force_N) < 0.05
     # Eq. (18)-(20): E never increases while no input saturates, checked on nearly every step
-    ea, eb = ma["energy_monotone"], mb["energy_monotone"]
-    assert ea["value"] and eb["value"]
-    assert abs(ea["intervals_checked"] - eb["intervals_checked"]) <= 5
-    assert ea["intervals_checked"] > 0.85 * ea["intervals_total"]
+    ea, eb = ma.energy_monotone, mb.energy_monotone
+    assert ea.value and eb.value
+    assert abs(ea.intervals_checked - eb.intervals_checked) <= 5
+    assert ea.intervals_checked > 0.85 * ea.intervals_total
 
 
 def test_supported_overrides_reach_the_plant(fmu_engine, python_engine):
@@ -208,7 +208,7 @@ def test_is_a_drop_in_engine_for_the_runner(fmu_engine):
     spec = next(s for s in scenario.runs if s.target_name == "A" and s.zeta == 1.0)
     outcome = runs.execute(spec, scenario.checks_for(spec), fmu_engine)
     assert outcome.error is None and outcome.passed, outcome.checks
-    assert outcome.metrics["final_error_m"] < 2e-3
+    assert outcome.metrics.final_error_m < 2e-3
 
 
 # ------------------------------------------------------------------ other hosts

@@ -34,11 +34,11 @@ def test_reach_converges_and_energy_never_increases(plant):
     """Eq. (18)-(20): E = Ekin + k/2 |dx|^2 never increases while no input saturates."""
     r = plant.run(SHORT, TaskSpaceController(k=10.0, ke=20.0), t_end=3.0)
     m = metrics.of_run(r)
-    assert m["final_error_m"] < 2e-3
-    assert m["settling_time_s"]["y"] is not None
-    e = m["energy_monotone"]
-    assert e["value"], e
-    assert e["intervals_checked"] > 0.9 * e["intervals_total"]  # the check is not vacuous
+    assert m.final_error_m < 2e-3
+    assert m.settling_time_s.y is not None
+    e = m.energy_monotone
+    assert e.value, e
+    assert e.intervals_checked > 0.9 * e.intervals_total  # the check is not vacuous
     E = r.E
     assert E[-1] < 1e-3 * E[0]
     # the start is the paper's initial point, at rest

@@ -51,6 +51,7 @@ def test_every_run_reports_the_three_measures():
     v = np.gradient(x, t, axis=0)
     m = metrics.reach_metrics(t, x, v, np.zeros((len(t), 9)), np.zeros(len(t)), np.zeros(len(t), bool),
                               np.array([-0.2, 0.4]))
-    h = m["humanlike"]
-    assert h["movement_time_s"] == m["speed_settling_time_s"]
-    assert set(h) == {"movement_time_s", "min_jerk_speed_error", "path_length_ratio", "peak_time_ratio", "rule"}
+    h = m.humanlike
+    assert h.movement_time_s == m.speed_settling_time_s
+    assert set(h.to_dict()) == {"movement_time_s", "min_jerk_speed_error", "path_length_ratio", "peak_time_ratio",
+                                "rule"}

@@ -179,15 +179,15 @@ def test_reach_metrics_report_both_sides_and_the_wrist():
 
     along = x.copy()
     along[500] += 0.01 * np.array([-1.0, -1.0]) / math.sqrt(2)
-    assert of(along)["max_path_deviation_m"] == pytest.approx(0.0, abs=1e-15)
+    assert of(along).max_path_deviation_m == pytest.approx(0.0, abs=1e-15)
     bump = x.copy()
     bump[500] += 0.01 * np.array([1.0, -1.0]) / math.sqrt(2)
     m = of(bump)
-    assert m["path_deviation_m"]["left"] == pytest.approx(0.01, rel=1e-12)
-    assert m["path_deviation_m"]["right"] == pytest.approx(0.0, abs=1e-15)
-    assert m["max_path_deviation_m"] == m["path_deviation_m"]["left"]
-    assert m["final_wrist_angle_deg"] == pytest.approx(-30.0)
-    assert m["speed_peaks"] == 1 and m["peak_speed_mps"] == 1.0
+    assert m.path_deviation_m.left == pytest.approx(0.01, rel=1e-12)
+    assert m.path_deviation_m.right == pytest.approx(0.0, abs=1e-15)
+    assert m.max_path_deviation_m == m.path_deviation_m.left
+    assert m.final_wrist_angle_deg == pytest.approx(-30.0)
+    assert m.speed_peaks == 1 and m.peak_speed_mps == 1.0
 
 
 def test_prominent_peaks_are_scipys_find_peaks():

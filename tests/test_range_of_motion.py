@@ -5,6 +5,7 @@ pass, and the workspace figure's marks."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -95,10 +96,10 @@ def test_a_run_outside_the_range_is_flagged_and_still_passes(flagged_and_clean):
     assert force["passed"] is False and force["muscle"] == 7 and not counts_toward_pass(force)
     assert by_kind["max_force"]["passed"] and narrow.passed
     theta3 = narrow.result.theta[:, 2]
-    m = narrow.metrics["range_of_motion"]["joints"]["theta3"]
+    m = narrow.metrics.range_of_motion.joints["theta3"]
     # an independent count of the samples above 0.4 rad, one 1 ms step each
-    assert m["time_outside_s"] == pytest.approx(np.sum(theta3 > 0.4) * 1e-3) and m["time_outside_s"] > 0
-    assert m["max_excursion_deg"] == pytest.approx(np.degrees(theta3.max() - 0.4))
+    assert m.time_outside_s == pytest.approx(np.sum(theta3 > 0.4) * 1e-3) and m.time_outside_s > 0
+    assert m.max_excursion_deg == pytest.approx(np.degrees(theta3.max() - 0.4))
     assert force["value"] == pytest.approx(narrow.result.F[:, 6].max() / 1.0)
     line = tables.run_table([("narrow", narrow)]).splitlines()[-1]
     assert "pass (flag: default.range_of_motion,default.physiological_force)" in line
@@ -106,8 +107,8 @@ def test_a_run_outside_the_range_is_flagged_and_still_passes(flagged_and_clean):
 
 def test_a_run_inside_the_range_is_clean(flagged_and_clean):
     clean = flagged_and_clean[1].runs[0]
-    m = clean.metrics["range_of_motion"]
-    assert not m["outside"] and not m["over_Fmax"] and m["time_outside_s"] == 0
+    m = clean.metrics.range_of_motion
+    assert not m.outside and not m.over_Fmax and m.time_outside_s == 0
     assert all(c.passed for c in clean.checks) and clean.passed
     assert tables.run_table([("rom", clean)]).splitlines()[-1].endswith("pass")
 
@@ -121,9 +122,9 @@ def test_workspace_figure_marks_the_runs_outside(tmp_path, monkeypatch):
         def __init__(self, name):
             self.target_name, self.target, self.k, self.ke, self.zeta = name, (0.0, 0.3), 10.0, 20.0, 0.0
 
-    def metrics(outside, over):
-        return {"final_error_m": 0.001, "settling_time_s": {"x": 1.0, "y": 1.0},
-                "range_of_motion": {"outside": outside, "over_Fmax": over}}
+    def metrics(outside, over, limits=True):  # what the figure reads of a run's Metrics
+        return SimpleNamespace(final_error_m=0.001, settling_time_s=SimpleNamespace(x=1.0, y=1.0),
+                               range_of_motion=SimpleNamespace(outside=outside, over_Fmax=over) if limits else None)
 
     runs = [(Spec("a"), metrics(True, False)), (Spec("b"), metrics(False, True))]
     figures_workspace.plot_workspace_heatmap(grid, runs, tmp_path / "w.png")
@@ -135,7 +136,7 @@ def test_workspace_figure_marks_the_runs_outside(tmp_path, monkeypatch):
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any("range of motion" in t for t in labels) and any("Fmax" in t for t in labels)
     # runs whose FMU declares no limits: no marks, and the legend does not claim any
-    figures_workspace.plot_workspace_heatmap(grid, [(Spec("a"), {**metrics(True, False), "range_of_motion": None})],
+    figures_workspace.plot_workspace_heatmap(grid, [(Spec("a"), metrics(True, False, limits=False))],
                                              tmp_path / "w.png")
     assert not any("range of motion" in t.get_text() for t in figs[-1].legends[0].get_texts())
 
@@ -145,15 +146,15 @@ def test_both_engines_read_the_same_limits_and_agree():
     the python engine reads the limits from the arm FMU, the fmu engine from the closed-loop FMU."""
     doc = {"name": "mid", "controller": {"k": 10, "ke": 5}, "targets": {"points": {"middle": [-0.4, 0.2]}},
            "simulation": {"t_end": 5.0}}
-    a, b = (ra.run(doc, engine=e).runs[0].metrics["range_of_motion"] for e in ("python", "fmu"))
-    assert a["outside"] and b["outside"] and a["worst_joint"] == b["worst_joint"] == "theta3"
+    a, b = (ra.run(doc, engine=e).runs[0].metrics.range_of_motion for e in ("python", "fmu"))
+    assert a.outside and b.outside and a.worst_joint == b.worst_joint == "theta3"
     for j in rom.JOINTS:
-        ja, jb = a["joints"][j], b["joints"][j]
-        assert (ja["range_min_deg"], ja["range_max_deg"]) == (jb["range_min_deg"], jb["range_max_deg"])
-        assert ja["max_excursion_deg"] == pytest.approx(jb["max_excursion_deg"], abs=1.0)
-        assert ja["time_outside_s"] == pytest.approx(jb["time_outside_s"], abs=0.05)
-    assert a["max_excursion_deg"] > 45  # the wrist below -70 deg by more than 45 deg
-    assert a["max_force_ratio"] == pytest.approx(b["max_force_ratio"], rel=0.01)
+        ja, jb = a.joints[j], b.joints[j]
+        assert (ja.range_min_deg, ja.range_max_deg) == (jb.range_min_deg, jb.range_max_deg)
+        assert ja.max_excursion_deg == pytest.approx(jb.max_excursion_deg, abs=1.0)
+        assert ja.time_outside_s == pytest.approx(jb.time_outside_s, abs=0.05)
+    assert a.max_excursion_deg > 45  # the wrist below -70 deg by more than 45 deg
+    assert a.max_force_ratio == pytest.approx(b.max_force_ratio, rel=0.01)
 
 
 def test_the_report_lists_the_flags_beside_the_verdict(tmp_path):

@@ -4,11 +4,14 @@ controller mapping; RunResult.to_pandas."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 import reacharm
-from reacharm import ScenarioResult, TaskSpaceController
+from reacharm import LyapunovSummary, Metrics, ScenarioResult, TaskSpaceController
+from reacharm.outputs import jsonio
 
 DOC = {
     "name": "notebook",
@@ -80,17 +83,39 @@ def test_load_results_returns_what_run_returned(written):
     assert isinstance(back, ScenarioResult) and back.name == "notebook" and back.written_to == out / "notebook"
     assert back.engine == "python" and back.fmu == on_disk.fmu
     assert back.scenario.runs == on_disk.scenario.runs  # the RunSpecs, field by field
-    assert same(back.comparisons, on_disk.comparisons) and back.passed is on_disk.passed is True
+    assert same([c.to_dict() for c in back.comparisons], [c.to_dict() for c in on_disk.comparisons])
+    assert back.passed is on_disk.passed is True
     for a, b in zip(on_disk, back):
         assert (b.run_id, b.error, b.passed) == (a.run_id, None, True)
-        assert same(b.metrics, a.metrics) and same([c.to_dict() for c in b.checks], [c.to_dict() for c in a.checks])
+        assert type(b.metrics) is type(a.metrics) is Metrics and type(b.lyapunov) is type(a.lyapunov) is LyapunovSummary
+        assert same(b.metrics.to_dict(), a.metrics.to_dict())
+        assert same([c.to_dict() for c in b.checks], [c.to_dict() for c in a.checks])
+        assert b.metrics.max_force_N == pytest.approx(a.metrics.max_force_N, rel=1e-11)
         own = lambda o: [c for c in o.checks if not c.source.startswith("default.")]  # noqa: E731
         (ca,), (cb,) = own(a), own(b)  # typed outcomes, in memory and read back
         assert (cb.check, cb.status, cb.passed, cb.limit) == (ca.check, ca.status, ca.passed, ca.limit) \
             == ("max_force", "pass", True, {"max_N": 1000.0})
         assert cb.value == pytest.approx(ca.value, rel=1e-11) and 10.0 < ca.value < 1000.0
-        assert same(b.monitors["summary"], a.monitors["summary"])
+        assert same(b.lyapunov.to_dict(), a.lyapunov.to_dict()) and b.lyapunov.to_dict() == b.monitors["summary"]
         np.testing.assert_array_equal(b.samples.x, a.samples.x)
+
+
+def test_the_typed_records_are_summary_json_exactly(written):
+    """Metrics, check and comparison outcomes and the Lyapunov summary: to_dict() of what run
+    returned and of what load_results read back is the file's JSON, keys in the file's order."""
+    on_disk, out = written
+    doc = json.loads((out / "notebook" / "summary.json").read_text())
+    (back,) = reacharm.load_results(out)
+    assert len(doc["comparisons"]) == len(back.comparisons) == 1
+    for result in (on_disk, back):
+        assert json.dumps(jsonio.jsonable([c.to_dict() for c in result.comparisons])) == json.dumps(doc["comparisons"])
+        for entry, o in zip(doc["runs"], result):
+            for typed, block in ((o.metrics, entry["metrics"]), (o.lyapunov, entry["lyapunov"]),
+                                 ([c.to_dict() for c in o.checks], entry["checks"])):
+                assert json.dumps(jsonio.jsonable(typed)) == json.dumps(block)
+    c = back.comparisons[0]
+    assert (c.metric, c.less_run, c.than_run, c.passed) == ("max_force_N", IDS[0], IDS[1], True)
+    assert c.less_value == pytest.approx(back[IDS[0]].metrics.max_force_N) and "pass" in c.message
 
 
 def test_load_results_of_a_directory_without_results_is_a_clear_error(tmp_path):

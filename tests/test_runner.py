@@ -56,7 +56,7 @@ def run_scenarios(paths, out, plant_fmu, *, plots=True, stream=None):
     progress = Progress(stream=stream) if stream is not None else None
     done = reacharm.run(paths, out_dir=out, plots=plots, fmu=plant_fmu, jobs=1, progress=progress)
     rows = [(r.name, o) for r in done for o in r.runs]
-    comparisons = [{"scenario": r.name, **c} for r in done for c in r.comparisons]
+    comparisons = [{"scenario": r.name, **c.to_dict()} for r in done for c in r.comparisons]
     return all(r.passed for r in done), rows, comparisons
 
 

@@ -8,6 +8,7 @@ API (see :mod:`reacharm.api`)::
     scenario = reacharm.load_scenario("scenarios/quick.yaml")   # validated, nothing simulated
     result = reacharm.run(scenario, outputs=["lm"])            # one scenario in, one result out
     run = result["short_k10_ke20_zeta0"].samples               # named numpy arrays
+    m = result["short_k10_ke20_zeta0"].metrics                 # typed: m.settling_time_s.y (s)
     reacharm.save_results(result, "results")                   # files, when you want them
     again = reacharm.load_results("results")                   # the same objects, read back
     stab = reacharm.analyze_stability(result.runs[0])          # python-control + dataclasses
@@ -35,6 +36,8 @@ from .api import (analyze_stability, build_fmus, calibrate, export_ssp, lineariz
 from .compiler import BuildError
 from .controllers import TaskSpaceController
 from .engines import ArmModel, EngineSpec, FmuError, RunResult, SimulationError, open_engine
+from .experiments.checks import CheckOutcome, ComparisonOutcome
+from .experiments.records import LyapunovSummary, Metrics
 from .experiments.runs import RunOutcome
 from .experiments.scenario import RunSpec, Scenario, ScenarioError
 from .experiments.studies import StudyInterrupted, StudyResult
@@ -45,7 +48,7 @@ __all__ = [
     "load_scenario", "load_scenarios", "run", "study", "simulate", "save_results", "load_results",
     "analyze_stability", "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp", "calibrate",
     "open_engine", "EngineSpec", "ArmModel", "RunResult", "RunOutcome", "ScenarioResult", "StudyResult", "Scenario",
-    "RunSpec",
+    "RunSpec", "Metrics", "CheckOutcome", "ComparisonOutcome", "LyapunovSummary",
     "TaskSpaceController",
     "ScenarioError", "FmuError", "SimulationError", "BuildError", "Interrupted",
     "StudyInterrupted",

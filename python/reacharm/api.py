@@ -7,7 +7,10 @@ Everything the command line does is a call here; the names are re-exported by
 
     scenario = reacharm.load_scenario("scenarios/quick.yaml")
     result = reacharm.run(scenario, outputs=["lm", "tau"])    # one scenario in, one result out
-    run = result["short_k10_ke20_zeta0"].samples              # a RunResult: named numpy arrays
+    outcome = result["short_k10_ke20_zeta0"]                  # a RunOutcome
+    outcome.metrics.settling_time_s.y                         # typed Metrics, units in the names
+    [(c.source, c.passed, c.value) for c in outcome.checks]   # typed CheckOutcomes
+    run = outcome.samples                                     # a RunResult: named numpy arrays
     run["x"], run["lm"], run.abar, run.E
     reacharm.save_results(result, "results")
     again = reacharm.load_results("results")                 # the same objects, read back
@@ -126,9 +129,12 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
     ``outputs``: further FMU outputs to log in every run (``"lm"``, ``"tau"``, ...).
     ``ellipsoids``: override the scenarios' ``outputs.ellipsoids``.
 
-    A run is ``result[run_id]`` (a :class:`~reacharm.experiments.runs.RunOutcome`: metrics,
-    checks, monitors) and its samples ``result[run_id].samples`` (a
-    :class:`~reacharm.engines.RunResult`). Without ``out_dir`` everything stays in memory.
+    A run is ``result[run_id]`` (a :class:`~reacharm.experiments.runs.RunOutcome`: typed
+    :class:`~reacharm.experiments.records.Metrics`, :class:`~reacharm.experiments.checks.CheckOutcome`
+    check outcomes, the :class:`~reacharm.experiments.records.LyapunovSummary` of the monitors)
+    and its samples ``result[run_id].samples`` (a :class:`~reacharm.engines.RunResult`);
+    ``result.comparisons`` are :class:`~reacharm.experiments.checks.ComparisonOutcome`. Each
+    typed record's ``to_dict()`` is its entry in ``summary.json``. Without ``out_dir`` everything stays in memory.
     With ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
     does, figures unless ``plots=False``); the samples are then read back from the run's
     file when asked for, so a long sweep never holds them all.
@@ -269,7 +275,8 @@ def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Pa
 def load_results(results_dir: Path) -> list[ScenarioResult]:
     """The results :func:`save_results` or ``reacharm run`` wrote into ``results_dir``, as the
     :class:`ScenarioResult` objects :func:`run` returns, one per scenario directory (sorted by
-    name); each run's samples are read from its run file when asked for (``.samples``).
+    name), with the same typed metrics and check outcomes; each run's samples are read from
+    its run file when asked for (``.samples``).
     Raises FileNotFoundError when the directory holds no results."""
     from .outputs.results import load
 

@@ -170,7 +170,7 @@ def _cmd_run(args) -> int:
         print(text, file=sys.stderr)
         return 143 if terminated else 130
     rows = [(r.name, o) for r in results for o in r.runs]
-    comparisons = [{"scenario": r.name, **c} for r in results for c in r.comparisons]
+    comparisons = [(r.name, c) for r in results for c in r.comparisons]
     print(run_table(rows))
     if comparisons:
         print()
@@ -184,7 +184,7 @@ def _cmd_run(args) -> int:
         print("\n".join(notes))
     failed_runs = sum(1 for _, o in rows if o.error)
     failed = (sum(1 for _, o in rows if not o.passed)
-              + sum(1 for c in comparisons if not c["passed"] and not c.get("flag_only")))
+              + sum(1 for _, c in comparisons if not c.passed and not c.flag_only))
     ok = all(r.passed for r in results)
     print()
     print(f"{len(rows)} runs, {failed_runs} failed to finish; "

@@ -110,9 +110,9 @@ def paper_objective(short: Mapping[int, object], middle: Mapping[int, object], f
     sy = {ke: _times(o.result, 1, fraction) for ke, o in short.items()}
     mx = {ke: _times(o.result, 0, fraction) for ke, o in middle.items()}
     my = {ke: _times(o.result, 1, fraction) for ke, o in middle.items()}
-    vs = {ke: o.metrics["speed_settling_time_s"] for ke, o in middle.items()}
-    dev = [short[ke].metrics["max_path_deviation_m"] for ke in KES]
-    e25, e5 = middle[25].metrics.get("ellipsoid"), middle[5].metrics.get("ellipsoid")
+    vs = {ke: o.metrics.speed_settling_time_s for ke, o in middle.items()}
+    dev = [short[ke].metrics.max_path_deviation_m for ke in KES]
+    e25, e5 = middle[25].metrics.ellipsoid, middle[5].metrics.ellipsoid
     terms = {
         "fig8.ke": _rank(sx, 30, t_end_s), "fig8.time": _rel(_shortest(sx), 1.5, t_end_s) ** 2,
         "fig9.ke": _rank(sy, 20, t_end_s), "fig9.time": _rel(_shortest(sy), 2.0, t_end_s) ** 2,
@@ -120,14 +120,14 @@ def paper_objective(short: Mapping[int, object], middle: Mapping[int, object], f
         "fig15.ke": _rank(my, 25, t_end_m), "fig15.time": _rel(_shortest(my), 2.0, t_end_m) ** 2,
         "fig13.slow": sum(max(0.0, 3.0 - (t_end_m if vs[ke] is None else vs[ke])) / 3.0 for ke in (5, 10)),
         "fig13.fast": sum(_rel(vs[ke], 1.5, t_end_m) ** 2 for ke in (25, 30)),
-        "fig13.peaks": sum(middle[ke].metrics["speed_peaks"] == 1 for ke in (5, 10))
-        + sum(middle[ke].metrics["speed_peaks"] - 1 for ke in (25, 30)),
+        "fig13.peaks": sum(middle[ke].metrics.speed_peaks == 1 for ke in (5, 10))
+        + sum(middle[ke].metrics.speed_peaks - 1 for ke in (25, 30)),
         "fig6.monotone": sum(max(0.0, b - a) for a, b in zip(dev, dev[1:])) / dev[0],
     }
     if e25 and e5:
-        major = e25["major_Ns_per_m"]
-        terms["fig17.shrinks"] = max(0.0, major["at_peak_speed"] / major["start"] - 1.0)
-        terms["fig18.equal"] = max(0.0, e5["axis_ratio"] - 1.5) / 1.5
+        major = e25.major_Ns_per_m
+        terms["fig17.shrinks"] = max(0.0, major.at_peak_speed / major.start - 1.0)
+        terms["fig18.equal"] = max(0.0, e5.axis_ratio - 1.5) / 1.5
     return terms
 
 
@@ -251,10 +251,9 @@ def humanlike_ke(scenario, engine, *, max_evals: int = 200, bounds=(0.0, 60.0),
         o = execute(spec, (), engine, lyapunov_V=False)
         if o.error is not None:
             return 1e6, {"failed": 1.0}
-        h = o.metrics["humanlike"]
-        err = h["min_jerk_speed_error"]
+        err = o.metrics.humanlike.min_jerk_speed_error
         terms = {"min_jerk_speed_error": 1e3 if err is None else float(err),
-                 "not_converged": float(o.metrics["final_error_m"] > 2e-3)}
+                 "not_converged": float(o.metrics.final_error_m > 2e-3)}
         return sum(terms.values()), terms
 
     def f(ke):

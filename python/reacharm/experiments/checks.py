@@ -2,7 +2,9 @@
 
 A ``checks`` entry of a scenario file selects runs (``where``) and bounds their metrics
 (:class:`Check`); a ``compare`` entry relates a metric of two runs with the same target
-(:class:`Comparison`). Both evaluate plain metric dicts (:mod:`.metrics`).
+(:class:`Comparison`). Both evaluate a run's typed :class:`~.records.Metrics` and give typed
+outcomes, :class:`CheckOutcome` and :class:`ComparisonOutcome`, whose ``to_dict()`` is their
+entry in ``summary.json``.
 """
 
 from __future__ import annotations
@@ -15,10 +17,11 @@ import numpy as np
 
 from ..arm import N_MUSCLES
 from . import metrics
+from .records import Metrics, RangeOfMotion
 from .run_spec import RunSpec
 from .schema import Reader, read_ke, target_ref
 
-__all__ = ["Selector", "Check", "CheckOutcome", "Comparison", "COMPARABLE_METRICS", "CHECK_KEYS", "HUMAN_LIMITS",
+__all__ = ["Selector", "Check", "CheckOutcome", "Comparison", "ComparisonOutcome", "COMPARABLE_METRICS", "CHECK_KEYS", "HUMAN_LIMITS",
            "counts_toward_pass", "read_selector", "read_checks", "read_comparisons"]
 
 COMPARABLE_METRICS = (
@@ -42,7 +45,7 @@ COMPARABLE_METRICS = (
     "humanlike_path_length_ratio",
     "humanlike_peak_time_ratio",
 )
-"""Metrics a ``compare`` entry may relate; the nested and derived ones are read by :func:`_metric_value`."""
+"""Metrics a ``compare`` entry may relate; the nested and derived ones are read by :meth:`.records.Metrics.value`."""
 _SELECTOR_KEYS = ("k", "ke", "zeta", "target", "target_x", "target_y")
 _RANGE_KEYS = {"target_x": 0, "target_y": 1}  # selector keys that take {min, max}: target coordinates
 CHECK_KEYS = ("where", "claim", "regression", "convergence", "settling_time", "speed_settling_time", "speed_peaks", "overshoot",
@@ -106,11 +109,20 @@ def _same(a, b) -> bool:
 class CheckOutcome:
     """What one :class:`Check` gave on one run; :meth:`to_dict` is its entry in ``summary.json``.
 
-    ``passed`` is True or False, or None when the check does not apply to what the run did
-    (``status`` ``not applicable``, ``notes["why"]`` says why); ``status`` is ``pass``,
-    ``fail`` or ``not applicable``. ``value`` is what the run gave (None: it has no such
-    metric, or e.g. it never converged), ``limit`` the bound it was held to. ``notes`` are the
-    kind's own fields (``unit``, ``band_m``, ``meaning``, ``why``).
+    Attributes:
+        check: the check's kind (``max_force``, ``settling_time.x``, ``convergence``, ...).
+        source: where the check is written: its field in the scenario file
+            (``checks[1].settling_time.x``), or ``default.<kind>`` for a default check.
+        passed: True or False, or None when the check does not apply to what the run did.
+        status: ``pass``, ``fail``, ``not applicable`` (``notes["why"]`` says why) or, for a
+            check against the human arm, ``flagged``.
+        value: what the run gave, in the unit of ``limit``'s keys or ``notes["unit"]`` (None:
+            the run has no such metric, or e.g. it never converged).
+        limit: the bound it was held to, keys naming the side and the unit (``max_N``,
+            ``tol_m``, ``min``, ``max``).
+        claim: the paper's statement the check tests ("" if none): it flags, never fails.
+        notes: the kind's own fields (``unit``, ``band_m``, ``meaning``, ``why``).
+        regression: what of our own results the check holds ("" if not labelled).
     """
 
     check: str
@@ -129,7 +141,17 @@ class CheckOutcome:
         (:attr:`Check.flags_only`)."""
         return bool(self.claim) or self.check in HUMAN_LIMITS
 
+    @property
+    def message(self) -> str:
+        """The outcome in one line: ``"checks[0].max_force: pass (value 23.6, limit max_N 52)"``."""
+        limit = ", ".join(f"{k} {v:g}" if isinstance(v, (int, float)) else f"{k} {v}" for k, v in self.limit.items())
+        value = f"{self.value:.4g}" if isinstance(self.value, float) else str(self.value)
+        why = f": {self.notes['why']}" if "why" in self.notes else ""
+        flag = ", flags only" if self.flag_only else ""
+        return f"{self.source}: {self.status}{why} (value {value}, limit {limit or '-'}{flag})"
+
     def to_dict(self) -> dict:
+        """The outcome's entry in ``summary.json``."""
         out = {"check": self.check, "source": self.source}
         if self.claim:
             out["claim"] = self.claim
@@ -179,8 +201,9 @@ class Check:
     def applies(self, spec: RunSpec) -> bool:
         return self.where.matches(spec)
 
-    def evaluate(self, result, run_metrics: Mapping) -> CheckOutcome:
-        """Result of this check for one run (``result``: a :class:`reacharm.engines.RunResult`).
+    def evaluate(self, result, run_metrics: Metrics) -> CheckOutcome:
+        """Result of this check for one run (``result``: a :class:`reacharm.engines.RunResult`;
+        ``run_metrics`` its metrics).
 
         ``passed`` is True or False, or None when the check does not apply to what the run did
         (``status`` says ``not applicable`` and why, e.g. energy monotonicity when every step
@@ -188,7 +211,7 @@ class Check:
         """
         out: dict = {}
         if self.kind in _BOUNDED:
-            value = _metric_value(run_metrics, _BOUNDED[self.kind][0])
+            value = run_metrics.value(_BOUNDED[self.kind][0])
             lo, hi = self.limit.get("min", -math.inf), self.limit.get("max", math.inf)
             # a speed settling time of None is "not settled within t_end": later than any bound inside
             # the run; any other None is a metric the run could not give (no ellipsoid logged): a fail
@@ -205,25 +228,25 @@ class Check:
                        meaning=f"|x - x_d| <= {tol:g} m from t = {after:g} s on; value: since when")
         elif self.kind.startswith("settling_time."):
             axis = self.kind.split(".")[1]
-            value = run_metrics["settling_time_s"][axis]
+            value = getattr(run_metrics.settling_time_s, axis)
             passed = value is not None and value <= self.limit["max"]
             out.update(limit={"max_s": self.limit["max"]}, value=value, passed=passed,
-                       band_m=run_metrics["settling_band_m"][axis])
+                       band_m=getattr(run_metrics.settling_band_m, axis))
         elif self.kind == "overshoot":
-            value = run_metrics["overshoot_m"]
+            value = run_metrics.overshoot_m
             out.update(limit={"max_m": self.limit["max"]}, value=value, passed=value <= self.limit["max"])
         elif self.kind == "max_force":
-            value = run_metrics["max_force_N"]
+            value = run_metrics.max_force_N
             out.update(limit={"max_N": self.limit["max"]}, value=value, passed=value <= self.limit["max"])
         elif self.kind == "energy_monotone":
-            e = run_metrics["energy_monotone"]
-            out.update(limit={"tolerance_J": e["tolerance_J"]}, value=e["max_increase_J"],
-                       passed=e["value"], meaning=e["tolerance_rule"])
-            if e["value"] is None:
+            e = run_metrics.energy_monotone
+            out.update(limit={"tolerance_J": e.tolerance_J}, value=e.max_increase_J,
+                       passed=e.value, meaning=e.tolerance_rule)
+            if e.value is None:
                 out["status"] = "not applicable"
                 out["why"] = "every communication step has a saturated input: no interval to check"
         elif self.kind in HUMAN_LIMITS:
-            out.update(_human_limits(self.kind, run_metrics.get("range_of_motion")))
+            out.update(_human_limits(self.kind, run_metrics.range_of_motion))
         else:  # pragma: no cover - the loader only builds the kinds above
             raise ValueError(self.kind)
         passed = None if out["passed"] is None else bool(out["passed"])
@@ -260,76 +283,110 @@ class Comparison:
                 slot[1].append(spec)
         return [(a[0], other) for a, b in by_target.values() if a for other in b if other is not a[0]]
 
-    def evaluate(self, metrics_by_id: Mapping[str, Mapping | None], runs: Sequence[RunSpec]) -> list[dict]:
+    def evaluate(self, metrics_by_id: Mapping[str, Metrics | None], runs: Sequence[RunSpec]) -> list[ComparisonOutcome]:
+        """One outcome per pair of runs (:meth:`pairs`), from the runs' metrics by run id (None: the
+        run failed, and the pair fails)."""
         out = []
         for a, b in self.pairs(runs):
-            va = _metric_value(metrics_by_id.get(a.run_id), self.metric)
-            vb = _metric_value(metrics_by_id.get(b.run_id), self.metric)
-            ran = metrics_by_id.get(a.run_id) is not None and metrics_by_id.get(b.run_id) is not None
-            passed = ran and va is not None and (vb is None or va < self.factor * vb)
-            out.append({
-                "check": f"compare.{self.metric}", "source": self.source,
-                "description": self.description, "target": a.target_name,
-                "less_run": a.run_id, "less_value": va, "than_run": b.run_id, "than_value": vb,
-                "factor": self.factor, "passed": bool(passed),
-                **({"claim": self.claim, "flag_only": True} if self.claim else {}),
-            })
+            ma, mb = metrics_by_id.get(a.run_id), metrics_by_id.get(b.run_id)
+            va = None if ma is None else ma.value(self.metric)
+            vb = None if mb is None else mb.value(self.metric)
+            passed = ma is not None and mb is not None and va is not None and (vb is None or va < self.factor * vb)
+            out.append(ComparisonOutcome(f"compare.{self.metric}", self.source, self.description, a.target_name,
+                                         a.run_id, va, b.run_id, vb, self.factor, bool(passed), self.claim))
         return out
 
 
-def _human_limits(kind: str, rom: Mapping | None) -> dict:
+@dataclass(frozen=True)
+class ComparisonOutcome:
+    """What one :class:`Comparison` gave on one pair of runs; :meth:`to_dict` is its entry in
+    ``summary.json``.
+
+    Attributes:
+        check: ``compare.<metric>`` (:data:`COMPARABLE_METRICS`).
+        source: the entry in the scenario file (``compare[0]``).
+        description: the comparison in words.
+        target: the target both runs reach.
+        less_run, less_value: the run that should give less, and its value (None: the run
+            failed or has no such value, e.g. it never settled).
+        than_run, than_value: the run it is compared with, and its value.
+        factor: ``less_value < factor * than_value`` is what passes.
+        passed: whether it did.
+        claim: the paper's statement the comparison tests ("" if none): it flags, never fails.
+    """
+
+    check: str
+    source: str
+    description: str
+    target: str
+    less_run: str
+    less_value: object
+    than_run: str
+    than_value: object
+    factor: float
+    passed: bool
+    claim: str = ""
+
+    @property
+    def metric(self) -> str:
+        return self.check[len("compare."):]
+
+    @property
+    def flag_only(self) -> bool:
+        """A claim's comparison flags; it never fails its scenario."""
+        return bool(self.claim)
+
+    @property
+    def message(self) -> str:
+        """The outcome in one line, as ``reacharm run`` prints it."""
+        def short(v):
+            return "-" if v is None else f"{v:.4g}"
+
+        verdict = "pass" if self.passed else "claim not held (flags, does not fail)" if self.flag_only else "FAIL"
+        return (f"{self.check} [{self.target}] {self.less_run} = {short(self.less_value)} < {self.factor:g} x "
+                f"{self.than_run} = {short(self.than_value)}: {verdict}")
+
+    def to_dict(self) -> dict:
+        out = {"check": self.check, "source": self.source, "description": self.description, "target": self.target,
+               "less_run": self.less_run, "less_value": self.less_value, "than_run": self.than_run,
+               "than_value": self.than_value, "factor": self.factor, "passed": self.passed}
+        if self.claim:
+            out.update(claim=self.claim, flag_only=True)
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "ComparisonOutcome":
+        """The outcome of a ``summary.json`` comparison entry (:meth:`to_dict` read back)."""
+        return cls(d["check"], d["source"], d["description"], d["target"], d["less_run"], d["less_value"],
+                   d["than_run"], d["than_value"], d["factor"], d["passed"], d.get("claim", ""))
+
+
+def _human_limits(kind: str, rom: RangeOfMotion | None) -> dict:
     """The outcome fields of a :data:`HUMAN_LIMITS` check from the run's ``range_of_motion`` metric."""
     if rom is None:
         return {"limit": {}, "value": None, "passed": None, "status": "not applicable",
                 "why": "the run's FMU declares no thetaMin, thetaMax and Fmax (rebuild it)"}
     if kind == "range_of_motion":
-        out = {"limit": {j: [v["range_min_deg"], v["range_max_deg"]] for j, v in rom["joints"].items()},
-               "value": rom["max_excursion_deg"], "unit": "deg", "passed": not rom["outside"],
+        out = {"limit": {j: [v.range_min_deg, v.range_max_deg] for j, v in rom.joints.items()},
+               "value": rom.max_excursion_deg, "unit": "deg", "passed": not rom.outside,
                "meaning": "every joint inside [thetaMin, thetaMax] throughout; value: the largest excursion outside "
-                          "(deg)" + (f", {rom['worst_joint']}; {rom['time_outside_s']:.3f} s outside in all"
-                                     if rom["outside"] else "")}
+                          "(deg)" + (f", {rom.worst_joint}; {rom.time_outside_s:.3f} s outside in all"
+                                     if rom.outside else "")}
     else:
-        out = {"limit": {"max_ratio": 1.0}, "value": rom["max_force_ratio"], "unit": "F/Fmax",
-               "passed": not rom["over_Fmax"], "muscle": rom["max_force_muscle"],
+        out = {"limit": {"max_ratio": 1.0}, "value": rom.max_force_ratio, "unit": "F/Fmax",
+               "passed": not rom.over_Fmax, "muscle": rom.max_force_muscle,
                "meaning": f"every muscle force at most its Fmax; value: the largest F/Fmax, muscle "
-                          f"{rom['max_force_muscle']} (Fmax = {rom['max_force_muscle_Fmax_N']:g} N)"}
+                          f"{rom.max_force_muscle} (Fmax = {rom.max_force_muscle_Fmax_N:g} N)"}
     out["status"] = "pass" if out["passed"] else "flagged"  # a reach no human makes: a flag, not a failure
     return out
 
 
 def counts_toward_pass(outcome) -> bool:
-    """Whether a check or comparison outcome (a :class:`CheckOutcome` or an entry of summary.json)
-    counts toward passing: a claim's does not (it flags)."""
-    if isinstance(outcome, CheckOutcome):
+    """Whether a check or comparison outcome (a :class:`CheckOutcome`, a :class:`ComparisonOutcome`
+    or an entry of summary.json) counts toward passing: a claim's does not (it flags)."""
+    if isinstance(outcome, (CheckOutcome, ComparisonOutcome)):
         return not outcome.flag_only
     return not outcome.get("flag_only", False)
-
-
-def _metric_value(m: Mapping | None, name: str):
-    """A metric by its comparable name: nested entries (``settling_time_x``, ``path_deviation_left_m``)
-    and |final wrist angle| are read from the metrics dict of :func:`.metrics.reach_metrics`."""
-    if m is None:
-        return None
-    if name in ("settling_time_x", "settling_time_y"):
-        return m["settling_time_s"][name[-1]]
-    if name in ("path_deviation_left_m", "path_deviation_right_m"):
-        return m["path_deviation_m"][name.split("_")[2]]
-    if name == "final_wrist_angle_abs_deg":
-        value = m.get("final_wrist_angle_deg")
-        return None if value is None else abs(value)
-    if name.startswith("humanlike_"):
-        return (m.get("humanlike") or {}).get(name[len("humanlike_"):])
-    if name.startswith("ellipsoid_"):
-        e = m.get("ellipsoid")
-        if e is None:
-            return None
-        key = name[len("ellipsoid_"):]
-        if key == "major_at_peak_speed_Ns_per_m":
-            return e["major_Ns_per_m"]["at_peak_speed"]
-        if key == "growth_to_peak_speed":  # major semi-axis at peak speed over that at the start
-            return e["major_Ns_per_m"]["at_peak_speed"] / e["major_Ns_per_m"]["start"]
-        return e[key]
-    return m.get(name)
 
 
 def _bounds(r: Reader, value, path: str, bare: str, integer: bool = False) -> dict[str, float]:

@@ -1,8 +1,9 @@
 """Reach metrics computed from a logged run: errors, settling, overshoot, path, speed, energy (Eq. 19).
 
-Every function takes plain arrays (time, end point, ...) and returns plain numbers or
-dicts, so the same code scores an FMU co-simulation and any other closed-loop run. The
-definitions are those of ``docs/model.md`` (section "Metrics"):
+Every function takes plain arrays (time, end point, ...), so the same code scores an FMU
+co-simulation and any other closed-loop run; the parts return plain numbers or dicts, and
+:func:`reach_metrics` and :func:`of_run` gather them into a typed
+:class:`~.records.Metrics`. The definitions are those of ``docs/model.md`` (section "Metrics"):
 
 * settling time of a coordinate: the last exit from the band
   ``max(2 % of |x_d - x(0)|, 1 mm)`` around the target (:func:`settling_time`);
@@ -18,11 +19,14 @@ definitions are those of ``docs/model.md`` (section "Metrics"):
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..analysis.lyapunov import ENERGY_RTOL, energy_monotone
 from . import range_of_motion
 from .humanlike import humanlike_metrics
+from .records import EllipsoidShape, EnergyMonotone, Humanlike, Metrics, PerAxis, PerSide, RangeOfMotion
 
 __all__ = [
     "settling_time",
@@ -35,6 +39,7 @@ __all__ = [
     "reach_metrics",
     "ellipsoid_metrics",
     "of_run",
+    "Metrics",
     "SETTLING_FRACTION",
     "band_rule",
     "SETTLING_MIN_BAND",
@@ -244,13 +249,15 @@ def convergence_time(time, x, target, tol) -> float | None:
 
 
 def reach_metrics(time, x, v, F, E, saturated, target, theta=None, *,
-                  settling_fraction: float = SETTLING_FRACTION) -> dict:
-    """All summary metrics of one reach (the ``metrics`` block of ``summary.json``).
+                  settling_fraction: float = SETTLING_FRACTION) -> Metrics:
+    """All summary metrics of one reach, typed (the ``metrics`` block of ``summary.json`` is its
+    :meth:`~.records.Metrics.to_dict`).
 
     ``E`` is the closed-loop energy of Eq. (19) at every sample (``RunResult.E``); with the
     joint angles ``theta`` the final wrist angle is reported too (the paper's remark on the
     wrist's final orientation, Section 6). ``settling_fraction``: the settling band's fraction
-    of the displacement (:func:`settling_time`; a parameter studies vary).
+    of the displacement (:func:`settling_time`; a parameter studies vary). The ellipsoid and the
+    range of motion need the run itself: :func:`of_run` adds them.
     """
     target = np.asarray(target, dtype=float)
     time = np.asarray(time)
@@ -260,26 +267,24 @@ def reach_metrics(time, x, v, F, E, saturated, target, theta=None, *,
     sy = settling_time(time, x[:, 1], target[1], settling_fraction)
     sv = speed_settling_time(time, speed)
     dev = path_deviation(x, target)
-    out = {
-        "final_error_m": float(np.linalg.norm(x[-1] - target)),
-        "settling_time_s": {"x": sx["value"], "y": sy["value"]},
-        "settling_band_m": {"x": sx["band_m"], "y": sy["band_m"]},
-        "settling_band_rule": {"x": sx["band_rule"], "y": sy["band_rule"]},
-        "speed_settling_time_s": sv["value"],
-        "speed_settling_threshold_mps": sv["threshold_mps"],
-        "speed_peaks": speed_peaks(speed),
-        "overshoot_m": overshoot(x, target),
-        "peak_speed_mps": float(speed.max()),
-        "max_path_deviation_m": dev["max"],
-        "path_deviation_m": {"left": dev["left"], "right": dev["right"]},
-        "max_force_N": float(np.max(F)),
-        "energy_monotone": energy_monotone(E, saturated),
-        "saturated_fraction": float(np.mean(saturated)),
-    }
-    if theta is not None:
-        out["final_wrist_angle_deg"] = float(np.degrees(np.asarray(theta)[-1, 2]))
-    out["humanlike"] = humanlike_metrics(time, x, v, target, sv["value"])
-    return out
+    return Metrics(
+        final_error_m=float(np.linalg.norm(x[-1] - target)),
+        settling_time_s=PerAxis(sx["value"], sy["value"]),
+        settling_band_m=PerAxis(sx["band_m"], sy["band_m"]),
+        settling_band_rule=PerAxis(sx["band_rule"], sy["band_rule"]),
+        speed_settling_time_s=sv["value"],
+        speed_settling_threshold_mps=sv["threshold_mps"],
+        speed_peaks=speed_peaks(speed),
+        overshoot_m=overshoot(x, target),
+        peak_speed_mps=float(speed.max()),
+        max_path_deviation_m=dev["max"],
+        path_deviation_m=PerSide(dev["left"], dev["right"]),
+        max_force_N=float(np.max(F)),
+        energy_monotone=EnergyMonotone(**energy_monotone(E, saturated)),
+        saturated_fraction=float(np.mean(saturated)),
+        final_wrist_angle_deg=float(np.degrees(np.asarray(theta)[-1, 2])) if theta is not None else None,
+        humanlike=Humanlike(**humanlike_metrics(time, x, v, target, sv["value"])),
+    )
 
 
 def ellipsoid_metrics(time, x, v, D, target, stride: int = 10) -> dict:
@@ -307,12 +312,13 @@ def ellipsoid_metrics(time, x, v, D, target, stride: int = 10) -> dict:
     }
 
 
-def of_run(result, *, settling_fraction: float = SETTLING_FRACTION) -> dict:
-    """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult` (with :func:`ellipsoid_metrics`
-    under ``ellipsoid`` when the run logged the FMU's ``D``)."""
+def of_run(result, *, settling_fraction: float = SETTLING_FRACTION) -> Metrics:
+    """:func:`reach_metrics` of a :class:`reacharm.engines.RunResult`, with :func:`ellipsoid_metrics`
+    as ``ellipsoid`` when the run logged the FMU's ``D`` and the human range of motion
+    (:func:`.range_of_motion.of_run`; None when the run's FMU declares no limits)."""
     m = reach_metrics(result.time, result.x, result.v, result.F, result.E, result.saturated, result.target,
                       theta=result.theta, settling_fraction=settling_fraction)
-    if "D" in result:
-        m["ellipsoid"] = ellipsoid_metrics(result.time, result.x, result.v, result["D"], result.target)
-    m["range_of_motion"] = range_of_motion.of_run(result)
-    return m
+    ell = ellipsoid_metrics(result.time, result.x, result.v, result["D"], result.target) if "D" in result else None
+    rom = range_of_motion.of_run(result)
+    return dataclasses.replace(m, ellipsoid=EllipsoidShape.from_dict(ell) if ell is not None else None,
+                               range_of_motion=RangeOfMotion.from_dict(rom) if rom is not None else None)

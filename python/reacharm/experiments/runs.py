@@ -3,8 +3,10 @@
 A run is a pure function of its :class:`Task` and a worker's engine (:func:`run_task`), so
 the runs can go to any worker: in this process, to local worker processes or to a Dask
 cluster (:mod:`.parallel`). The result is a :class:`RunOutcome`: the engine's
-:class:`~reacharm.engines.RunResult` (the samples, in memory), the metrics, the check
-results and the monitors (E and V of Eq. 19 and 29, the damping ellipsoid of Eq. 41).
+:class:`~reacharm.engines.RunResult` (the samples, in memory), the typed metrics
+(:class:`~.records.Metrics`), the check outcomes (:class:`~.checks.CheckOutcome`) and the
+monitors (E and V of Eq. 19 and 29, summarised as :class:`~.records.LyapunovSummary`; the
+damping ellipsoid of Eq. 41).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from ..analysis import ellipsoid, lyapunov
 from ..engines import RunResult, SimulationError
 from .checks import Check, CheckOutcome, counts_toward_pass
+from .records import LyapunovSummary, Metrics
 from .scenario import RunSpec, Scenario
 
 __all__ = ["RunOutcome", "Task", "execute", "run_task", "tasks_of", "needed_outputs", "ELLIPSOID_STRIDE",
@@ -37,7 +40,11 @@ def needed_outputs(outputs: Sequence[str] = (), *, lyapunov_V: bool = False, ell
 
 @dataclass
 class RunOutcome:
-    """A run's spec with its result (``None`` when it failed), metrics and check results.
+    """A run's spec with its result (``None`` when it failed), metrics and check outcomes.
+
+    ``metrics`` (:class:`~.records.Metrics`, None for a failed run) and ``checks``
+    (:class:`~.checks.CheckOutcome`) are typed, as is :attr:`lyapunov`; each has ``to_dict()``,
+    its entry in ``summary.json``.
 
     ``files`` holds what the worker rendered for the result files (e.g. the CSV bytes), if
     the task asked for it. The samples (``result``, the arrays of ``monitors`` and
@@ -48,7 +55,7 @@ class RunOutcome:
     spec: RunSpec
     result: RunResult | None
     error: str | None
-    metrics: dict | None = None
+    metrics: Metrics | None = None
     checks: list[CheckOutcome] = field(default_factory=list)
     monitors: dict | None = None  # lyapunov.along_run: time, E, V, summary
     ellipsoid: dict | None = None  # ellipsoid.along_run
@@ -64,6 +71,12 @@ class RunOutcome:
     @property
     def passed(self) -> bool:
         return self.error is None and all(c.passed is not False for c in self.checks if counts_toward_pass(c))
+
+    @property
+    def lyapunov(self) -> LyapunovSummary | None:
+        """E(t) and V(t) summarised (Eq. 19, 29-38), the run's ``lyapunov`` entry in ``summary.json``
+        (``monitors["summary"]`` typed); None for a failed run or one without the monitors."""
+        return LyapunovSummary.from_dict(self.monitors["summary"]) if self.monitors else None
 
     @property
     def samples(self) -> RunResult | None:

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics
-from .checks import Check, _metric_value, counts_toward_pass
+from .checks import Check, counts_toward_pass
 from .design import CENSORED_METRICS, Design, Study, points
 from .runs import RunOutcome, Task
 from .scenario import RunSpec, Scenario
@@ -280,7 +280,7 @@ def sample_row(index: int, values, outcomes: Sequence[RunOutcome], scenario: Sce
     by_id = {o.run_id: o for o in outcomes}
     for o in outcomes:
         if o.metrics is not None:
-            _flatten(o.run_id, o.metrics, row)
+            _flatten(o.run_id, o.metrics.to_dict(), row)
         for c in o.checks:
             row[f"{o.run_id}.{c.source}.passed"] = c.passed
             row[f"{o.run_id}.{c.source}.value"] = c.value
@@ -288,17 +288,17 @@ def sample_row(index: int, values, outcomes: Sequence[RunOutcome], scenario: Sce
     mets = {o.run_id: o.metrics for o in outcomes}
     for cmp in scenario.comparisons:
         pairs = cmp.evaluate(mets, scenario.runs)
-        row[f"{cmp.source}.passed"] = all(e["passed"] for e in pairs)
+        row[f"{cmp.source}.passed"] = all(e.passed for e in pairs)
         passed = passed and (row[f"{cmp.source}.passed"] or not cmp.claim)  # a claim flags, never fails
         for e in pairs:
-            key = f"{cmp.source}.{e['less_run']}.{e['than_run']}"
+            key = f"{cmp.source}.{e.less_run}.{e.than_run}"
             row[f"{key}.passed"], row[f"{key}.less_value"], row[f"{key}.than_value"] = (
-                e["passed"], e["less_value"], e["than_value"])
+                e.passed, e.less_value, e.than_value)
     row["passed"] = passed
     responses = {}
     for run_id, metric in study.responses:
         o = by_id[run_id]
-        v = _metric_value(o.metrics, metric)
+        v = None if o.metrics is None else o.metrics.value(metric)
         censored = v is None and o.metrics is not None and metric in CENSORED_METRICS
         responses[f"{run_id}.{metric}"] = (o.spec.t_end if censored else v, censored)  # not settled: t_end
     return row, responses

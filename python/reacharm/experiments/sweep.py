@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from .checks import counts_toward_pass
+from .checks import ComparisonOutcome, counts_toward_pass
 from .runs import RunOutcome, Task, tasks_of
 from .scenario import Scenario
 
@@ -23,11 +23,16 @@ __all__ = ["ScenarioResult", "Sink", "Collect", "Interrupted", "run_scenarios"]
 
 @dataclass
 class ScenarioResult:
-    """Every run of one scenario, its comparisons and what it ran on."""
+    """Every run of one scenario, its comparisons and what it ran on.
+
+    ``result[run_id]`` is a run (:class:`~.runs.RunOutcome`: typed metrics and check outcomes,
+    its samples as ``.samples``); ``comparisons`` are typed too
+    (:class:`~.checks.ComparisonOutcome`).
+    """
 
     scenario: Scenario
     runs: list[RunOutcome]
-    comparisons: list[dict] = field(default_factory=list)
+    comparisons: list[ComparisonOutcome] = field(default_factory=list)
     engine: str = "python"
     fmu: str | None = None  # the engine's FMU file
     plant_fmu: str | None = None  # the plant FMU (monitors, defaults)
@@ -42,7 +47,7 @@ class ScenarioResult:
 
     @property
     def passed(self) -> bool:
-        return all(o.passed for o in self.runs) and all(c["passed"] for c in self.comparisons if counts_toward_pass(c))
+        return all(o.passed for o in self.runs) and all(c.passed for c in self.comparisons if counts_toward_pass(c))
 
     @property
     def failed_runs(self) -> list[RunOutcome]:

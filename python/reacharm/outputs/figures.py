@@ -116,10 +116,11 @@ def plot_speeds(runs, path: Path, title: str = "") -> Path:
     return save_figure(fig, path)
 
 
-def plot_transients(runs, path: Path, title: str = "", settling: Mapping[str, Mapping] | None = None) -> Path:
+def plot_transients(runs, path: Path, title: str = "", settling: Mapping | None = None) -> Path:
     """x(t) and y(t) of the end point with the targets (Figs. 8, 9, 14, 15).
 
-    ``settling`` maps run ids to their metrics; settling times are then marked with dots.
+    ``settling`` maps run ids to their :class:`~reacharm.experiments.records.Metrics`; settling
+    times are then marked with dots.
     """
     panels = _panels(runs)
     fig, axes = _figure(len(panels), rows=2, size=(5.6, 3.3))
@@ -130,7 +131,8 @@ def plot_transients(runs, path: Path, title: str = "", settling: Mapping[str, Ma
                 k = thin(len(r.time))
                 ax.plot(r.time[k], r.x[k, axis], color=color, ls=ls, lw=1.3, label=label)
                 ax.axhline(r.target[axis], color="red", lw=0.7, ls="--")
-                ts = settling.get(r.run_id, {}).get("settling_time_s", {}).get(name) if settling else None
+                m = settling.get(r.run_id) if settling else None
+                ts = getattr(m.settling_time_s, name) if m is not None else None
                 if ts is not None:
                     ax.plot(ts, np.interp(ts, r.time, r.x[:, axis]), "o", color=color, ms=4)
             ax.set_xlabel("time [s]")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,19 +21,20 @@ def _edges(lines: Sequence[float], fallback: float) -> np.ndarray:
     return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
-def workspace_settling_time(metrics: Mapping | None) -> float | None:
-    """The time from which both end-point coordinates stay in their bands (None: not settled)."""
+def workspace_settling_time(metrics) -> float | None:
+    """The time from which both end-point coordinates stay in their bands (None: not settled),
+    of a run's :class:`~reacharm.experiments.records.Metrics` (None: a failed run)."""
     if metrics is None:
         return None
-    ts = metrics["settling_time_s"]
-    return None if ts["x"] is None or ts["y"] is None else max(ts["x"], ts["y"])
+    ts = metrics.settling_time_s
+    return None if ts.x is None or ts.y is None else max(ts.x, ts.y)
 
 
 def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str = "", *,
                            start: Sequence[float] | None = None, reach: float | None = None) -> Path:
     """Settling time and final error over a grid of targets, one column per controller setting.
 
-    ``grid`` is a :class:`reacharm.experiments.scenario.TargetGrid`; ``runs`` are ``(RunSpec, metrics)``
+    ``grid`` is a :class:`reacharm.experiments.scenario.TargetGrid`; ``runs`` are ``(RunSpec, Metrics)``
     pairs (metrics None for a failed run). Settling time is the later of the x and y
     settling times (2 % bands); cells whose run did not settle by t_end are hatched, cells
     of failed runs crossed, cells without a target left blank. In both rows, cells whose run
@@ -57,11 +58,11 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
             if m is None:
                 failed.append(spec.target)
                 continue
-            rom = m.get("range_of_motion")
+            rom = m.range_of_motion
             for flag, cells in human.items():
-                if rom is not None and rom[flag]:
+                if rom is not None and getattr(rom, flag):
                     cells.append((i, j))
-            err[j, i] = max(m["final_error_m"] * 1e3, 1e-4)
+            err[j, i] = max(m.final_error_m * 1e3, 1e-4)
             t = workspace_settling_time(m)
             if t is None:
                 unsettled.append((i, j))
@@ -74,7 +75,7 @@ def plot_workspace_heatmap(grid, runs: Sequence[tuple], path: Path, title: str =
     from matplotlib.patches import Circle, Patch, Rectangle
 
     # the range-of-motion marks are known only for runs whose FMU declares the human limits
-    known = any(m is not None and m.get("range_of_motion") is not None for _, m in runs)
+    known = any(m is not None and m.range_of_motion is not None for _, m in runs)
 
     cols = max(1, len(maps))
     span = (xe[-1] - xe[0], ye[-1] - ye[0])

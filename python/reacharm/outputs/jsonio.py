@@ -1,4 +1,6 @@
-"""The one JSON encoding of reacharm's result files: numpy types to plain JSON, non-finite to null."""
+"""The one JSON encoding of reacharm's result files: numpy types to plain JSON, non-finite to null,
+typed records (:class:`~reacharm.experiments.records.Metrics`, the check outcomes) as their
+``to_dict()``."""
 
 from __future__ import annotations
 
@@ -11,12 +13,15 @@ __all__ = ["jsonable", "dumps"]
 
 
 def jsonable(obj, *, digits: int | None = 12, private: bool = False):
-    """``obj`` with numpy scalars and arrays turned into plain numbers and lists.
+    """``obj`` with numpy scalars and arrays turned into plain numbers and lists, and objects with
+    a ``to_dict()`` method (the typed records of a run) into that dict.
 
     Floats are rounded to ``digits`` significant decimals after the point (None: kept as
     they are); non-finite floats become None. Keys starting with ``_`` are dropped unless
     ``private``.
     """
+    if hasattr(obj, "to_dict") and not isinstance(obj, type):
+        obj = obj.to_dict()
     if isinstance(obj, dict):
         return {str(k): jsonable(v, digits=digits, private=private) for k, v in obj.items()
                 if private or not str(k).startswith("_")}

@@ -48,7 +48,8 @@ import numpy as np
 from .._version import __version__
 from ..analysis import ellipsoid
 from ..engines.result import RunResult, scalar_names
-from ..experiments.checks import CheckOutcome
+from ..experiments.checks import CheckOutcome, ComparisonOutcome
+from ..experiments.records import Metrics
 from ..experiments.runs import RunOutcome
 from ..experiments.scenario import RunSpec, Scenario
 from ..experiments.sweep import ScenarioResult
@@ -217,7 +218,7 @@ def run_entry(o) -> dict:
     return jsonio.jsonable(entry)
 
 
-def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu, engine: str = "") -> dict:
+def summary(scenario, entries: Sequence[dict], comparisons: Sequence[ComparisonOutcome], fmu, engine: str = "") -> dict:
     return jsonio.jsonable({
         **provenance(scenario, fmu),
         "engine": engine,
@@ -227,7 +228,7 @@ def summary(scenario, entries: Sequence[dict], comparisons: Sequence[dict], fmu,
         "notes": NOTES,
         "runs": list(entries),
         "comparisons": list(comparisons),
-        "passed": all(e["passed"] for e in entries) and all(c["passed"] for c in comparisons if counts_toward_pass(c)),
+        "passed": all(e["passed"] for e in entries) and all(c.passed for c in comparisons if counts_toward_pass(c)),
     })
 
 
@@ -497,10 +498,11 @@ def load(out_dir: Path) -> list[ScenarioResult]:
         except (ValueError, KeyError, TypeError) as e:
             raise ValueError(f"{path}: not a summary.json of reacharm run ({type(e).__name__}: {e})") from None
         engine, fmu = doc.get("engine", ""), doc["fmu"]
-        runs = [RunOutcome(spec, None, e["error"], e["metrics"], [CheckOutcome.from_dict(c) for c in e["checks"]],
+        runs = [RunOutcome(spec, None, e["error"], Metrics.from_dict(e["metrics"]) if e["metrics"] else None,
+                           [CheckOutcome.from_dict(c) for c in e["checks"]],
                            {"summary": e["lyapunov"]} if e["lyapunov"] else None, None, e["wall_time_s"],
                            reload=RunFile.of(path.parent, spec, engine, fmu) if e["error"] is None else None)
                 for spec, e in zip(specs, doc["runs"])]
-        results.append(ScenarioResult(scenario, runs, doc["comparisons"], engine=engine, fmu=fmu,
-                                      written_to=path.parent))
+        results.append(ScenarioResult(scenario, runs, [ComparisonOutcome.from_dict(c) for c in doc["comparisons"]],
+                                      engine=engine, fmu=fmu, written_to=path.parent))
     return results

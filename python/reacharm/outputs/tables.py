@@ -50,29 +50,17 @@ def run_table(rows: Sequence[tuple[str, object]]) -> str:
         if not o.checks:
             verdict = "(no checks)"
         lines.append((
-            scen, o.spec.run_id, number(m["final_error_m"], 1e3), number(m["settling_time_s"]["x"]),
-            number(m["settling_time_s"]["y"]), number(m["overshoot_m"], 1e3, 1), number(m["peak_speed_mps"]),
-            number(m["max_path_deviation_m"], 1e3, 1), number(m["max_force_N"], 1, 1),
-            "n/a" if m["energy_monotone"]["value"] is None else number(m["energy_monotone"]["value"]), verdict,
+            scen, o.spec.run_id, number(m.final_error_m, 1e3), number(m.settling_time_s.x),
+            number(m.settling_time_s.y), number(m.overshoot_m, 1e3, 1), number(m.peak_speed_mps),
+            number(m.max_path_deviation_m, 1e3, 1), number(m.max_force_N, 1, 1),
+            "n/a" if m.energy_monotone.value is None else number(m.energy_monotone.value), verdict,
         ))
     return format_rows(head, lines)
 
 
-def _short(v) -> str:
-    return "-" if v is None else f"{v:.4g}"
-
-
-def comparison_lines(comparisons: Sequence[dict]) -> str:
-    """One line per evaluated comparison (each dict carries its ``scenario``)."""
-    lines = []
-    for c in comparisons:
-        lines.append(
-            f"{c['scenario']}: {c['metric'] if 'metric' in c else c['check']} [{c['target']}] "
-            f"{c['less_run']} = {_short(c['less_value'])} < {c['factor']:g} x {c['than_run']} = "
-            f"{_short(c['than_value'])}: "
-            f"{'pass' if c['passed'] else 'FAIL' if counts_toward_pass(c) else 'claim not held (flags, does not fail)'}"
-        )
-    return "\n".join(lines)
+def comparison_lines(comparisons: Sequence[tuple[str, object]]) -> str:
+    """One line per evaluated comparison (scenario name, :class:`~reacharm.experiments.checks.ComparisonOutcome`)."""
+    return "\n".join(f"{scenario}: {c.message}" for scenario, c in comparisons)
 
 
 def where_holds(intervals) -> str:
