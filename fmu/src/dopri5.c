@@ -1,5 +1,6 @@
 /* Dormand-Prince 5(4) with standard step-size control (Hairer, Norsett, Wanner,
- * "Solving Ordinary Differential Equations I", section II.4 and II.5). */
+ * "Solving Ordinary Differential Equations I", section II.4 and II.5), and its continuous
+ * extension for dense output (section II.6). */
 #include "dopri5.h"
 
 #include <float.h>
@@ -25,6 +26,11 @@ static const double A71 = 35.0 / 384, A73 = 500.0 / 1113, A74 = 125.0 / 192,
 /* Differences between the 5th- and the embedded 4th-order weights. */
 static const double E1 = 71.0 / 57600, E3 = -71.0 / 16695, E4 = 71.0 / 1920,
                     E5 = -17253.0 / 339200, E6 = 22.0 / 525, E7 = -1.0 / 40;
+/* The 4th-order continuous extension (Hairer et al., II.6, and their code DOPRI5): the
+ * coefficients of its last term. */
+static const double D1 = -12715105075.0 / 11282082432, D3 = 87487479700.0 / 32700410799,
+                    D4 = -10690763975.0 / 1880347072, D5 = 701980252875.0 / 199316789632,
+                    D6 = -1453857185.0 / 822651844, D7 = 69997945.0 / 29380423;
 
 static double scale(double rtol, double atol, double a, double b)
 {
@@ -104,6 +110,44 @@ static int stages(Dp5Rhs rhs, void *ctx, int n, double t, double hs, double t_ne
     return rhs(ctx, t_new, xn, k[6]) != 0;
 }
 
+/* One attempt: the stages of a step of size hs from (t, x) and the RMS of its scaled error
+ * estimate into *err; non-zero when an evaluation failed. */
+static int attempt(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, double t, double hs,
+                   double t_new, const double *x, double *const k[7], double *xs, double *xn,
+                   Dp5Stats *stats, double *err)
+{
+    double sum = 0;
+    int i;
+    if (stages(rhs, ctx, n, t, hs, t_new, x, k, xs, xn, stats) != 0)
+        return 1;
+    for (i = 0; i < n; i++) {
+        double e = hs * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i]
+                         + E6 * k[5][i] + E7 * k[6][i]);
+        double r = e / scale(rtol, atol, x[i], xn[i]);
+        sum += r * r;
+    }
+    *err = sqrt(sum / n);
+    return 0;
+}
+
+/* The proposal after an accepted step of size hs (proposal hp, truncated: cut short to land
+ * on a point) with error err. */
+static double grown(double hp, double hs, int truncated, double err, int last_rejected)
+{
+    double fac = err > 0 ? SAFETY * pow(err, -0.2) : FAC_MAX;
+    fac = fmax(FAC_MIN, fmin(fac, last_rejected ? 1.0 : FAC_MAX));
+    /* A step cut short to land on a point says nothing against the longer proposal. */
+    return truncated ? fmax(hp, hs * fac) : hs * fac;
+}
+
+/* The proposal after a rejected step of size hs with error err. */
+static double shrunk(double hs, double err)
+{
+    /* An overflowing error estimate (inf or NaN) gets the strongest reduction. */
+    double fac = err < HUGE_VAL ? SAFETY * pow(err, -0.2) : FAC_MIN;
+    return hs * fmax(FAC_MIN, fac);
+}
+
 Dp5Status dp5_integrate(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, long max_steps,
                         double *t, double t_end, double *x, double *f, int *f_valid,
                         double *h, double *work, Dp5Stats *stats)
@@ -112,7 +156,7 @@ Dp5Status dp5_integrate(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, 
                           work + 5 * n};
     double *xs = work + 6 * n, *xn = work + 7 * n;
     double hp = *h; /* controller proposal */
-    int last_rejected = 0, i;
+    int last_rejected = 0;
     long attempts = 0;
     Dp5Status status = DP5_OK;
 
@@ -134,7 +178,7 @@ Dp5Status dp5_integrate(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, 
     }
 
     while (*t < t_end) {
-        double hs, t_new, err = 0, fac;
+        double hs, t_new, err;
         int truncated;
         if (++attempts > max_steps) {
             status = DP5_TOO_MANY_STEPS;
@@ -148,37 +192,108 @@ Dp5Status dp5_integrate(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, 
             status = DP5_STEP_TOO_SMALL;
             break;
         }
-        if (stages(rhs, ctx, n, *t, hs, t_new, x, k, xs, xn, stats) != 0) {
+        if (attempt(rhs, ctx, n, rtol, atol, *t, hs, t_new, x, k, xs, xn, stats, &err) != 0) {
             status = DP5_RHS_FAILED;
             break;
         }
-
-        for (i = 0; i < n; i++) {
-            double e = hs * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i]
-                             + E6 * k[5][i] + E7 * k[6][i]);
-            double r = e / scale(rtol, atol, x[i], xn[i]);
-            err += r * r;
-        }
-        err = sqrt(err / n);
-
         if (err <= 1.0) {
             *t = t_new;
             memcpy(x, xn, (size_t)n * sizeof(double));
             memcpy(f, k[6], (size_t)n * sizeof(double));
             stats->accepted++;
-            fac = err > 0 ? SAFETY * pow(err, -0.2) : FAC_MAX;
-            fac = fmax(FAC_MIN, fmin(fac, last_rejected ? 1.0 : FAC_MAX));
-            /* A step cut short to land on t_end says nothing against the longer proposal. */
-            hp = truncated ? fmax(hp, hs * fac) : hs * fac;
+            hp = grown(hp, hs, truncated, err, last_rejected);
             last_rejected = 0;
         } else {
             stats->rejected++;
-            /* An overflowing error estimate (inf or NaN) gets the strongest reduction. */
-            fac = err < HUGE_VAL ? SAFETY * pow(err, -0.2) : FAC_MIN;
-            hp = hs * fmax(FAC_MIN, fac);
+            hp = shrunk(hs, err);
             last_rejected = 1;
         }
     }
     *h = hp;
     return status;
+}
+
+/* The continuous extension of the step of size hs from x to xn with stages k (Hairer et al.,
+ * II.6, as their DOPRI5 stores it): x(t + s hs) = c0 + s (c1 + (1 - s) (c2 + s (c3 + (1 - s)
+ * c4))), which meets x and xn with the slopes k[0] and k[6]. */
+static void store_extension(int n, double hs, const double *x, const double *xn,
+                            double *const k[7], double *cont)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        double dx = xn[i] - x[i], bspl = hs * k[0][i] - dx;
+        cont[i] = x[i];
+        cont[n + i] = dx;
+        cont[2 * n + i] = bspl;
+        cont[3 * n + i] = dx - hs * k[6][i] - bspl;
+        cont[4 * n + i] = hs * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i]
+                                + D6 * k[5][i] + D7 * k[6][i]);
+    }
+}
+
+Dp5Status dp5_continue(Dp5Rhs rhs, void *ctx, int n, double rtol, double atol, long max_steps,
+                       Dp5Run *run, double t_out, double t_max, double *x_out, double *h,
+                       double *work, Dp5Stats *stats)
+{
+    double *const k[7] = {run->f, work, work + n, work + 2 * n, work + 3 * n, work + 4 * n,
+                          work + 5 * n};
+    double *xs = work + 6 * n, *xn = work + 7 * n, *c = run->cont;
+    double hp = *h;
+    int last_rejected = 0, i;
+    long attempts = 0;
+    Dp5Status status = DP5_OK;
+
+    if (run->t < t_out && !(hp > 0)) {
+        status = initial_step(rhs, ctx, n, rtol, atol, run->t, run->x, run->f,
+                              fmin(t_out, t_max) - run->t, xs, k[1], stats, &hp);
+        if (status != DP5_OK)
+            return status;
+    }
+    while (run->t < t_out) {
+        double t = run->t, hs, t_new, err;
+        int truncated;
+        if (++attempts > max_steps) {
+            status = DP5_TOO_MANY_STEPS;
+            break;
+        }
+        /* The controller's own step; only t_max is landed on (stretched by up to 1 %). */
+        truncated = t + 1.01 * hp >= t_max;
+        t_new = truncated ? t_max : t + hp;
+        hs = truncated ? t_max - t : hp;
+        if (hs <= 16 * DBL_EPSILON * fmax(fabs(t), fabs(t_new)) || t + hs == t) {
+            status = DP5_STEP_TOO_SMALL;
+            break;
+        }
+        if (attempt(rhs, ctx, n, rtol, atol, t, hs, t_new, run->x, k, xs, xn, stats, &err) != 0) {
+            status = DP5_RHS_FAILED;
+            break;
+        }
+        if (err <= 1.0) {
+            store_extension(n, hs, run->x, xn, k, c);
+            run->t_old = t;
+            run->h_old = hs;
+            run->t = t_new;
+            memcpy(run->x, xn, (size_t)n * sizeof(double));
+            memcpy(run->f, k[6], (size_t)n * sizeof(double));
+            stats->accepted++;
+            hp = grown(hp, hs, truncated, err, last_rejected);
+            last_rejected = 0;
+        } else {
+            stats->rejected++;
+            hp = shrunk(hs, err);
+            last_rejected = 1;
+        }
+    }
+    *h = hp;
+    if (status != DP5_OK)
+        return status;
+    if (t_out == run->t) {
+        memcpy(x_out, run->x, (size_t)n * sizeof(double));
+    } else {
+        double s = (t_out - run->t_old) / run->h_old, s1 = 1.0 - s;
+        for (i = 0; i < n; i++)
+            x_out[i] = c[i] + s * (c[n + i] + s1 * (c[2 * n + i]
+                                                    + s * (c[3 * n + i] + s1 * c[4 * n + i])));
+    }
+    return DP5_OK;
 }
