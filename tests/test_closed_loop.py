@@ -225,14 +225,21 @@ def test_runs_in_a_second_host_with_the_same_result(closed_loop_fmu, fmu_engine,
     assert container.is_file()
     outputs = ["x[1]", "x[2]", "Ekin", "F[5]"]
     hosted = simulate_fmu(str(container), stop_time=5.0, output_interval=1e-3, output=outputs)
+    # The container declares no stopTime to the FMU it hosts. Without one the FMU's integrator
+    # takes its last step past 5 s (dense output, fmu/src/layer.h); with one it lands there,
+    # which moves the samples of that last step by about 1e-9.
     direct = simulate_fmu(str(closed_loop_fmu), fmi_type="CoSimulation", stop_time=5.0,
-                          output_interval=1e-3, output=outputs)
+                          output_interval=1e-3, output=outputs, set_stop_time=False)
     assert len(hosted) == len(direct) == 5001
     for name in outputs:
         np.testing.assert_allclose(hosted[name], direct[name], rtol=0, atol=1e-9, err_msg=name)
-    # and the fmu engine is the same FMU run the same way (its defaults: middle range, ke = 25)
+    # and the fmu engine is the same FMU run the same way (its defaults: middle range, ke = 25),
+    # declaring stopTime as fmpy does by default
+    declared = simulate_fmu(str(closed_loop_fmu), fmi_type="CoSimulation", stop_time=5.0,
+                            output_interval=1e-3, output=["x[1]", "x[2]"])
     ours = fmu_engine.run(MIDDLE, TaskSpaceController(k=10.0, ke=25.0, zeta=0.0), t_end=5.0, dt=1e-3)
-    np.testing.assert_allclose(ours.x, np.column_stack([hosted["x[1]"], hosted["x[2]"]]), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours.x, np.column_stack([declared["x[1]"], declared["x[2]"]]), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours.x, np.column_stack([hosted["x[1]"], hosted["x[2]"]]), rtol=0, atol=1e-8)
 
 
 def test_fmpy_command_line_runs_a_reach_from_parameters_only(closed_loop_fmu, fmu_engine, tmp_path):

@@ -238,6 +238,8 @@ def test_closed_loop_reach_agrees_with_its_fmi2_twin_in_cs(unzipped) -> None:
             for fmi in (2, 3)}
     assert runs[3].shape == runs[2].shape and runs[3].shape[0] == 500
     _assert_agree(runs[3], runs[2])
+    # one layer under both: the same dense output of the same integrator steps, bit for bit
+    np.testing.assert_array_equal(runs[3], runs[2])
     x_end = runs[3][-1, :2]
     assert np.linalg.norm(x_end - TARGET) < 0.01  # the reach arrived
 
@@ -247,6 +249,7 @@ def test_arm_under_a_fixed_input_agrees_with_its_fmi2_twin(unzipped) -> None:
     runs = {fmi: _run_cs(unzipped, "MusculoskeletalArm", fmi, 1.0, 0.01, outputs, inputs={"abar": ABAR})
             for fmi in (2, 3)}
     _assert_agree(runs[3], runs[2])
+    np.testing.assert_array_equal(runs[3], runs[2])  # the same steps landing on each point
     assert np.ptp(runs[3][:, 0]) > 1e-3  # x[1] moved
 
 
@@ -309,6 +312,44 @@ def test_controller_agrees_with_its_fmi2_twin_and_its_adjoint_is_the_transpose(u
         twin.free()
 
 
+def test_a_block_of_steps_is_the_standard_calls_in_both_versions(unzipped) -> None:
+    """reacharm_fmi2DoStepsLog and reacharm_fmi3DoStepsLog (fmu/src/layer.h) write what a
+    host's own loop of DoStep and Get reads, and both versions the same bits."""
+    import ctypes
+    from ctypes import POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    n, h = 300, 0.005
+    logs = {}
+    for fmi in (2, 3):
+        for how in ("block", "host"):
+            twin = Twin(unzipped["ClosedLoopReach", fmi], "ClosedLoopReach", fmi)
+            twin.initialize(xd=TARGET, **GAINS)
+            names = ["x", "v"] if fmi == 3 else ["x[1]", "x[2]", "v[1]", "v[2]"]
+            vrs = [twin.variables[name].valueReference for name in names]
+            if how == "host":
+                rows = []
+                for i in range(n):
+                    twin.fmu.doStep(i * h, h)
+                    rows.append(np.concatenate([twin.get(name) for name in names]))
+                logs[fmi, how] = np.array(rows)
+            else:
+                f = twin.fmu.dll[f"reacharm_fmi{fmi}DoStepsLog"]
+                sizes = [c_size_t] if fmi == 3 else []  # FMI 3.0 passes the values per row
+                f.argtypes = [c_void_p, c_double, c_double, c_size_t, POINTER(c_uint), c_size_t, POINTER(c_double),
+                              *sizes, POINTER(c_size_t), c_size_t, c_double, c_int, POINTER(c_size_t),
+                              POINTER(c_int)]
+                buf, written, why = (c_double * (4 * n))(), c_size_t(), c_int()
+                checked = (c_size_t * 2)(0, 1)  # |x| stays below 1 m
+                status = f(twin.fmu.component, 0.0, h, n, (c_uint * len(vrs))(*vrs), len(vrs), buf,
+                           *([4] if fmi == 3 else []), checked, 2, 1.0, 0, ctypes.byref(written),
+                           ctypes.byref(why))
+                assert (status, written.value, why.value) == (0, n, 0)
+                logs[fmi, how] = np.array(buf).reshape(n, 4)
+            twin.free()
+    for key, log in logs.items():
+        np.testing.assert_array_equal(log, logs[2, "host"], err_msg=str(key))
+
+
 def test_fmu_state_round_trip_and_serialisation(unzipped) -> None:
     twin = Twin(unzipped["ClosedLoopReach", 3], "ClosedLoopReach", 3)
     twin.initialize(xd=TARGET)
@@ -336,7 +377,7 @@ def test_fmu_state_round_trip_and_serialisation(unzipped) -> None:
 
 
 @pytest.mark.skipif(shutil.which("nm") is None, reason="needs binutils' nm")
-def test_binary_exports_exactly_the_standards_functions(unzipped) -> None:
+def test_binary_exports_exactly_the_standards_functions_and_one_extension(unzipped) -> None:
     import fmpy
 
     header = Path(fmpy.__file__).parent / "c-code" / "fmi3FunctionTypes.h"
@@ -344,7 +385,8 @@ def test_binary_exports_exactly_the_standards_functions(unzipped) -> None:
     library = next(Path(unzipped["MusculoskeletalArm", 3], "binaries").rglob("*.so"))
     listing = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True,
                              check=True).stdout
-    assert {line.split()[-1] for line in listing.splitlines() if line.strip()} == standard
+    # and the documented non-standard block of steps (fmu/src/layer.h), which hosts ignore
+    assert {line.split()[-1] for line in listing.splitlines() if line.strip()} == standard | {"reacharm_fmi3DoStepsLog"}
 
 
 @pytest.mark.parametrize("model", list(MODELS))

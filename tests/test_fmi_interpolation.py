@@ -216,10 +216,11 @@ def test_serialized_state_of_an_older_layer_is_refused(unzipped: Path) -> None:
     state = slave.getFMUstate()
     blob = bytearray(slave.serializeFMUstate(state))
     _, version = struct.unpack_from("=II", blob)
-    assert version == 2
-    struct.pack_into("=I", blob, 4, 1)
-    expect_error(slave.deSerializeFMUstate, bytes(blob))
-    assert "layer version 1" in host.last_error()
+    assert version == 3  # 3: the integrator's own trajectory for dense output
+    for older in (1, 2):
+        struct.pack_into("=I", blob, 4, older)
+        expect_error(slave.deSerializeFMUstate, bytes(blob))
+        assert f"layer version {older}" in host.last_error()
     corrupt = bytearray(slave.serializeFMUstate(state))
     struct.pack_into("=d", corrupt, len(corrupt) - 8, math.nan)
     expect_error(slave.deSerializeFMUstate, bytes(corrupt))

@@ -293,11 +293,14 @@ def test_sources_compile_standalone(fmu: Path, unzipped: Path, tmp_path: Path) -
 
 @pytest.mark.skipif(shutil.which("nm") is None, reason="needs binutils' nm")
 def test_binary_exports_only_fmi2_functions(unzipped: Path) -> None:
+    """The standard's 44 functions and the one documented extension (fmu/src/layer.h)."""
     library = unzipped / "binaries" / "linux64" / "Oscillator.so"
     listing = subprocess.run(["nm", "-D", "--defined-only", str(library)],
                              capture_output=True, text=True, check=True).stdout
     exported = {line.split()[-1] for line in listing.splitlines() if line.strip()}
-    assert len(exported) == 44 and all(name.startswith("fmi2") for name in exported)
+    standard = exported - {"reacharm_fmi2DoStepsLog"}
+    assert len(exported) == 45 and len(standard) == 44
+    assert all(name.startswith("fmi2") for name in standard)
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy builds sources with cmake")

@@ -97,6 +97,48 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
     return layer_do_step(c, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
 }
 
+/* Exactly the standard calls in a loop, so that a block gives the same bits, messages and
+ * failures as the host's own loop of them, without a call from the host per step. */
+fmi2Status reacharm_fmi2DoStepsLog(fmi2Component comp, fmi2Real t0, fmi2Real dt, size_t n_steps,
+                                   const fmi2ValueReference vr[], size_t nvr, fmi2Real rows[],
+                                   const size_t checked[], size_t n_checked, fmi2Real bound,
+                                   int land, size_t *n_rows, int *stopped)
+{
+    static const char *const fn = "reacharm_fmi2DoStepsLog";
+    Instance *c = comp;
+    fmi2Status worst = fmi2OK, status;
+    size_t i;
+    if (!ALLOWED(c, reacharm_fmi2DoStepsLog)
+        || layer_steps_refused(c, fn, n_steps, dt, vr, nvr, rows, nvr, checked, n_checked, bound,
+                               n_rows, stopped))
+        return fmi2Error;
+    *n_rows = 0;
+    *stopped = STEPS_DONE;
+    for (i = 0; i < n_steps; i++) {
+        fmi2Real *row = rows + i * nvr;
+        if (land)
+            layer_land_next_step(c);
+        status = fmi2DoStep(c, t0 + (double)i * dt, dt, fmi2True);
+        if (status > fmi2Warning) {
+            *stopped = STEPS_STEP_FAILED;
+            return status;
+        }
+        worst = status > worst ? status : worst;
+        status = fmi2GetReal(c, vr, nvr, row);
+        if (status > fmi2Warning) {
+            *stopped = STEPS_GET_FAILED;
+            return status;
+        }
+        worst = status > worst ? status : worst;
+        *n_rows = i + 1;
+        if (layer_row_outside(row, checked, n_checked, bound)) {
+            *stopped = STEPS_OUT_OF_BOUND;
+            break;
+        }
+    }
+    return worst;
+}
+
 fmi2Status fmi2CancelStep(fmi2Component comp)
 {
     Instance *c = comp;

@@ -51,7 +51,8 @@
     X(fmi2GetRealStatus, MODES_STATUS, FOR_CS)                                              \
     X(fmi2GetIntegerStatus, MODES_STATUS, FOR_CS)                                           \
     X(fmi2GetBooleanStatus, MODES_STATUS, FOR_CS)                                           \
-    X(fmi2GetStringStatus, MODES_STATUS, FOR_CS)
+    X(fmi2GetStringStatus, MODES_STATUS, FOR_CS)                                          \
+    X(reacharm_fmi2DoStepsLog, MODE_STEP_COMPLETE, FOR_CS)
 
 #define CALL_RULE_INDEX(function, modes, types) CALL_##function,
 typedef enum { FMI2_CALL_RULES(CALL_RULE_INDEX) N_CALL_RULES } CallRuleIndex;
@@ -62,5 +63,16 @@ extern const CallRule fmi2_call_rules[N_CALL_RULES];
 /* ALLOWED(c, fmi2DoStep): c is not NULL and the rule of that function lets it be called in c's
  * mode and for c's interface. */
 #define ALLOWED(c, function) layer_allowed(c, &fmi2_call_rules[CALL_##function])
+
+/* Non-standard (layer.h, before STEPS_DONE): n_steps of fmi2DoStep(t0 + i dt, dt, fmi2True)
+ * and fmi2GetReal(vr, nvr, rows + i nvr), stopping early at a failure or at the first row
+ * whose values at positions checked[] are not finite or have a sum of squares above bound;
+ * land != 0: every one of these steps lands on its communication point. */
+FMI2_Export fmi2Status reacharm_fmi2DoStepsLog(fmi2Component c, fmi2Real t0, fmi2Real dt,
+                                               size_t n_steps, const fmi2ValueReference vr[],
+                                               size_t nvr, fmi2Real rows[],
+                                               const size_t checked[], size_t n_checked,
+                                               fmi2Real bound, int land, size_t *n_rows,
+                                               int *stopped);
 
 #endif

@@ -75,6 +75,51 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     return status;
 }
 
+/* Exactly the standard calls in a loop, as reacharm_fmi2DoStepsLog (fmi2_cs.c). */
+fmi3Status reacharm_fmi3DoStepsLog(fmi3Instance instance, fmi3Float64 t0, fmi3Float64 dt,
+                                   size_t n_steps, const fmi3ValueReference vr[], size_t nvr,
+                                   fmi3Float64 rows[], size_t nValues, const size_t checked[],
+                                   size_t n_checked, fmi3Float64 bound, int land,
+                                   size_t *n_rows, int *stopped)
+{
+    static const char *const fn = "reacharm_fmi3DoStepsLog";
+    Instance *c = instance;
+    fmi3Status worst = fmi3OK, status;
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 reached;
+    size_t i;
+    if (!ALLOWED(c, reacharm_fmi3DoStepsLog)
+        || layer_steps_refused(c, fn, n_steps, dt, vr, nvr, rows, nValues, checked, n_checked,
+                               bound, n_rows, stopped))
+        return fmi3Error;
+    *n_rows = 0;
+    *stopped = STEPS_DONE;
+    for (i = 0; i < n_steps; i++) {
+        fmi3Float64 *row = rows + i * nValues;
+        if (land)
+            layer_land_next_step(c);
+        status = fmi3DoStep(c, t0 + (double)i * dt, dt, fmi3True, &event, &terminate, &early,
+                            &reached);
+        if (status > fmi3Warning) {
+            *stopped = STEPS_STEP_FAILED;
+            return status;
+        }
+        worst = status > worst ? status : worst;
+        status = fmi3GetFloat64(c, vr, nvr, row, nValues);
+        if (status > fmi3Warning) {
+            *stopped = STEPS_GET_FAILED;
+            return status;
+        }
+        worst = status > worst ? status : worst;
+        *n_rows = i + 1;
+        if (layer_row_outside(row, checked, n_checked, bound)) {
+            *stopped = STEPS_OUT_OF_BOUND;
+            break;
+        }
+    }
+    return worst;
+}
+
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime)
 {

@@ -69,7 +69,8 @@
     X(fmi3EnterStepMode, MODE_EVENT, FOR_CS) /* from event mode, which CS here never has */ \
     X(fmi3GetOutputDerivatives, MODES_STATUS, FOR_CS)                                       \
     X(fmi3DoStep, MODE_STEP_COMPLETE, FOR_CS)                                               \
-    X(fmi3ActivateModelPartition, MODES_ALL, FOR_BOTH)
+    X(fmi3ActivateModelPartition, MODES_ALL, FOR_BOTH)                                      \
+    X(reacharm_fmi3DoStepsLog, MODE_STEP_COMPLETE, FOR_CS)
 
 #define CALL_RULE_INDEX(function, modes, interfaces) CALL_##function,
 typedef enum { FMI3_CALL_RULES(CALL_RULE_INDEX) N_CALL_RULES } CallRuleIndex;
@@ -90,6 +91,18 @@ typedef struct {
 } Fmi3Variable;
 
 #define FMI3_TIME 0 /* value reference of the independent variable */
+
+/* Non-standard (layer.h, before STEPS_DONE): n_steps of fmi3DoStep(t0 + i dt, dt, fmi3True)
+ * and fmi3GetFloat64(vr, nvr, rows + i nValues, nValues), stopping early at a failure or at the
+ * first row whose values at positions checked[] are not finite or have a sum of squares above
+ * bound; land != 0: every one of these steps lands on its communication point. */
+FMI3_Export fmi3Status reacharm_fmi3DoStepsLog(fmi3Instance instance, fmi3Float64 t0,
+                                               fmi3Float64 dt, size_t n_steps,
+                                               const fmi3ValueReference vr[], size_t nvr,
+                                               fmi3Float64 rows[], size_t nValues,
+                                               const size_t checked[], size_t n_checked,
+                                               fmi3Float64 bound, int land, size_t *n_rows,
+                                               int *stopped);
 
 #if defined(__GNUC__)
 #pragma GCC visibility push(hidden)

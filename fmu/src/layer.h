@@ -13,7 +13,8 @@
  *                       bound parameters, inputs and their first-order interpolation
  *     layer_instance.c  instantiation checks, allocation, defaults and the common modes
  *     layer_start.c     start values from the FMU's modelDescription.xml (2.0 or 3.0)
- *     layer_step.c      a Co-Simulation step with the integrator, output derivatives
+ *     layer_step.c      a Co-Simulation step with the integrator (landing on the
+ *                       communication point, or dense output), output derivatives
  *     layer_state.c     FMU state snapshots and their serialisation
  *     dopri5.c          the Dormand-Prince integrator
  * and per version fmiN_api.c (instantiation, modes), fmiN_values.c (get/set), fmiN_me.c,
@@ -45,6 +46,57 @@
 /* fmi2Status and fmi3Status have the same values; an int converts to either without a cast. */
 typedef int Status;
 enum { LAYER_OK = 0, LAYER_WARNING = 1, LAYER_DISCARD = 2, LAYER_ERROR = 3 };
+
+/* Co-Simulation steps (layer_step.c). A step whose integration starts from the communication
+ * point lands on t + h: the integrator's last step is cut short to end there, as every step
+ * did before dense output. Once the run is under way and as long as the host has set nothing
+ * since the end of initialization mode (no input, input derivative or parameter), the
+ * integrator instead carries on along its own trajectory with the step sizes its error
+ * control chooses, past the communication points, and the state at t + h comes from the
+ * 4th-order continuous extension of its step that contains t + h (dense output, Hairer,
+ * Norsett and Wanner I, II.6); the outputs are evaluated there. It never steps beyond a
+ * defined stopTime: the step that would pass it lands on it. The first step of a run lands.
+ * A host that sets an input (or its derivative) after initialization is co-simulating on its
+ * own sample grid: from then on every step starts from the communication point and lands, as
+ * before, until a reset. So an FMU whose inputs are set at some communication points computes
+ * exactly what it computed before dense output existed. When carrying on fails (a model
+ * evaluation or a step past the communication point), the step starts again from the
+ * communication point and lands; only that landing's failure is an error. The logIntegrator
+ * category tells for every step how it went: integrator steps, evaluations, where the
+ * integrator is.
+ *
+ * Instance.run keeps the integrator's own trajectory between steps, inside Instance.values so
+ * that FMU states (and their serialisation) hold it and a restored state goes on exactly as
+ * the original did: */
+enum {
+    RUN_CARRY,  /* 1: the next step carries on from the integrator's point, 0: it lands */
+    RUN_DRIVEN, /* 1: the host has set an input or parameter since initialization mode */
+    RUN_T,      /* the integrator's point (>= the instance's time when RUN_CARRY) */
+    RUN_T_OLD,  /* the start of its last step */
+    RUN_H_OLD,  /* the length of its last step, 0: no step since it took over */
+    RUN_X       /* then x | f(t, x) at RUN_T | the step's continuous extension (5 nx) */
+};
+#define RUN_SIZE(nx) (RUN_X + 7 * (size_t)(nx))
+
+/* One non-standard function per front end, reacharm_fmi2DoStepsLog and
+ * reacharm_fmi3DoStepsLog (declared in fmi2_layer.h and fmi3_layer.h; a host that does not
+ * know them never calls them), does a block of communication steps in one call: step i of
+ * n (i = 0, 1, ...) is the front end's DoStep from t0 + i dt over dt, then its Get of the
+ * value references vr into row i of the caller's buffer (the row is the values the Get
+ * writes, in its order). It stops at the first step or Get that fails (status worse than
+ * warning, returned as is, with the FMU's messages logged as usual), or after the first row
+ * whose values at the positions checked[0..n_checked) are not finite or have a sum of
+ * squares above bound (that row counts as written). With land != 0 every one of its steps
+ * starts from the communication point and lands, as a step always did before dense output:
+ * for a host that needs the trajectory more accurate than the tolerance asks (the decay of a
+ * motion far below it) and has no input to drive; later steps carry on again. *n_rows says
+ * how many rows it wrote and *stopped why it stopped: */
+enum {
+    STEPS_DONE = 0,        /* all n_steps done, n_steps rows written */
+    STEPS_STEP_FAILED = 1, /* step i = *n_rows failed; the rows of the steps before it written */
+    STEPS_GET_FAILED = 2,  /* step i = *n_rows succeeded, its Get failed */
+    STEPS_OUT_OF_BOUND = 3 /* row *n_rows - 1, the last written, failed the check */
+};
 
 /* A scalar's position in the value-reference layout of model_interface.h. */
 typedef unsigned int ScalarRef;
@@ -138,8 +190,8 @@ typedef struct {
     double h; /* integrator's step-size proposal, 0 = estimate anew */
     int stop_defined;
     double stop_time;
-    /* x | u | p | udot | u_ref | t_ref | p_set, contiguous so that snapshots copy them at
-     * once */
+    /* x | u | p | udot | u_ref | t_ref | p_set | run, contiguous so that snapshots copy them
+     * at once */
     double *values;
     size_t n_values;
     double *x, *u, *p; /* u: the inputs at the instance's time */
@@ -148,6 +200,7 @@ typedef struct {
     double *udot, *u_ref, *t_ref;
     /* p_set[k] is 1 once the host has set bound parameter k (model_info.bound[k]), else 0 */
     double *p_set;
+    double *run; /* RUN_SIZE(nx): the integrator's own trajectory (RUN_* above) */
 
     /* caches of functions of (t, x, u, p), valid while the flag is set */
     double *xdot, *y, *jac;
@@ -157,6 +210,7 @@ typedef struct {
     double *p_bound; /* the defaults model_info.bound_defaults computes */
     double *u_t;  /* the inputs at an integrator trial time */
     double *work; /* integrator workspace */
+    int quiet;    /* 1 while the integrator tries to carry on: a failure is not an error yet */
 
     /* fixed at instantiation, restored by a reset: the start values of modelDescription.xml
      * (the compiled defaults where it has none) and which bound parameters they choose */
@@ -282,8 +336,25 @@ void layer_anchor_inputs(Instance *c, double t);
 void layer_advance_inputs(Instance *c);
 
 /* layer_step.c: Co-Simulation */
-/* Integrates from the instance's time, which must be t (up to round-off), to t + h. */
+/* Integrates from the instance's time, which must be t (up to round-off), to t + h: landing
+ * there, or carrying on past it with dense output (see RUN_* above). */
 Status layer_do_step(Instance *c, const char *function, double t, double h);
+/* The host has set an input, an input derivative or a parameter: the next step starts from
+ * the communication point, and after initialization every later one too (RUN_DRIVEN). */
+void layer_host_set(Instance *c);
+/* The next step starts from the communication point and lands (the integrator may carry on
+ * again after it). */
+void layer_land_next_step(Instance *c);
+/* The argument checks of a DoStepsLog call (row_size values per row); logs and returns 1 when
+ * it must be refused. */
+int layer_steps_refused(const Instance *c, const char *function, size_t n_steps, double dt,
+                        const void *vr, size_t nvr, const double *rows, size_t row_size,
+                        const size_t checked[], size_t n_checked, double bound,
+                        const size_t *n_rows, const int *stopped);
+/* 1 when the row's values at the checked positions are not finite or their sum of squares
+ * exceeds bound. */
+int layer_row_outside(const double *row, const size_t checked[], size_t n_checked,
+                      double bound);
 /* d output / dt at the current time from the Jacobian, the derivatives and the inputs'
  * slopes (after layer_ensure_rhs and layer_ensure_jacobian). */
 double layer_output_derivative(const Instance *c, int output);

@@ -19,6 +19,7 @@ static int bound_slot(int j)
 void layer_set_parameter(Instance *c, int j, double value)
 {
     int k = bound_slot(j);
+    layer_host_set(c);
     if (k >= 0)
         c->p_set[k] = 1.0; /* even if the value equals the default: the host has chosen it */
     if (layer_assign(&c->p[j], value)) {
@@ -124,13 +125,15 @@ static int rhs_at(Instance *c, double t, const double *x, const double *u, doubl
 {
     int i;
     if (model_rhs(t, x, u, c->p, xdot) != 0) {
-        layer_reject(c, "model_rhs failed at t = %.17g", t);
+        if (!c->quiet)
+            layer_reject(c, "model_rhs failed at t = %.17g", t);
         return 1;
     }
     for (i = 0; i < c->nx; i++)
         if (!isfinite(xdot[i])) {
-            layer_reject(c, "model_rhs returned %g for '%s' at t = %.17g", xdot[i],
-                         layer_var_name((ScalarRef)(c->nx + i)), t);
+            if (!c->quiet)
+                layer_reject(c, "model_rhs returned %g for '%s' at t = %.17g", xdot[i],
+                             layer_var_name((ScalarRef)(c->nx + i)), t);
             return 1;
         }
     return 0;
@@ -219,6 +222,7 @@ double layer_partial(const Instance *c, VarKind unknown, int unknown_index, VarK
  * before (if any) goes on from here. */
 void layer_set_input(Instance *c, int i, double value)
 {
+    layer_host_set(c); /* even an unchanged value: the host is driving the inputs */
     if (layer_assign(&c->u[i], value))
         layer_invalidate(c);
     c->u_ref[i] = value;
@@ -228,6 +232,7 @@ void layer_set_input(Instance *c, int i, double value)
 /* Keeps u(t) continuous: the new slope starts from the value the input has now. */
 void layer_set_input_derivative(Instance *c, int i, double derivative)
 {
+    layer_host_set(c);
     c->u_ref[i] = c->u[i];
     c->t_ref[i] = c->time;
     c->udot[i] = derivative;

@@ -28,6 +28,8 @@ static void set_defaults(Instance *c)
     c->stop_defined = 0;
     c->stop_time = 0.0;
     c->x0_valid = 0;
+    memset(c->run, 0, RUN_SIZE(c->nx) * sizeof(double)); /* the next step lands */
+    c->quiet = 0;
     layer_invalidate(c);
 }
 
@@ -149,7 +151,7 @@ Instance *layer_instantiate(const Instantiation *how)
     c->ny = FMU_NY;
     c->np = FMU_NP;
 
-    n_values = (size_t)(c->nx + 4 * c->nu + c->np + FMU_N_BOUND);
+    n_values = (size_t)(c->nx + 4 * c->nu + c->np + FMU_N_BOUND) + RUN_SIZE(c->nx);
     n_doubles = n_values + (size_t)c->nx + (size_t)c->ny
                 + (size_t)(c->nx + c->ny) * (size_t)(c->nx + c->nu) + (size_t)c->nu
                 + FMU_N_BOUND + DP5_WORK_SIZE(c->nx) + (size_t)(c->nu + c->np) + FMU_N_BOUND;
@@ -171,6 +173,7 @@ Instance *layer_instantiate(const Instantiation *how)
     c->u_ref = c->udot + c->nu;
     c->t_ref = c->u_ref + c->nu;
     c->p_set = c->t_ref + c->nu;
+    c->run = c->p_set + FMU_N_BOUND;
     c->n_values = n_values;
     c->xdot = c->values + n_values;
     c->y = c->xdot + c->nx;
@@ -238,6 +241,8 @@ Status layer_exit_initialization(Instance *c, const char *function)
     if (layer_ensure_x0(c) != LAYER_OK)
         return LAYER_ERROR;
     c->h = 0.0;
+    /* the run starts here: its first step lands; what was set before are its start values */
+    c->run[RUN_CARRY] = c->run[RUN_DRIVEN] = 0.0;
     c->mode = c->type == INTERFACE_ME ? MODE_EVENT : MODE_STEP_COMPLETE;
     layer_log(c, LAYER_OK, LOG_CALL, "%s: t = %.17g", function, c->time);
     return LAYER_OK;

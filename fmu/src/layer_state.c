@@ -13,14 +13,15 @@ typedef struct {
     Mode mode;
     int stop_defined;
     double time, tolerance, h, stop_time;
-    double values[]; /* Instance.values: x | u | p | udot | u_ref | t_ref | p_set */
+    double values[]; /* Instance.values: x | u | p | udot | u_ref | t_ref | p_set | run */
 } Snapshot;
 
 /* Serialized FMU state: native-endian header of uint32 then doubles. Buffers only travel
  * between instances of the same binary, so native byte order is sufficient. */
 #define SERIAL_MAGIC 0x52414653u /* "RAFS" */
-/* 2: inputs carry their derivative and its reference point; bound parameters their marks */
-#define SERIAL_VERSION 2u
+/* 2: inputs carry their derivative and its reference point; bound parameters their marks
+ * 3: the integrator's own trajectory for dense output (Instance.run) */
+#define SERIAL_VERSION 3u
 #define SERIAL_HEADER_WORDS 8
 #define SERIAL_DOUBLES 4 /* time, tolerance, h, stop_time */
 
@@ -43,6 +44,15 @@ static uint32_t guid_hash(void)
     while (*s)
         hash = (hash ^ *s++) * 16777619u;
     return hash;
+}
+
+/* Value i of a state is a mark, 0 or 1: a bound parameter's, or the run's RUN_CARRY and
+ * RUN_DRIVEN. */
+static int is_mark(const Instance *c, size_t i)
+{
+    size_t marks = (size_t)(c->p_set - c->values), run = (size_t)(c->run - c->values);
+    return (i >= marks && i < marks + FMU_N_BOUND) || i == run + RUN_CARRY
+           || i == run + RUN_DRIVEN;
 }
 
 static int valid_mode(uint32_t mode)
@@ -216,8 +226,8 @@ Status layer_deserialize(Instance *c, const char *function, const char *serializ
     for (i = 0; i < n_state_values(c); i++) {
         double v;
         memcpy(&v, in + sizeof header + sizeof scalars + i * sizeof v, sizeof v);
-        /* the marks of bound parameters (last) are 0 or 1 */
-        if (!isfinite(v) || (i + FMU_N_BOUND >= n_state_values(c) && v != 0.0 && v != 1.0))
+        if (!isfinite(v) || (is_mark(c, i) && v != 0.0 && v != 1.0)
+            || (i == (size_t)(c->run - c->values) + RUN_H_OLD && v < 0.0))
             return layer_reject(c, "%s: corrupt state (value %zu is %g)", function, i,
                                 v);
     }

@@ -133,8 +133,11 @@ class FmuLoopEngine(FmuSession):
             self._configure(extra)
         wall0 = _time.perf_counter()
         self._messages.clear()
+        # stopTime as a standard host declares it: the FMU's integrator, which steps past the
+        # samples (dense output, fmu/src/layer.h), lands on it rather than going beyond
+        stop_time = max(t_end, (n - 1) * dt + dt)  # the last step's end, which may round up
         try:
-            self.restart(values, tolerance)
+            self.restart(values, tolerance, stop_time)
         except FMICallException as e:
             self._state = "error"
             raise self.failure(run_id, 0.0, f"FMU initialisation failed: {e}", None) from None

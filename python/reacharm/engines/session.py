@@ -156,10 +156,11 @@ class FmuSession:
         self._slave = None
         self._state = "closed"
 
-    def restart(self, values: dict[str, float], tolerance) -> None:
+    def restart(self, values: dict[str, float], tolerance, stop_time: float | None = None) -> None:
         """Bring the FMU to the start of a run: reset (or reload after an error), set
         ``values`` (every parameter: a run never inherits the previous run's values,
-        whatever the FMU's reset does), initialise."""
+        whatever the FMU's reset does), initialise; ``stop_time``: the stopTime to declare,
+        if any."""
         if self._state == "error":
             # after fmi2Error only freeing is always allowed: load a new instance
             # from the same extracted files
@@ -170,7 +171,7 @@ class FmuSession:
             self._slave.reset()
         elif self._state == "closed":
             raise RuntimeError(f"{self.path.name} has been closed")
-        self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+        self._slave.setupExperiment(tolerance=tolerance, startTime=0.0, stopTime=stop_time)
         self._slave.setReal([self.value_references[n] for n in values], list(values.values()))
         self._slave.enterInitializationMode()
         self._slave.exitInitializationMode()
