@@ -377,3 +377,84 @@ def test_leaving_the_reach_stops_at_the_first_sample_outside(fmu_engine, monkeyp
     err = info.value
     assert f"failed at t = {first * 1e-3:.4f} s" in str(err) and "beyond reach" in str(err)
     np.testing.assert_array_equal(err.result.x, whole.x[:first])
+
+
+# ------------------------------------------------------------------ one C call per run
+
+def _outcome(engine, monkeypatch, case):
+    """What one run gives: its signals, or its error's time, reason and partial signals."""
+    from reacharm.engines import fmu_loop
+
+    kwargs = {"t_end": 1.0}
+    target, c = MIDDLE, TaskSpaceController(k=10.0, ke=25.0)
+    if case == "outputs":
+        kwargs["outputs"] = ["lm", "J"]
+    elif case == "beyond reach":  # part-way through the run (test_leaving_the_reach_...)
+        target, c = (0.05, 0.68), TaskSpaceController(k=10.0, ke=5.0)
+        monkeypatch.setattr(fmu_loop, "arm_reach", lambda values: 0.6335)
+    elif case == "failing first sample":
+        kwargs["parameters"] = {f"theta0[{i}]": 0.0 for i in (1, 2, 3)}
+    elif case == "failing first step":
+        kwargs["tolerance"] = 1e-300  # the step size falls to round-off at once
+    try:
+        r = engine.run(target, c, **kwargs)
+        return {"signals": r.signals}
+    except SimulationError as err:
+        return {"t": err.time, "reason": err.reason,
+                "partial": None if err.result is None else err.result.signals}
+
+
+def _assert_same(a, b):
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], dict):
+            assert a[key].keys() == b[key].keys()
+            for name in a[key]:
+                np.testing.assert_array_equal(a[key][name], b[key][name], err_msg=name)
+        else:
+            assert a[key] == b[key], key
+
+
+@pytest.mark.parametrize("case", ["whole", "outputs", "beyond reach", "failing first sample", "failing first step"])
+def test_one_call_per_run_logs_what_the_per_step_calls_log(fmu_engine, monkeypatch, case):
+    """FmuLoopEngine does the steps of a run in one call of the FMU's reacharm_fmi2DoStepsLog; the
+    standard calls per step (``steps_in_c = False``, or a binary without the function) give the
+    same log bit for bit, and the same failure at the same sample with the FMU's same messages.
+    (tests/test_fmi_dense_output.py fails a step part-way through a block.)"""
+    from reacharm.engines import fmu_loop
+
+    seen = []
+    real = fmu_engine.c_function
+    monkeypatch.setattr(fmu_engine, "c_function", lambda name, argtypes: seen.append(name) or real(name, argtypes))
+    in_c = _outcome(fmu_engine, monkeypatch, case)
+    used = fmu_loop.STEPS_LOG in seen
+    monkeypatch.setattr(fmu_engine, "steps_in_c", False)
+    per_step = _outcome(fmu_engine, monkeypatch, case)
+    _assert_same(in_c, per_step)
+    assert used == (case != "failing first sample")  # that one fails before any step
+    if case in ("whole", "outputs"):
+        assert "signals" in in_c
+    else:
+        assert {"beyond reach": "beyond reach", "failing first sample": "fmi2GetReal failed",
+                "failing first step": "fmi2DoStep failed"}[case] in in_c["reason"]
+        assert in_c["t"] > 0.1 if case == "beyond reach" else in_c["t"] == 0.0
+    if case == "failing first step":
+        assert "round-off" in in_c["reason"]  # the FMU's own message of the failing step
+
+
+def test_a_binary_without_the_block_function_runs_per_step(fmu_engine, monkeypatch):
+    from reacharm.engines import fmu_loop
+
+    c = TaskSpaceController(k=10.0, ke=25.0)
+    ours = fmu_engine.run(MIDDLE, c, t_end=0.5)
+    real = fmu_engine.c_function
+
+    def standard_only(name, argtypes):
+        if name == fmu_loop.STEPS_LOG:
+            raise AttributeError(name)  # as ctypes says for a symbol the library lacks
+        return real(name, argtypes)
+
+    monkeypatch.setattr(fmu_engine, "c_function", standard_only)
+    other = fmu_engine.run(MIDDLE, c, t_end=0.5)
+    for name in ours.signals:
+        np.testing.assert_array_equal(ours.signals[name], other.signals[name], err_msg=name)

@@ -72,6 +72,7 @@ class EngineSpec:
     kind: str
     fmu: Path  # the engine's FMU: the plant (python) or the closed loop (fmu)
     plant_fmu: Path  # the plant FMU (the same file for the python engine)
+    land: bool = False  # fmu engine: every step lands on its sample (FmuLoopEngine, no dense output)
 
     @classmethod
     def resolve(cls, kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
@@ -95,7 +96,7 @@ class EngineSpec:
 
             check_role(self.fmu, "closed loop")
             check_role(self.plant_fmu, "plant")
-            return FmuLoopEngine(self.fmu, self.plant_fmu)
+            return FmuLoopEngine(self.fmu, self.plant_fmu, land=self.land)
         from .cosim import CosimEngine
 
         check_role(self.fmu, "plant")

@@ -10,9 +10,12 @@ metrics take either engine:
                                    evaluations (first-order hold by default) -> doStep
     fmu engine (FmuLoopEngine)     one doStep per logged sample, controller inside the integrator
 
-``dt`` is therefore only the logging interval here; the python engine's hold makes the two
-paths differ by O(step^2) with its default first-order hold, O(step) with
-``hold="constant"`` (tests/test_closed_loop.py measures both).
+``dt`` is therefore only the logging interval here: the FMU's integrator takes its own step
+sizes across the samples and gives each sample from its dense output (fmu/src/layer.h),
+and one call of the FMU's ``reacharm_fmi2DoStepsLog`` does all the steps of a run and logs
+them (:data:`STEPS_LOG`). The python engine's hold makes the two paths differ by O(step^2)
+with its default first-order hold, O(step) with ``hold="constant"``
+(tests/test_closed_loop.py measures both).
 
 The closed-loop FMU takes every parameter of the arm FMU under the same name, so both
 engines accept the same scenario overrides.
@@ -41,7 +44,16 @@ CONTROLLER_PARAMETERS: tuple[tuple[str, tuple[int, ...]], ...] = (
 )
 """Parameters of ClosedLoopReach.fmu set from the target and the controller of each run."""
 
-_BLOCK = 64  # samples between the vectorised reach checks of a run
+_BLOCK = 64  # samples between the vectorised reach checks of a run (per-step calls)
+
+STEPS_LOG = "reacharm_fmi2DoStepsLog"
+"""The FMU's non-standard function that does a block of steps and logs them in one call
+(fmu/src/layer.h, before ``STEPS_DONE``); the engine falls back to one fmi2DoStep and one
+fmi2GetReal per sample through ctypes where the binary has none."""
+_STEPS_LOG_ARGS = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p,
+                   c_size_t, c_double, c_int, c_void_p, c_void_p)
+# why it stopped (STEPS_* in fmu/src/layer.h)
+_STEPS_DONE, _STEP_FAILED, _GET_FAILED, _OUT_OF_BOUND = 0, 1, 2, 3
 
 # FMU outputs logged at every communication point, in this order.
 LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -63,15 +75,26 @@ class FmuLoopEngine(FmuSession):
     :attr:`parameter_defaults` are the arm's parameters (the closed-loop FMU's parameters
     other than the controller's), the same names as the arm FMU's; :attr:`path` is the
     closed-loop FMU, ``plant_fmu`` the arm FMU the monitors evaluate.
+
+    ``land=True`` makes every step of a run start from its sample and land on the next, as the
+    FMU's steps did before dense output (through :data:`STEPS_LOG`; an FMU without it is run
+    by the standard calls, as it steps): slower, and more accurate than the tolerance asks,
+    which an analysis of the motion's decay far below the tolerance needs (the stability
+    command). By default the FMU's integrator takes its own steps with dense output at the
+    samples, accurate to the tolerance.
     """
 
     kind = "fmu"
+    steps_in_c = True
+    """Use the FMU's :data:`STEPS_LOG` when it has one (False: the standard calls per sample,
+    which give the same log bit for bit)."""
 
-    def __init__(self, closed_loop_fmu, plant_fmu, instance_name: str = "reach"):
+    def __init__(self, closed_loop_fmu, plant_fmu, instance_name: str = "reach", *, land: bool = False):
         names, _, _ = layout(LOGGED)
         needed = names + [n for name, shape in CONTROLLER_PARAMETERS for n in scalar_names(name, shape)]
         super().__init__(closed_loop_fmu, instance_name, needed=needed)
         self.plant_path = Path(plant_fmu)
+        self.land = bool(land)
         controller = {n for name, shape in CONTROLLER_PARAMETERS for n in scalar_names(name, shape)}
         self.parameter_defaults = {n: v for n, v in real_parameters(self.model_description).items()
                                    if n not in controller}
@@ -83,6 +106,17 @@ class FmuLoopEngine(FmuSession):
         self._vr_out = (ctypes.c_uint * start)(*[self.value_references[n] for n in names])
         self._out_buf = (ctypes.c_double * start)()
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
+        sx = self._layout["x"][0]
+        self._checked = (c_size_t * (sx.stop - sx.start))(*range(sx.start, sx.stop))  # the end point
+
+    def _steps_log(self):
+        """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
+        if not self.steps_in_c:
+            return None
+        try:
+            return self.c_function(STEPS_LOG, _STEPS_LOG_ARGS)
+        except AttributeError:  # a binary without it: any standard FMU
+            return None
 
     # ------------------------------------------------------------------ parameters
     def _values(self, parameters, target=None, controller: TaskSpaceController | None = None) -> dict[str, float]:
@@ -145,10 +179,12 @@ class FmuLoopEngine(FmuSession):
         reach2 = (reach * (1.0 + 1e-6)) ** 2
 
         # The FMU writes each sample straight into its row of the log through functions that
-        # take plain addresses (FmuSession.c_function): per step one fmi2DoStep and one
-        # fmi2GetReal of every logged output, no Python object built. The end point is checked
-        # against the reach in blocks, vectorised; a run that leaves it stops within a block
-        # and is reported at the first sample outside, as a per-step check would.
+        # take plain addresses (FmuSession.c_function). With STEPS_LOG it does every step and
+        # its fmi2GetReal in one call, checking each end point against the reach itself;
+        # otherwise one fmi2DoStep and one fmi2GetReal per step, no Python object built, and
+        # the end point is checked against the reach in blocks, vectorised: a run that leaves
+        # it stops within a block and is reported at the first sample outside, as a per-step
+        # check would. Both give the same log, reasons and messages.
         log = np.empty((n + 1, self._n_out))
         base, row = log.ctypes.data, self._n_out * 8
         sx = self._layout["x"][0]
@@ -184,7 +220,25 @@ class FmuLoopEngine(FmuSession):
         if get(comp, vr, n_out, base) > 1:
             raise fail(0, "FMU error: fmi2GetReal failed")
         heard[0] = len(messages)
-        for i in range(n):
+        steps_log = self._steps_log()
+        if steps_log is not None:
+            stop(0, None)
+            rows, why = c_size_t(0), c_int(_STEPS_DONE)
+            status = steps_log(comp, 0.0, dt, n, vr, n_out, base + row, ctypes.addressof(self._checked),
+                               len(self._checked), reach2, int(self.land), ctypes.addressof(rows),
+                               ctypes.addressof(why))
+            k = rows.value
+            # k rows after the first: samples 1..k (the last one outside the reach when so)
+            if why.value == _STEP_FAILED:
+                raise fail(k, "FMU error: fmi2DoStep failed")
+            if why.value == _GET_FAILED:
+                raise fail(k + 1, "FMU error: fmi2GetReal failed")
+            if why.value == _OUT_OF_BOUND:
+                x = log[k, sx]
+                raise fail(k, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
+            if status > 1:  # refused before any step
+                raise fail(0, f"FMU error: {STEPS_LOG} failed")
+        for i in range(0 if steps_log is not None else n):
             if do_step(comp, i * dt, dt, 1) > 1:  # fmi2True: no rollback ever
                 stop(i, "FMU error: fmi2DoStep failed")
             if get(comp, vr, n_out, base + (i + 1) * row) > 1:

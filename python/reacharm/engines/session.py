@@ -70,6 +70,8 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
 
     Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name.
     """
+    if not names:  # every run asks: no need to read the variables for none
+        return []
     arrays = array_variables(md)
     scalars = {v.name for v in md.modelVariables if v.type == "Real"}
     out = []

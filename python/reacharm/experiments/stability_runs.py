@@ -93,6 +93,8 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Pat
         raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
                          f"{plant_fmu}, use the python engine")
     spec = EngineSpec.resolve(engine, None if engine == "fmu" else plant_fmu, fmu_dir=fmu_dir)
+    # the decay is measured far below the tolerance: the closed-loop FMU lands on every sample
+    spec = dataclasses.replace(spec, land=spec.kind == "fmu")
     finish = _AnalyseWhereRun(str(spec.plant_fmu))
 
     class Sink(Collect):
@@ -151,7 +153,7 @@ def _closed_loop_engine(fmu, plant_fmu):
     """An fmu engine of ``fmu``, kept for the process's next runs."""
     from ..engines.fmu_loop import FmuLoopEngine
 
-    return _kept(("engine", str(fmu)), lambda: FmuLoopEngine(Path(fmu), Path(plant_fmu)))
+    return _kept(("engine", str(fmu)), lambda: FmuLoopEngine(Path(fmu), Path(plant_fmu), land=True))
 
 
 def _close_instances() -> None:
