@@ -350,8 +350,10 @@ def test_runs_in_a_second_host_with_the_same_result(plant_fmu, tmp_path):
     abar = dict(zip(INPUTS, _piecewise_inputs(1, seed=9)[0]))
     outputs = ["x[1]", "x[2]", "F[4]", "Ekin"]
     hosted = simulate_fmu(str(container), start_values=abar, stop_time=0.5, step_size=1e-3, output_interval=1e-3, output=outputs)
+    # the container declares no stopTime to the FMU it hosts: with start values only, the FMU's
+    # integrator goes its own way past the last point (dense output), with a stopTime it lands there
     direct = simulate_fmu(str(plant_fmu), fmi_type="CoSimulation", start_values=abar, stop_time=0.5, step_size=1e-3,
-                          output_interval=1e-3, output=outputs)
+                          output_interval=1e-3, output=outputs, set_stop_time=False)
     assert len(hosted) == len(direct) == 501
     for name in outputs:
         np.testing.assert_allclose(hosted[name], direct[name], rtol=1e-12, atol=1e-12, err_msg=name)
