@@ -275,7 +275,38 @@ int layer_wrong_size(const Instance *c, const char *function, const char *arg, s
 
 /* layer_calls.c: scalar variables */
 const char *layer_var_name(ScalarRef vr);
-VarKind layer_var_kind(const Instance *c, ScalarRef vr, int *index);
+/* The kind of scalar vr and its index among its kind (inline: every Get and Set asks, per value). */
+static inline VarKind layer_var_kind(const Instance *c, ScalarRef vr, int *index)
+{
+    long k = (long)vr;
+    if (k < c->nx) {
+        *index = (int)k;
+        return VAR_STATE;
+    }
+    k -= c->nx;
+    if (k < c->nx) {
+        *index = (int)k;
+        return VAR_DERIVATIVE;
+    }
+    k -= c->nx;
+    if (k < c->nu) {
+        *index = (int)k;
+        return VAR_INPUT;
+    }
+    k -= c->nu;
+    if (k < c->ny) {
+        *index = (int)k;
+        return VAR_OUTPUT;
+    }
+    k -= c->ny;
+    if (k < c->np) {
+        *index = (int)k;
+        return VAR_PARAMETER;
+    }
+    *index = -1;
+    return VAR_UNKNOWN;
+}
+
 /* 1 when `value` is outside the declared min/max of input or parameter `index` (kind VAR_INPUT
  * or VAR_PARAMETER), with that range as text ("[0, 1]", "min 0", "max 1") in range[size]. */
 int layer_outside_range(VarKind kind, int index, double value, char *range, size_t size);

@@ -160,37 +160,6 @@ const char *layer_var_name(ScalarRef vr)
     return "?";
 }
 
-VarKind layer_var_kind(const Instance *c, ScalarRef vr, int *index)
-{
-    long k = (long)vr;
-    if (k < c->nx) {
-        *index = (int)k;
-        return VAR_STATE;
-    }
-    k -= c->nx;
-    if (k < c->nx) {
-        *index = (int)k;
-        return VAR_DERIVATIVE;
-    }
-    k -= c->nx;
-    if (k < c->nu) {
-        *index = (int)k;
-        return VAR_INPUT;
-    }
-    k -= c->nu;
-    if (k < c->ny) {
-        *index = (int)k;
-        return VAR_OUTPUT;
-    }
-    k -= c->ny;
-    if (k < c->np) {
-        *index = (int)k;
-        return VAR_PARAMETER;
-    }
-    *index = -1;
-    return VAR_UNKNOWN;
-}
-
 /* The declared ranges of the inputs, then of the parameters (+ 1: C has no empty arrays). */
 static const double declared_min[FMU_NU + FMU_NP + 1] = {FMU_MIN 0.0};
 static const double declared_max[FMU_NU + FMU_NP + 1] = {FMU_MAX 0.0};
@@ -265,17 +234,27 @@ void layer_set_value(Instance *c, ScalarRef vr, double value)
         layer_set_parameter(c, index, value);
 }
 
+/* The bound parameters and (in initialization mode) the states follow what they depend on:
+ * layer_ensure_x0 would change nothing. */
+static int settled(const Instance *c)
+{
+    return c->bound_valid && (c->mode != MODE_INIT || c->x0_valid);
+}
+
 Status layer_get_value(Instance *c, ScalarRef vr, double *value)
 {
     int index;
+    /* A host reads many values per call: skip the ensure calls that would do nothing. Valid
+     * outputs were computed after the parameters and states settled, and whatever unsettles
+     * them clears the caches; the integrator's derivative can be valid before they settle. */
     switch (layer_var_kind(c, vr, &index)) {
     case VAR_STATE:
-        if (layer_ensure_x0(c) != LAYER_OK)
+        if (!settled(c) && layer_ensure_x0(c) != LAYER_OK)
             return LAYER_ERROR;
         *value = c->x[index];
         break;
     case VAR_DERIVATIVE:
-        if (layer_ensure_rhs(c) != LAYER_OK)
+        if (!(c->xdot_valid && settled(c)) && layer_ensure_rhs(c) != LAYER_OK)
             return LAYER_ERROR;
         *value = c->xdot[index];
         break;
@@ -283,7 +262,7 @@ Status layer_get_value(Instance *c, ScalarRef vr, double *value)
         *value = c->u[index];
         break;
     case VAR_OUTPUT:
-        if (layer_ensure_outputs(c) != LAYER_OK)
+        if (!c->y_valid && layer_ensure_outputs(c) != LAYER_OK)
             return LAYER_ERROR;
         *value = c->y[index];
         break;
