@@ -85,6 +85,15 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
     return out
 
 
+def _row_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=1)`` column by column: a reduction over 9 values per row costs numpy 6x more
+    than 9 vectorised minimums (0.17 ms of a 3 ms fmu-engine run); the same values, NaN too."""
+    m = a[:, 0].copy()
+    for j in range(1, a.shape[1]):
+        np.minimum(m, a[:, j], out=m)
+    return m
+
+
 def collecting_callbacks(messages: list[str]) -> fmi2CallbackFunctions:
     """FMI callbacks whose logger appends the FMU's warnings and errors to ``messages``.
 
@@ -238,7 +247,7 @@ class FmuSession:
         signals = {name: self.column(log, name) for name in self._layout}
         signals["abar"] = abar
         signals["abar_raw"] = abar_raw
-        saturated = abar_raw.min(axis=1) < 0.0 if len(abar_raw) else np.zeros(0, bool)
+        saturated = _row_min(abar_raw) < 0.0 if len(abar_raw) else np.zeros(0, bool)
         units = {name: self.units.get(scalar_names(name, shape)[0], "")
                  for name, (_, shape) in self._layout.items()}
         units.update(abar="N", abar_raw="N")
