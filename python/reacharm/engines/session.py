@@ -79,6 +79,8 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
 
     Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name.
     """
+    if not names:  # every run asks: no need to read the variables for none
+        return []
     arrays = array_variables(md)
     scalars = {n for n, s in Variables(md).scalars.items() if s.real}
     out = []
@@ -90,6 +92,15 @@ def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
         else:
             raise FmuError(f"{path.name}: no output named {name!r}; it has {', '.join(sorted(arrays))}")
     return out
+
+
+def _row_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=1)`` column by column: a reduction over 9 values per row costs numpy 6x more
+    than 9 vectorised minimums (0.17 ms of a 3 ms fmu-engine run); the same values, NaN too."""
+    m = a[:, 0].copy()
+    for j in range(1, a.shape[1]):
+        np.minimum(m, a[:, j], out=m)
+    return m
 
 
 def collecting_callbacks(messages: list[str]) -> fmi2CallbackFunctions:
@@ -223,11 +234,12 @@ class FmuSession:
         self._slave = None
         self._state = "closed"
 
-    def restart(self, values: dict[str, float], tolerance) -> None:
+    def restart(self, values: dict[str, float], tolerance, stop_time: float | None = None) -> None:
         """Bring the FMU to the start of a run: reset (or reload after an error), set
         ``values`` (every parameter: a run never inherits the previous run's values,
-        whatever the FMU's reset does), initialise. FMI 3.0 sets them in initialisation mode,
-        where the elements of an array not given can be read first (:func:`set_by_name`)."""
+        whatever the FMU's reset does), initialise; ``stop_time``: the stopTime to declare, if any.
+        FMI 3.0 sets them in initialisation mode, where the elements of an array not given can be
+        read first (:func:`set_by_name`)."""
         if self._state == "error":
             # after fmi2Error only freeing is always allowed: load a new instance
             # from the same extracted files
@@ -239,10 +251,10 @@ class FmuSession:
         elif self._state == "closed":
             raise RuntimeError(f"{self.path.name} has been closed")
         if self.fmi == 3:
-            self._slave.enterInitializationMode(tolerance=tolerance, startTime=0.0)
+            self._slave.enterInitializationMode(tolerance=tolerance, startTime=0.0, stopTime=stop_time)
             set_by_name(self._slave, self.variables, values)
         else:
-            self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+            self._slave.setupExperiment(tolerance=tolerance, startTime=0.0, stopTime=stop_time)
             set_by_name(self._slave, self.variables, values)
             self._slave.enterInitializationMode()
         self._slave.exitInitializationMode()
@@ -322,6 +334,16 @@ class FmuSession:
 
             def adapter(instance, t, h, no_set_prior, _keep=keep):
                 return f(instance, t, h, no_set_prior, a, b, c, d)
+        elif name == "reacharm_fmi2DoStepsLog":  # our block of steps (fmu/src/fmi3_cs.c); AttributeError if absent
+            f = dll["reacharm_fmi3DoStepsLog"]
+            f.argtypes = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_size_t, c_void_p,
+                          c_size_t, c_double, c_int, c_void_p, c_void_p)
+            f.restype = c_int
+
+            def adapter(instance, t0, dt, n_steps, vr, n_values, rows, checked, n_checked, bound, land, n_rows,
+                        stopped):
+                return f(instance, t0, dt, n_steps, vr, count(vr), rows, n_values, checked, n_checked, bound, land,
+                         n_rows, stopped)
         else:
             raise FmuError(f"{self.path.name}: an FMI 3.0 FMU has no counterpart of {name}")
         self._adapters[name] = adapter
@@ -364,7 +386,7 @@ class FmuSession:
         signals = {name: self.column(log, name) for name in self._layout}
         signals["abar"] = abar
         signals["abar_raw"] = abar_raw
-        saturated = abar_raw.min(axis=1) < 0.0 if len(abar_raw) else np.zeros(0, bool)
+        saturated = _row_min(abar_raw) < 0.0 if len(abar_raw) else np.zeros(0, bool)
         units = {name: self.units.get(scalar_names(name, shape)[0], "")
                  for name, (_, shape) in self._layout.items()}
         units.update(abar="N", abar_raw="N")
