@@ -112,6 +112,13 @@ def test_csv_and_demo_plot(runs, tmp_path):
     assert back["D"].shape == (len(ell["time"]), 2, 2)
     np.testing.assert_allclose(back["D"], ell["D"], rtol=1e-5, atol=1e-9)
     np.testing.assert_array_equal(back["D"][:, 0, 1], back["D"][:, 1, 0])
+    npz = tmp_path / f"ke25{results.ELLIPSOID_SUFFIX}"  # the default format: the same columns, float32
+    npz.write_bytes(results.render_ellipsoid(ell))
+    again = results.load_run(npz)
+    assert set(back) <= set(again) and again["D"].shape == back["D"].shape
+    for key in back:
+        np.testing.assert_allclose(again[key], back[key], rtol=1e-5, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(again["D"], ell["D"], rtol=2 ** -24, atol=1e-30)  # float32 of the values
     png = figures.plot_ellipsoids({f"ke={ke:g}": e for ke, (_, e) in runs.items()}, tmp_path / "demo.png",
                                     targets={f"ke={ke:g}": MIDDLE for ke in runs}, title="middle range")
     assert png.stat().st_size > 10_000

@@ -190,7 +190,7 @@ def test_a_file_size_limit_names_the_write_that_failed_and_leaves_nothing_half_w
         p = reacharm("run", scenario, "--out", out, "--fmu", fmu, "--jobs", jobs, fsize=20_000)
         assert p.returncode == 2, p.stderr
         assert re.search(rf"^error: cannot write the results into {out}: {out}/two/runs/short_k10_ke(10|20)_zeta0"
-                         r"\.csv\.gz: File too large$", p.stderr, re.M), p.stderr
+                         r"\.npz: File too large$", p.stderr, re.M), p.stderr
         assert "Traceback" not in p.stderr
         assert snapshot(out) == before and sorted(x.name for x in out.iterdir()) == ["two"]
 
@@ -287,6 +287,16 @@ def good_results(tmp_path_factory, fmus) -> Path:
     return d / "res"
 
 
+@pytest.fixture(scope="module")
+def good_csv_results(tmp_path_factory, fmus) -> Path:
+    """As good_results, with the run files in gzip CSV (--csv; results written before the .npz files)."""
+    d = tmp_path_factory.mktemp("good_csv")
+    scenario = write(d, TWO.replace("simulation:", "outputs: {ellipsoids: true}\nsimulation:"))
+    assert run("run", scenario, "--out", d / "res", "--fmu", fmus["MusculoskeletalArm"], "--no-plots",
+               "--csv")[0] == 0
+    return d / "res"
+
+
 def _copy(src: Path, dst: Path) -> Path:
     import shutil
 
@@ -294,8 +304,17 @@ def _copy(src: Path, dst: Path) -> Path:
     return dst
 
 
-def test_report_names_and_marks_missing_truncated_and_foreign_files(tmp_path, good_results):
-    out = _copy(good_results, tmp_path / "res")
+def _rewrite_npz(path: Path, change) -> None:
+    """Write ``path`` again with its arrays as ``change(dict of arrays)`` returns them."""
+    import numpy as np
+
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    np.savez(path, **change(arrays))
+
+
+def test_report_names_and_marks_missing_truncated_and_foreign_csv_files(tmp_path, good_csv_results):
+    out = _copy(good_csv_results, tmp_path / "res")
     runs = out / "two" / "runs"
     assert run("report", out)[0] == 0
     cut = runs / "short_k10_ke10_zeta0.csv.gz"
@@ -318,19 +337,105 @@ def test_report_names_and_marks_missing_truncated_and_foreign_files(tmp_path, go
     assert '<td class="l">short_k10_ke10_zeta0 <span class="fail">short_k10_ke10_zeta0.csv.gz: truncated' in page
 
 
-def test_results_of_reproduce_record_each_damaged_file_and_return_none(tmp_path, good_results):
+def test_report_names_and_marks_damaged_npz_files(tmp_path, good_results):
+    """The same for the default .npz files: cut short, missing, an array cut short, a foreign archive."""
+    out = _copy(good_results, tmp_path / "res")
+    runs = out / "two" / "runs"
+    assert sorted(p.name for p in runs.iterdir()) == [f"short_k10_ke{ke}_zeta0{suffix}" for ke in (10, 20)
+                                                       for suffix in (".ellipsoid.npz", ".npz")]
+    assert run("report", out)[0] == 0
+    cut = runs / "short_k10_ke10_zeta0.npz"
+    cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])
+    (runs / "short_k10_ke10_zeta0.ellipsoid.npz").write_bytes(b"not an archive")
+    _rewrite_npz(runs / "short_k10_ke20_zeta0.npz", lambda a: {k: v[:100] for k, v in a.items()})
+    (runs / "short_k10_ke20_zeta0.ellipsoid.npz").unlink()
+    code, stdout, err = run("report", out)
+    assert code == 1 and stdout.strip() == str(out / "report.html"), err
+    expected = [f"warning: {cut}: truncated or not a numpy archive",
+                f"warning: {runs}/short_k10_ke10_zeta0.ellipsoid.npz: truncated or not a numpy archive",
+                f"warning: {runs}/short_k10_ke20_zeta0.npz: 100 samples, expected 501 (cut short?)",
+                f"warning: {runs}/short_k10_ke20_zeta0.ellipsoid.npz: missing"]
+    assert len(err.splitlines()) == len(expected), err
+    for line, want in zip(err.splitlines(), expected):
+        assert line.startswith(want), err
+    page = (out / "report.html").read_text()
+    assert "4 result file(s) are missing or cannot be read as complete" in page
+    assert '<td class="l">short_k10_ke10_zeta0 <span class="fail">short_k10_ke10_zeta0.npz: truncated' in page
+
+
+def test_each_kind_of_damage_to_an_npz_file_is_named(tmp_path, good_results):
+    """Garbage, a member whose bytes changed (its CRC), a missing array, an array of the wrong shape
+    or kind, arrays of different lengths, pickled objects: each a clear problem, never a crash."""
+    import numpy as np
+
+    from reacharm.outputs.integrity import ellipsoid_file_problem, run_file_problem
+
+    src = good_results / "two" / "runs" / "short_k10_ke10_zeta0.npz"
+    entry = {"simulation": {"t_end": 0.5, "dt": 0.001}}
+    assert run_file_problem(src, entry) is None
+    assert ellipsoid_file_problem(src.with_name("short_k10_ke10_zeta0.ellipsoid.npz")) is None
+
+    def damaged(name: str, change=None, data: bytes | None = None) -> str | None:
+        path = tmp_path / f"{name}.npz"
+        path.write_bytes(src.read_bytes() if data is None else data)
+        if change is not None:
+            _rewrite_npz(path, change)
+        return run_file_problem(path, entry)
+
+    flipped = bytearray(src.read_bytes())
+    at = len(flipped) // 2  # inside the data of a member: the archive's directory is intact
+    flipped[at] ^= 0xFF
+    cases = {
+        "garbage": damaged("garbage", data=b"\x00" * 1000),
+        "empty": damaged("empty", data=b""),
+        "crc": damaged("crc", data=bytes(flipped)),
+        "missing": damaged("missing", lambda a: {k: v for k, v in a.items() if k not in ("F", "V")}),
+        "shape": damaged("shape", lambda a: {**a, "x": a["theta"]}),
+        "kind": damaged("kind", lambda a: {**a, "E": a["E"].astype(np.int64)}),
+        "length": damaged("length", lambda a: {**a, "F": a["F"][:-1]}),
+        "objects": damaged("objects", lambda a: {**a, "V": np.array([{"a": 1}] * 501, dtype=object)}),
+        "other run": run_file_problem(src, {"simulation": {"t_end": 1.0, "dt": 0.001}}),
+    }
+    assert cases["garbage"].startswith("truncated or not a numpy archive (File is not a zip file)")
+    assert cases["empty"].startswith("truncated or not a numpy archive")
+    assert cases["crc"].startswith("truncated or not a numpy archive (Bad CRC-32") \
+        or cases["crc"].startswith("not a reacharm file of this kind"), cases["crc"]
+    assert cases["missing"] == ("not a reacharm file of this kind: it has no array F, V (its arrays: time, x, v, "
+                                "theta, omega, abar)")
+    assert cases["shape"] == ("not a reacharm file of this kind: array x of shape (501, 3), expected "
+                              "(samples, 2) floats")
+    assert cases["kind"] == ("not a reacharm file of this kind: array E of shape (501,), expected "
+                             "(samples,) floats")
+    assert cases["length"].startswith("arrays of different lengths (time 501, x 501, "), cases["length"]
+    assert cases["objects"].startswith("not a reacharm file of this kind: "), cases["objects"]
+    assert cases["other run"] == "501 samples, expected 1001 (cut short?)"
+
+
+def test_results_of_reproduce_record_each_damaged_file_and_return_none(tmp_path, good_results, good_csv_results):
     out = tmp_path / "res"
     paper = _copy(good_results / "two", out / PAPER_SCENARIOS[0])
     text = (paper / "summary.json").read_text().replace('"scenario": "two"', f'"scenario": "{PAPER_SCENARIOS[0]}"')
     (paper / "summary.json").write_text(text)
     _copy(good_results / "two", out / PAPER_SCENARIOS[1])  # a summary of another scenario
-    (paper / "runs" / "short_k10_ke10_zeta0.csv.gz").write_bytes(b"time,x\n1,2\n")
+    (paper / "runs" / "short_k10_ke10_zeta0.npz").write_bytes(b"time,x\n1,2\n")
     (paper / "stability.json").write_text("[]")
+    older = _copy(good_csv_results / "two", out / PAPER_SCENARIOS[3])  # gzip CSV, as results written before
+    text = (older / "summary.json").read_text().replace('"scenario": "two"', f'"scenario": "{PAPER_SCENARIOS[3]}"')
+    (older / "summary.json").write_text(text.replace('"file": "runs/', '"csv": "runs/'))  # the key of before
+    (older / "runs" / "short_k10_ke10_zeta0.csv.gz").write_bytes(b"time,x\n1,2\n")
     R = Results(out)
+    for s, suffix, why in ((PAPER_SCENARIOS[0], ".npz", "truncated or not a numpy archive"),
+                           (PAPER_SCENARIOS[3], ".csv.gz", "truncated or not a gzip file")):
+        assert R.series(s, "short_k10_ke10_zeta0") is None and R.ellipsoid(s, "short_k10_ke10_zeta0") is None
+        assert R.series(s, "short_k10_ke20_zeta0")["x"].shape == (501, 2)
+        assert R.ellipsoid(s, "short_k10_ke20_zeta0")["D"].shape[1:] == (2, 2)
+        problems = {str(p.relative_to(out)): why for p, why in R.problems}
+        assert problems[f"{s}/runs/short_k10_ke10_zeta0{suffix}"].startswith(why), problems
+    new, old = (R.ellipsoid(s, "short_k10_ke20_zeta0") for s in (PAPER_SCENARIOS[0], PAPER_SCENARIOS[3]))
+    import numpy as np
+
+    np.testing.assert_allclose(new["D"], old["D"], rtol=1e-5, atol=1e-9)  # either format, the same ellipsoid
     s = PAPER_SCENARIOS[0]
-    assert R.series(s, "short_k10_ke10_zeta0") is None and R.ellipsoid(s, "short_k10_ke10_zeta0") is None
-    assert R.series(s, "short_k10_ke20_zeta0")["x"].shape == (501, 2)
-    assert R.ellipsoid(s, "short_k10_ke20_zeta0")["D"].shape[1:] == (2, 2)
     assert R.entry(s, "no_such_run") is None and R.metrics(PAPER_SCENARIOS[2], "x") is None
     assert R.summary(PAPER_SCENARIOS[1]) is None and R.stability(s) is None
     from reacharm.outputs.reproduction.page import figure_checks
@@ -340,7 +445,6 @@ def test_results_of_reproduce_record_each_damaged_file_and_return_none(tmp_path,
     assert problems[f"{PAPER_SCENARIOS[1]}/summary.json"] == (
         f"the summary of scenario 'two', not of {PAPER_SCENARIOS[1]!r}")
     assert problems[f"{PAPER_SCENARIOS[2]}/summary.json"] == "missing"
-    assert problems[f"{s}/runs/short_k10_ke10_zeta0.csv.gz"].startswith("truncated or not a gzip file")
     assert problems[f"{s}/stability.json"].startswith("not a stability file")
 
 

@@ -24,6 +24,7 @@ from reacharm.engines.cosim import CosimEngine as Plant
 from reacharm.experiments import parallel, runs
 from reacharm.experiments.checks import Check, Selector
 from reacharm.experiments.scenario import load
+from reacharm.outputs import results
 from reacharm.outputs.results import WriteRunFiles
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,10 +138,10 @@ def test_serial_local_pool_and_dask_give_identical_results(tmp_path, plant_fmu, 
         table = capsys.readouterr().out
         snaps[name]["table"] = table[:table.rindex("results in")]
     serial = snaps["serial"]
-    assert len([f for f in serial if f.endswith(".csv.gz") and "ellipsoid" not in f]) == 10
-    assert len([f for f in serial if f.endswith(".ellipsoid.csv.gz")]) == 6
+    assert len([f for f in serial if f.endswith(results.RUN_SUFFIX) and "ellipsoid" not in f]) == 10
+    assert len([f for f in serial if f.endswith(results.ELLIPSOID_SUFFIX)]) == 6
     run = serial["sweep/summary.json"]["runs"][0]
-    assert run["lyapunov"]["V_positive"] and run["ellipsoid"]["csv"]  # V and ellipsoids came back
+    assert run["lyapunov"]["V_positive"] and run["ellipsoid"]["file"]  # V and ellipsoids came back
     assert serial["grid/summary.json"]["runs"][0]["lyapunov"] is None  # outputs.lyapunov: false
     for name in ("jobs2", "dask", "scheduler"):
         assert snaps[name].keys() == serial.keys(), name
@@ -236,7 +237,7 @@ def test_runs_failing_in_workers_are_reported_and_the_rest_complete(tmp_path, pl
                "singular Wbar Wbar^T in the controller" in line for line in lines)
     assert "7 runs, 1 failed to finish" in captured.out
     (entry,) = json.loads((out / "outstretched" / "summary.json").read_text())["runs"]
-    assert entry["status"] == "failed" and entry["csv"] is None and entry["error"]
+    assert entry["status"] == "failed" and entry["file"] is None and entry["error"]
     sweep = json.loads((out / "sweep" / "summary.json").read_text())
     assert all(r["status"] == "ok" and r["passed"] for r in sweep["runs"])
 
@@ -268,7 +269,7 @@ def test_an_exception_in_a_worker_fails_that_run_only(tmp_path, plant, plant_fmu
 
 
 def _tasks(tmp_path, plant):
-    """The runs of SWEEP, each sending its CSV back as bytes (no samples)."""
+    """The runs of SWEEP, each sending its run file back as bytes (no samples)."""
     with ArmModel(plant.path) as model:
         scenario = load(write(tmp_path, SWEEP, "sweep"), model)
     return runs.tasks_of([scenario], finish=[WriteRunFiles(None, keep_samples=False)])

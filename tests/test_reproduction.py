@@ -189,7 +189,7 @@ def test_a_damaged_run_file_makes_its_claims_not_measured(tmp_path, results, pla
 
     summary = json.loads((copy / "paper_short_range" / "summary.json").read_text())
     entry = next(r for r in summary["runs"] if r["id"] == "short_k10_ke5_zeta0")
-    run = copy / "paper_short_range" / entry["csv"]
+    run = copy / "paper_short_range" / entry["file"]
     run.write_bytes(run.read_bytes()[: run.stat().st_size // 2])
     assert cli.main(["reproduce", str(copy), "--fmu", str(plant_fmu)]) == 0
     page = (copy / "reproduction.html").read_text()

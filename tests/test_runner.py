@@ -85,16 +85,17 @@ def test_run_writes_summary_csv_and_plots(tmp_path, plant_fmu, capsys):
     assert {c["check"] for c in run["checks"]} == {"energy_monotone", "max_force", "range_of_motion", "physiological_force"}
     assert m["range_of_motion"]["outside"] is False  # the short reach stays in the human range
 
-    with gzip.open(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz", "rt") as f:
-        rows = list(csv.reader(f))
-    assert rows[0] == results.CSV_COLUMNS
-    assert len(rows) == 1 + 301
-    data = np.array(rows[1:], dtype=float)
-    np.testing.assert_allclose(data[:, 0], np.arange(301) * 1e-3, atol=1e-12)
-    np.testing.assert_allclose(data[0, 1:3], [0.0, 0.6], atol=1e-4)
-    loaded = results.load_run(out / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz")
-    assert loaded["x"].shape == (301, 2) and loaded["F"].shape == (301, 9)
-    np.testing.assert_allclose(loaded["x[2]"], data[:, 2])
+    assert run["file"] == "runs/short_k10_ke20_zeta0.npz"
+    with np.load(out / "tiny" / run["file"]) as z:  # a plain numpy archive, one array per signal
+        assert z.files == list(results.RUN_ARRAYS) == ["time", "x", "v", "theta", "omega", "abar", "F", "E", "V"]
+        assert z["time"].dtype == np.float64 and all(z[k].dtype == np.float32 for k in z.files[1:])
+        time_, x, F = z["time"], z["x"], z["F"]
+    np.testing.assert_allclose(time_, np.arange(301) * 1e-3, atol=1e-12)
+    np.testing.assert_allclose(x[0], [0.0, 0.6], atol=1e-4)
+    assert F.shape == (301, 9)
+    loaded = results.load_run(out / "tiny" / run["file"])
+    assert loaded["x"].shape == (301, 2) and loaded["F"].shape == (301, 9) and loaded["x"].dtype == np.float64
+    np.testing.assert_array_equal(loaded["x[2]"], x[:, 1])
 
     pngs = {p.name for p in (out / "tiny" / "plots").glob("*.png")}
     assert {"paths.png", "speed.png", "transients.png", "stick_short_k10_ke20_zeta0.png",
@@ -150,7 +151,8 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, plant, monkeypatch):
     failed, good = summary["runs"]
     assert failed["status"] == "failed" and "failed at t = 0.1230 s: synthetic divergence" in failed["error"]
     assert good["status"] == "ok" and good["passed"]
-    assert not (tmp_path / "res" / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz").exists()
+    assert failed["file"] is None and good["file"] == f"runs/short_k10_ke25_zeta0{results.RUN_SUFFIX}"
+    assert not (tmp_path / "res" / "tiny" / "runs" / f"short_k10_ke20_zeta0{results.RUN_SUFFIX}").exists()
 
 
 @pytest.mark.parametrize("where", ["run", "plots"])
@@ -326,33 +328,85 @@ def test_progress_bar_counts_failures_and_reports_each_on_its_own_line():
 
 
 def test_run_logs_energy_lyapunov_and_ellipsoids(tmp_path, plant_fmu):
-    """E (Eq. 19) and V (Eq. 29) in every CSV; with outputs.ellipsoids the damping ellipsoid too."""
+    """E (Eq. 19) and V (Eq. 29) in every run file; with outputs.ellipsoids the damping ellipsoid too."""
     scen = write(tmp_path, SCENARIO.replace("simulation:", "outputs: {ellipsoids: true}\nsimulation:"))
     out = tmp_path / "res"
     assert run_cli(scen, "--out", out, "--fmu", plant_fmu) == 0
     d = out / "tiny"
-    with gzip.open(d / "runs" / "short_k10_ke25_zeta0.csv.gz", "rt") as f:
-        rows = list(csv.reader(f))
-    data = np.array(rows[1:], dtype=float)
-    E, V = data[:, rows[0].index("E")], data[:, rows[0].index("V")]
-    x = data[:, 1:3]
-    # E(0) is the spring energy alone (the arm starts at rest): k/2 |x(0) - xd|^2 (6 digits in the file)
+    data = results.load_run(d / "runs" / "short_k10_ke25_zeta0.npz")
+    E, V, x = data["E"], data["V"], data["x"]
+    # E(0) is the spring energy alone (the arm starts at rest): k/2 |x(0) - xd|^2 (float32 in the file)
     assert E[0] == pytest.approx(0.5 * 10 * np.sum((x[0] - [-0.2, 0.4]) ** 2), rel=1e-5)
     assert V[0] == pytest.approx(E[0], rel=1e-9)  # the cross term vanishes at rest
     assert np.all(V > 0) and not np.allclose(V, E)
     run = json.loads((d / "summary.json").read_text())["runs"][1]
     assert run["lyapunov"]["V_positive"] and run["lyapunov"]["beta"] > 0
-    assert run["ellipsoid"]["csv"] == "runs/short_k10_ke25_zeta0.ellipsoid.csv.gz"
-    with gzip.open(d / run["ellipsoid"]["csv"], "rt") as f:
-        rows = list(csv.reader(f))
-    ell = np.array(rows[1:], dtype=float)
-    major, minor = ell[:, rows[0].index("major_Ns_per_m")], ell[:, rows[0].index("minor_Ns_per_m")]
-    assert len(ell) == 31 and np.all(major >= minor) and np.all(minor > 0)
+    assert run["ellipsoid"]["file"] == "runs/short_k10_ke25_zeta0.ellipsoid.npz"
+    ell = results.load_run(d / run["ellipsoid"]["file"])
+    major, minor = ell["major_Ns_per_m"], ell["minor_Ns_per_m"]
+    assert len(major) == 31 and np.all(major >= minor) and np.all(minor > 0)
+    assert ell["D"].shape == (31, 2, 2) and np.array_equal(ell["D"][:, 0, 1], ell["D"][:, 1, 0])
     assert (d / "plots" / "ellipsoids.png").stat().st_size > 10_000
     # --no-ellipsoids overrides the scenario
     assert run_cli(scen, "--out", out, "--fmu", plant_fmu, "--no-ellipsoids", "--no-plots") == 0
-    assert not (d / "runs" / "short_k10_ke25_zeta0.ellipsoid.csv.gz").exists()
+    assert not (d / "runs" / "short_k10_ke25_zeta0.ellipsoid.npz").exists()
     assert not (d / "plots").exists()
+
+
+def test_csv_on_request_holds_what_the_npz_holds(tmp_path, plant_fmu):
+    """`reacharm run --csv` (or the scenario's outputs.file_format: csv): gzip CSV run and ellipsoid
+    files with the standard columns, the values of the default .npz to the CSV's 6 significant
+    digits, read by load_run and load_results alike; --npz overrides the scenario's csv."""
+    scen = write(tmp_path, SCENARIO.replace("simulation:", "outputs: {ellipsoids: true}\nsimulation:"))
+    assert run_cli(scen, "--out", tmp_path / "npz", "--fmu", plant_fmu, "--no-plots") == 0
+    assert run_cli(scen, "--out", tmp_path / "csv", "--fmu", plant_fmu, "--no-plots", "--csv") == 0
+    d = tmp_path / "csv" / "tiny"
+    run = json.loads((d / "summary.json").read_text())["runs"][1]
+    assert run["file"] == "runs/short_k10_ke25_zeta0.csv.gz"
+    assert run["ellipsoid"]["file"] == "runs/short_k10_ke25_zeta0.ellipsoid.csv.gz"
+    assert sorted(p.name for p in (d / "runs").iterdir()) == ["short_k10_ke20_zeta0.csv.gz",
+                                                              "short_k10_ke20_zeta0.ellipsoid.csv.gz",
+                                                              "short_k10_ke25_zeta0.csv.gz",
+                                                              "short_k10_ke25_zeta0.ellipsoid.csv.gz"]
+    with gzip.open(d / run["file"], "rt") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == results.CSV_COLUMNS and len(rows) == 1 + 301
+    for name in (run["file"], run["ellipsoid"]["file"]):
+        a = results.load_run(d / name)
+        b = results.load_run(tmp_path / "npz" / "tiny" / name.replace(".csv.gz", ".npz"))
+        assert set(a) <= set(b)
+        for key in a:
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-5, atol=1e-9, err_msg=key)
+    (back,) = reacharm.load_results(tmp_path / "csv")
+    np.testing.assert_allclose(back["short_k10_ke25_zeta0"].samples.x, results.load_run(d / run["file"])["x"])
+    # the scenario asks for CSV; --npz overrides it
+    scen = write(tmp_path, SCENARIO.replace("simulation:", "outputs: {file_format: csv}\nsimulation:"))
+    assert run_cli(scen, "--out", tmp_path / "scen", "--fmu", plant_fmu, "--no-plots") == 0
+    assert (tmp_path / "scen" / "tiny" / "runs" / "short_k10_ke20_zeta0.csv.gz").is_file()
+    assert run_cli(scen, "--out", tmp_path / "scen", "--fmu", plant_fmu, "--no-plots", "--npz") == 0
+    assert sorted(p.name for p in (tmp_path / "scen" / "tiny" / "runs").iterdir()) == [
+        "short_k10_ke20_zeta0.npz", "short_k10_ke25_zeta0.npz"]
+
+
+def test_run_files_read_back_agree_with_the_run_in_memory_to_float32(plant_fmu, tmp_path):
+    """What the figures and the reproduction compute from a re-read .npz is what they would from
+    the samples in memory, to float32 precision (the CSV kept 6 significant digits: less)."""
+    from reacharm.experiments import metrics
+
+    result = reacharm.run(reacharm.load_scenario(write(tmp_path, SCENARIO)), fmu=plant_fmu)
+    reacharm.save_results(result, tmp_path / "res", plots=False)
+    (back,) = reacharm.load_results(tmp_path / "res")
+    for o in result:
+        a, b = o.samples, back[o.run_id].samples
+        np.testing.assert_array_equal(b.time, a.time)  # float64: exactly
+        for name in ("x", "v", "theta", "omega", "abar", "F"):
+            np.testing.assert_allclose(b[name], a[name], rtol=2 ** -24, atol=1e-30, err_msg=name)
+        np.testing.assert_allclose(b.E, a.E, rtol=2 ** -24, atol=1e-30)
+        np.testing.assert_allclose(b["V"], o.monitors["V"], rtol=2 ** -24, atol=1e-30)
+        np.testing.assert_array_equal(b.saturated, a.saturated)
+        again = metrics.of_run(b, settling_fraction=o.spec.settling_fraction)
+        for key in ("final_error_m", "max_force_N", "peak_speed_mps", "overshoot_m", "max_path_deviation_m"):
+            assert again[key] == pytest.approx(o.metrics[key], rel=1e-6, abs=1e-7), key  # 1e-7 m: float32 of 0.6 m
 
 
 def test_run_keeps_the_files_of_other_commands(tmp_path, plant_fmu):

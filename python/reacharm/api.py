@@ -30,6 +30,7 @@ from .experiments import parallel
 from .experiments.runs import RunOutcome
 from .experiments.scenario import Scenario, ScenarioError, from_dict, load
 from .experiments.sweep import ScenarioResult, run_scenarios
+from .layout import FILE_FORMATS
 
 __all__ = ["check_fmus", "load_scenario", "load_scenarios", "run", "study", "simulate", "save_results", "load_results",
            "analyze_stability", "linearize", "stability", "report", "reproduce", "build_fmus", "export_ssp",
@@ -148,7 +149,8 @@ def _check_scenarios(scenarios: Sequence[Scenario], simulator, *, holds: bool = 
 def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | None = None,
         outputs: Sequence[str] = (), ellipsoids: bool | None = None, out_dir: Path | None = None,
         plots: bool = True, fmu: Path | None = None, plant_fmu: Path | None = None,
-        fmu_dir: Path | None = None, progress=None, fmi: int | None = None) -> ScenarioResult | list[ScenarioResult]:
+        fmu_dir: Path | None = None, progress=None, fmi: int | None = None,
+        file_format: str | None = None) -> ScenarioResult | list[ScenarioResult]:
     """Run every run of one or more scenarios: one scenario in, one :class:`ScenarioResult` out.
 
     ``scenarios``: a :class:`Scenario`, a path, a dict, or a list of them (all are loaded
@@ -169,11 +171,15 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
     typed record's ``to_dict()`` is its entry in ``summary.json``. Without ``out_dir`` everything stays in memory.
     With ``out_dir`` the result files are written as the runs come in (as ``reacharm run``
     does, figures unless ``plots=False``); the samples are then read back from the run's
-    file when asked for, so a long sweep never holds them all.
+    file when asked for, so a long sweep never holds them all. ``file_format``: the run files'
+    format, ``"npz"`` (numpy archives) or ``"csv"`` (gzip CSV); None follows each scenario's
+    ``outputs.file_format`` (default ``"npz"``).
     ``progress`` is an object with ``begin(total)``, ``started(task)`` and
     ``finished(task, outcome, seconds)`` (e.g. :class:`reacharm.outputs.progress.Progress`). Ctrl-C raises
     :class:`~reacharm.experiments.sweep.Interrupted` with the scenarios complete so far.
     """
+    if file_format is not None and file_format not in FILE_FORMATS:
+        raise ValueError(f"file_format: expected one of {', '.join(FILE_FORMATS)} or None, got {file_format!r}")
     spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
         loaded = _loaded(scenarios, model)
@@ -189,7 +195,7 @@ def run(scenarios, *, engine: str = "python", jobs: int | None = 1, dask: str | 
                 if out_dir is not None:
                     from .outputs.results import ScenarioWriter
 
-                    sink = ScenarioWriter(out_dir, loaded, plots=plots,
+                    sink = ScenarioWriter(out_dir, loaded, plots=plots, file_format=file_format,
                                           shares_files=getattr(executor, "shares_files", False),
                                           helpers=executor if hasattr(executor, "idle_workers") else None)
                 results = run_scenarios(
@@ -300,19 +306,23 @@ def simulate(target, controller: TaskSpaceController | Mapping | None = None, *,
                        tolerance=tolerance, run_id=run_id, outputs=outputs, **held)
 
 
-def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
-    """Write in-memory results to ``out_dir/<scenario name>/`` (atomically); returns the directories."""
+def save_results(results: Sequence[ScenarioResult] | ScenarioResult, out_dir: Path, *, plots: bool = True,
+                 file_format: str | None = None) -> list[Path]:
+    """Write in-memory results to ``out_dir/<scenario name>/`` (atomically); returns the directories.
+    ``file_format``: the run files' format, ``"npz"`` or ``"csv"`` (None: each scenario's
+    ``outputs.file_format``)."""
     from .outputs.results import save
 
     items = [results] if isinstance(results, ScenarioResult) else list(results)
-    return save(items, Path(out_dir), plots=plots)
+    return save(items, Path(out_dir), plots=plots, file_format=file_format)
 
 
 def load_results(results_dir: Path) -> list[ScenarioResult]:
     """The results :func:`save_results` or ``reacharm run`` wrote into ``results_dir``, as the
     :class:`ScenarioResult` objects :func:`run` returns, one per scenario directory (sorted by
     name), with the same typed metrics and check outcomes; each run's samples are read from
-    its run file when asked for (``.samples``).
+    its run file when asked for (``.samples``), a .npz or, written with ``--csv`` or
+    before the .npz files, a .csv.gz.
     Raises FileNotFoundError when the directory holds no results."""
     from .outputs.results import load
 

@@ -155,7 +155,7 @@ def _cmd_run(args) -> int:
     progress = Progress()
     try:
         results = api.run(scenarios, **engine_args, jobs=args.jobs, dask=args.dask, ellipsoids=args.ellipsoids,
-                          out_dir=args.out, plots=not args.no_plots, progress=progress)
+                          out_dir=args.out, plots=not args.no_plots, progress=progress, file_format=args.file_format)
     except (FmuError, ScenarioError, parallel.DaskError) as e:
         return _error(e)
     except OSError as e:  # writing the results (disk full, permissions changed meanwhile)
@@ -383,7 +383,7 @@ def parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (default) or 3 (written to the subdirectory fmi3/ of the output directory)")
     p.set_defaults(func=_cmd_build)
 
-    p = sub.add_parser("run", help="run scenario files, write summaries, CSVs and plots")
+    p = sub.add_parser("run", help="run scenario files, write summaries, run files and plots")
     p.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO", help="scenario YAML file(s)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -403,6 +403,12 @@ def parser() -> argparse.ArgumentParser:
                      help="compute and draw the damping ellipsoid along every run (Eq. 41)")
     ell.add_argument("--no-ellipsoids", dest="ellipsoids", action="store_false",
                      help="skip the ellipsoids even where the scenario asks for them")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", dest="file_format", action="store_const", const="csv", default=None,
+                     help="write the run and ellipsoid files as gzip CSV (runs/<id>.csv.gz) instead of numpy "
+                          "archives (runs/<id>.npz, the default; the scenario's outputs.file_format otherwise)")
+    fmt.add_argument("--npz", dest="file_format", action="store_const", const="npz",
+                     help="write them as numpy archives even where the scenario asks for CSV")
     p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
                    help="run the runs in N local worker processes (default: one per core; 1: in this "
                         "process); with --dask local, the number of Dask workers")

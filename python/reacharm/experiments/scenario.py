@@ -27,7 +27,8 @@ into a sweep grid; each grid point and target is one :class:`RunSpec`. Example::
         energy_monotone: true
     compare:                    # relations between runs, paired by target
       - {metric: max_force_N, less: {ke: 5, zeta: 1}, than: {ke: 25, zeta: 0}}
-    outputs: {ellipsoids: false, lyapunov: true}   # the defaults
+    outputs: {ellipsoids: false, lyapunov: true, file_format: npz}   # the defaults (file_format: csv
+                                                # writes the run files as gzip CSV)
     stability: {t_end: 20.0}    # optional: how long `reacharm stability` simulates each run
     plots:                      # which runs get figures of their own; default: every run
       runs: {ke: [5, 25]}       # stick figure and muscle forces (true: all, false: none, or a `where`)
@@ -59,7 +60,7 @@ import numpy as np
 
 from ..arm import N_MUSCLES
 from ..controllers import DEFAULT_KE
-from ..layout import FAILED_SUFFIX
+from ..layout import FAILED_SUFFIX, FILE_FORMATS
 from .checks import Check, Comparison, Selector, read_checks, read_comparisons, read_selector
 from .design import Study, read_study
 from .metrics import SETTLING_FRACTION
@@ -102,6 +103,7 @@ class Scenario:
     tolerance: float = 1e-6
     ellipsoids: bool = False  # outputs.ellipsoids: damping ellipsoid along every run (Eq. 41)
     lyapunov: bool = True  # outputs.lyapunov: V(t) of Eq. (29) along every run
+    file_format: str = "npz"  # outputs.file_format: the run files' format (FILE_FORMATS)
     grid: TargetGrid | None = None  # targets.grid, if the scenario has one
     notes: list[str] = field(default_factory=list)  # how ambiguous fields were read
     plots: Mapping[str, Selector | bool] = field(default_factory=dict)  # plots.runs / plots.ellipsoids
@@ -267,12 +269,15 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
                 t_end=t_end, dt=dt, tolerance=tolerance, hold=hold, step=step, settling_fraction=fraction,
             ))
 
-    outputs = r.mapping(doc.get("outputs", {}) or {}, "outputs", ("ellipsoids", "lyapunov"))
+    outputs = r.mapping(doc.get("outputs", {}) or {}, "outputs", ("ellipsoids", "lyapunov", "file_format"))
     ellipsoids = outputs.get("ellipsoids", False)
     lyapunov = outputs.get("lyapunov", True)
     for key, value in (("ellipsoids", ellipsoids), ("lyapunov", lyapunov)):
         if not isinstance(value, bool):
             r.fail(f"outputs.{key}", "true or false", value)
+    file_format = outputs.get("file_format", FILE_FORMATS[0])
+    if file_format not in FILE_FORMATS:
+        r.fail("outputs.file_format", " or ".join(FILE_FORMATS), file_format)
 
     checks = read_checks(r, doc.get("checks", []), targets, runs)
     comparisons = read_comparisons(r, doc.get("compare", []), targets, runs)
@@ -289,7 +294,8 @@ def _expand(r: Reader, doc, path: Path, model) -> Scenario:
     return Scenario(path=path, name=name, description=description, parameters=overrides,
                     targets=targets, runs=runs, checks=checks, comparisons=comparisons,
                     t_end=t_end, dt=dt, tolerance=tolerance, ellipsoids=ellipsoids, lyapunov=lyapunov,
-                    grid=grid, notes=notes, plots=plots, study=study, stability_t_end=stability_t_end)
+                    file_format=file_format, grid=grid, notes=notes, plots=plots, study=study,
+                    stability_t_end=stability_t_end)
 
 
 def _whole_steps(r: Reader, t_end: float, dt: float, path: str) -> None:

@@ -23,6 +23,7 @@ from ..layout import FAILED_SUFFIX
 from .atomic import replace_file
 from .tables import where_holds
 from .integrity import ellipsoid_file_problem, read_json, run_file_problem, summary_problem
+from .results import ellipsoid_file_of, run_file_of
 
 __all__ = ["write_report", "render", "read_results"]
 
@@ -190,14 +191,13 @@ def _study_html(d: Path, s: dict, base: Path, embed: bool) -> str:
 
 
 def _files_of(d: Path, r: dict) -> list[tuple[Path, object]]:
-    """The files the run's summary entry names (run CSV, ellipsoid CSV), each with its check
-    (path -> what is wrong, or None)."""
+    """The files the run's summary entry names (run file, ellipsoid file, .npz or CSV), each
+    with its check (path -> what is wrong, or None)."""
     files = []
-    if isinstance(r.get("csv"), str):
-        files.append((d / r["csv"], lambda p: run_file_problem(p, r)))
-    ell = r.get("ellipsoid")
-    if isinstance(ell, dict) and isinstance(ell.get("csv"), str):
-        files.append((d / ell["csv"], ellipsoid_file_problem))
+    if run_file_of(r):
+        files.append((d / run_file_of(r), lambda p: run_file_problem(p, r)))
+    if ellipsoid_file_of(r):
+        files.append((d / ellipsoid_file_of(r), ellipsoid_file_problem))
     return files
 
 

@@ -1,14 +1,24 @@
 """The result files of a scenario, written atomically:
 
     DIR/<scenario name>/summary.json
-    DIR/<scenario name>/runs/<run id>.csv.gz            (with E(t), Eq. 19, and V(t), Eq. 29)
-    DIR/<scenario name>/runs/<run id>.ellipsoid.csv.gz  (damping ellipsoid, Eq. 41, if computed)
-    DIR/<scenario name>/plots/*.png                     (workspace.png for grid targets)
+    DIR/<scenario name>/runs/<run id>.npz            (with E(t), Eq. 19, and V(t), Eq. 29)
+    DIR/<scenario name>/runs/<run id>.ellipsoid.npz  (damping ellipsoid, Eq. 41, if computed)
+    DIR/<scenario name>/plots/*.png                  (workspace.png for grid targets)
 
-The run files are gzip-compressed CSV (``pandas.read_csv`` and ``numpy.loadtxt`` read them
-as they are; :func:`load_run` returns named arrays): time to the microsecond, every other
-value to 6 significant digits, the precision the FMU's integration tolerance (1e-6
-relative) gives. Every FMU output a run logged beyond the standard columns is a column too.
+The run files are numpy ``.npz`` archives (``numpy.load`` reads them; :func:`load_run`
+returns named arrays): one array per signal under its FMU name (``x``: samples x 2,
+:data:`RUN_ARRAYS`), ``time`` in float64, every other signal in float32, which keeps 7
+significant digits: more than the 6 the CSV files kept, and more than the FMU's integration
+tolerance (1e-6 relative) gives. The archive is stored, not deflated: deflate saves under a
+third of the bytes of float data at 40 times the cost of writing them (10 ms against 0.3 ms
+for a 5 s run, more than the metrics and the V monitor together). On request
+(``file_format="csv"``: ``reacharm run --csv``, the scenario's ``outputs.file_format``) they
+are gzip-compressed CSV instead (``.csv.gz``; ``pandas.read_csv`` and ``numpy.loadtxt`` read
+them): time to 1e-9 s, every other value to 6 significant digits. The ellipsoid files follow
+the run files' format. :func:`load_run` reads both formats, so results written before the
+.npz files (and with ``--csv``) load as they are; each run's ``summary.json`` entry names its
+files (``file``; ``csv`` in results written before). Every FMU output a run logged beyond the
+standard signals is in the file too.
 
 :func:`save` writes in-memory :class:`~reacharm.experiments.sweep.ScenarioResult` objects
 and :func:`load` reads them back into the same objects (the samples from the run files,
@@ -38,6 +48,7 @@ import io
 import json
 import shutil
 import tempfile
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from datetime import datetime, timezone
@@ -53,14 +64,16 @@ from ..experiments.records import Metrics
 from ..experiments.runs import RunOutcome
 from ..experiments.scenario import RunSpec, Scenario
 from ..experiments.sweep import ScenarioResult
-from ..layout import FAILED_SUFFIX
+from ..layout import FAILED_SUFFIX, FILE_FORMATS
 from . import jsonio
 from ..experiments.checks import counts_toward_pass
 from .atomic import clean_stale, staging_dir, swap_in, write_bytes
 
-__all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "NOTES", "TIMING_FIELDS", "RUN_OUTPUTS", "RUN_SUFFIX",
-           "ELLIPSOID_SUFFIX", "render_csv", "run_columns", "write_ellipsoid_csv", "load_run", "provenance", "fmu_stamp",
-           "run_entry", "summary", "ScenarioWriter", "WriteRunFiles", "save", "RunFile", "load"]
+__all__ = ["CSV_COLUMNS", "ELLIPSOID_COLUMNS", "RUN_ARRAYS", "ELLIPSOID_ARRAYS", "NOTES", "TIMING_FIELDS",
+           "RUN_OUTPUTS", "RUN_SUFFIX", "ELLIPSOID_SUFFIX", "CSV_RUN_SUFFIX", "CSV_ELLIPSOID_SUFFIX", "FILE_FORMATS",
+           "suffixes", "render_run", "render_ellipsoid", "render_csv", "run_columns", "write_ellipsoid_csv",
+           "load_run", "run_file_of", "ellipsoid_file_of", "provenance", "fmu_stamp", "run_entry", "summary", "ScenarioWriter",
+           "WriteRunFiles", "save", "RunFile", "load"]
 
 CSV_COLUMNS = (
     ["time", "x[1]", "x[2]", "v[1]", "v[2]"]
@@ -70,6 +83,13 @@ CSV_COLUMNS = (
 )
 ELLIPSOID_COLUMNS = ("time", "x[1]", "x[2]", "D[1,1]", "D[1,2]", "D[2,2]", "major_Ns_per_m",
                      "minor_Ns_per_m", "angle_major_deg", "angle_to_shoulder_deg")
+RUN_ARRAYS = {"time": (), "x": (2,), "v": (2,), "theta": (3,), "omega": (3,), "abar": (9,), "F": (9,), "E": (),
+              "V": ()}
+"""The arrays of a run file (.npz), in order, and the shape of one sample of each (the
+signals of :data:`CSV_COLUMNS`); the FMU outputs a run logged besides follow."""
+ELLIPSOID_ARRAYS = {"time": (), "x": (2,), "D": (2, 2), "major_Ns_per_m": (), "minor_Ns_per_m": (),
+                    "angle_major_deg": (), "angle_to_shoulder_deg": ()}
+"""The arrays of an ellipsoid file (.npz): :data:`ELLIPSOID_COLUMNS`, ``D`` whole."""
 
 NOTES = {
     "settling_time_s": "last exit of the coordinate from the band max(2 % of its own displacement "
@@ -90,8 +110,10 @@ NOTES = {
             "output (first-order hold, simulation.hold), the fmu engine's controller is continuous",
     "E": "Eq. (19), in the run file",
     "V": "Eq. (29), V = E + beta k dx' J H theta_dot, in the run file; beta in each run's lyapunov entry",
-    "run_files": "runs/<id>.csv.gz: gzip-compressed CSV, time to 1e-9 s, other values to 6 significant "
-                 "digits (the integration tolerance is 1e-6 relative)",
+    "run_files": "runs/<id>.npz: numpy archive (numpy.load), one array per signal by its FMU name, time in "
+                 "float64, the others in float32 (7 significant digits; the integration tolerance is 1e-6 "
+                 "relative); written with --csv (outputs.file_format: csv), runs/<id>.csv.gz: gzip-compressed "
+                 "CSV, time to 1e-9 s, other values to 6 significant digits; 'file' in each run names its file",
     "ellipsoid": "dynamic damping ellipsoid D = (J')^+ W P (A C + C0) W' J^+ (Eq. 41 without its "
                  "leading minus); axes in N s/m, angle of the major axis from +x; in metrics: while the "
                  "end point moves (|v| >= 10 % of its peak), the medians of the minor axis' angle to the "
@@ -109,8 +131,36 @@ RUN_OUTPUTS = ("summary.json", "runs", "plots")
 
 # ---------------------------------------------------------------------- file contents
 _STANDARD = ("x", "v", "theta", "omega", "abar", "F")
-RUN_SUFFIX = ".csv.gz"
-ELLIPSOID_SUFFIX = ".ellipsoid.csv.gz"
+RUN_SUFFIX = ".npz"
+ELLIPSOID_SUFFIX = ".ellipsoid.npz"
+CSV_RUN_SUFFIX = ".csv.gz"
+CSV_ELLIPSOID_SUFFIX = ".ellipsoid.csv.gz"
+_SUFFIXES = {"npz": (RUN_SUFFIX, ELLIPSOID_SUFFIX), "csv": (CSV_RUN_SUFFIX, CSV_ELLIPSOID_SUFFIX)}
+
+
+def suffixes(file_format: str) -> tuple[str, str]:
+    """The (run file, ellipsoid file) suffixes of ``file_format`` (:data:`FILE_FORMATS`: "npz", "csv")."""
+    try:
+        return _SUFFIXES[file_format]
+    except (KeyError, TypeError):
+        raise ValueError(f"file_format: expected one of {', '.join(FILE_FORMATS)}, got {file_format!r}") from None
+
+
+_EPOCH = (1980, 1, 1, 0, 0, 0)  # zip's earliest date: the same bytes for the same data, whenever written
+
+
+def _npz(arrays: dict[str, np.ndarray]) -> bytes:
+    """A stored (not deflated) .npz of ``arrays``, as ``numpy.savez`` writes it but with fixed
+    member dates: the same bytes for the same data, whichever worker wrote it."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as z:
+        for name, a in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.ascontiguousarray(a), allow_pickle=False)
+            info = zipfile.ZipInfo(name + ".npy", date_time=_EPOCH)
+            info.external_attr = 0o644 << 16
+            z.writestr(info, member.getbuffer())
+    return buf.getvalue()
 
 
 def _gzip_csv(columns: Sequence[str], data: np.ndarray) -> bytes:
@@ -134,6 +184,21 @@ def run_columns(result, outputs: Sequence[str] = ()) -> list[str]:
                                 for c in scalar_names(name, result.signals[name].shape[1:])]
 
 
+def render_run(result, mon: dict | None, outputs: Sequence[str] = (), file_format: str = "npz") -> bytes:
+    """The run file in ``file_format``: in a .npz the arrays of :data:`RUN_ARRAYS`, then the FMU
+    ``outputs`` the user asked to log, by name; in CSV :func:`render_csv`. V is NaN without the
+    Lyapunov monitor."""
+    if suffixes(file_format) == _SUFFIXES["csv"]:
+        return render_csv(result, mon, outputs)
+    f32 = np.float32
+    arrays = {"time": np.asarray(result.time, dtype=np.float64)}
+    arrays.update((name, np.asarray(result.signals[name], dtype=f32)) for name in _STANDARD)
+    arrays["E"] = np.asarray(result.E, dtype=f32)
+    arrays["V"] = np.asarray(mon["V"], dtype=f32) if mon is not None else np.full(len(result.time), np.nan, f32)
+    arrays.update((name, np.asarray(result.signals[name], dtype=f32)) for name in _extra(result, outputs))
+    return _npz(arrays)
+
+
 def render_csv(result, mon: dict | None, outputs: Sequence[str] = ()) -> bytes:
     """The run file (:func:`run_columns`): gzip-compressed CSV; V is NaN without the Lyapunov monitor."""
     nan = np.full(len(result.time), np.nan)
@@ -151,18 +216,51 @@ def ellipsoid_rows(ell: dict[str, np.ndarray]) -> np.ndarray:
                             ell["minor"], np.degrees(ell["angle_rad"]), ell["angle_to_shoulder_deg"]])
 
 
+def render_ellipsoid(ell: dict[str, np.ndarray], file_format: str = "npz") -> bytes:
+    """The ellipsoid file of ``ellipsoid.along_run``'s result in ``file_format``: the arrays of
+    :data:`ELLIPSOID_ARRAYS` (.npz, float32 but time), or the gzip CSV of :data:`ELLIPSOID_COLUMNS`."""
+    if suffixes(file_format) == _SUFFIXES["csv"]:
+        return _gzip_csv(ELLIPSOID_COLUMNS, ellipsoid_rows(ell))
+    f32 = np.float32
+    return _npz({"time": np.asarray(ell["time"], dtype=np.float64), "x": np.asarray(ell["x"], dtype=f32),
+                 "D": np.asarray(ell["D"], dtype=f32), "major_Ns_per_m": np.asarray(ell["major"], dtype=f32),
+                 "minor_Ns_per_m": np.asarray(ell["minor"], dtype=f32),
+                 "angle_major_deg": np.degrees(ell["angle_rad"]).astype(f32),
+                 "angle_to_shoulder_deg": np.asarray(ell["angle_to_shoulder_deg"], dtype=f32)})
+
+
 def write_ellipsoid_csv(path, ell: dict[str, np.ndarray]) -> Path:
     """Axis lengths and orientation over time (:data:`ELLIPSOID_COLUMNS`) to ``path`` (gzip CSV)."""
     return write_bytes(Path(path), _gzip_csv(ELLIPSOID_COLUMNS, ellipsoid_rows(ell)))
 
 
 def load_run(path) -> dict[str, np.ndarray]:
-    """A run file (or an ellipsoid file) as ``{column: array}``; arrays named like the FMU's
-    scalars (``x[1]``), plus whole arrays under the base name (``x``: samples x 2)."""
+    """A run file (or an ellipsoid file), .npz or gzip CSV, as ``{name: array}`` in float64:
+    each scalar under the FMU's name (``x[1]``, ``D[1,2]``) and the whole arrays under the
+    base name (``x``: samples x 2, ``D``: samples x 2 x 2)."""
     path = Path(path)
+    if path.suffix == ".npz":
+        return _load_npz(path)
     with gzip.open(path, "rt") if path.suffix == ".gz" else path.open() as f:
         columns = next(csv.reader([f.readline()]))
         data = np.loadtxt(f, delimiter=",", ndmin=2)
+    return _named(columns, data)
+
+
+def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    """A .npz run or ellipsoid file as :func:`load_run` returns a CSV one: its arrays as the
+    columns they would be (``x`` as ``x[1]``, ``x[2]``), in the file's order, then named."""
+    columns, data = [], []
+    with np.load(path, allow_pickle=False) as z:
+        for name in z.files:
+            a = z[name].astype(np.float64)
+            columns += [name] if a.ndim == 1 else scalar_names(name, a.shape[1:])
+            data.append(a.reshape(len(a), -1))
+    return _named(columns, np.concatenate(data, axis=1) if data else np.empty((0, 0)))
+
+
+def _named(columns: Sequence[str], data: np.ndarray) -> dict[str, np.ndarray]:
+    """The columns of ``data`` by name, plus each array of indexed columns under its base name."""
     out = {c: data[:, i] for i, c in enumerate(columns)}
     groups: dict[str, list[int]] = {}
     for i, c in enumerate(columns):
@@ -223,8 +321,23 @@ def provenance(scenario, fmu, plant_fmu=None) -> dict:
     return doc
 
 
-def run_entry(o) -> dict:
-    """The entry of one run (a RunOutcome) in ``summary.json``."""
+def run_file_of(entry: dict) -> str | None:
+    """The run file a run's ``summary.json`` entry names (relative to the scenario's directory):
+    ``file``, or ``csv`` in results written before the .npz files; None for a failed run."""
+    name = entry.get("file", entry.get("csv")) if isinstance(entry, dict) else None
+    return name if isinstance(name, str) else None
+
+
+def ellipsoid_file_of(entry: dict) -> str | None:
+    """The ellipsoid file a run's ``summary.json`` entry names (as :func:`run_file_of`), or None."""
+    ell = entry.get("ellipsoid") if isinstance(entry, dict) else None
+    return run_file_of(ell) if isinstance(ell, dict) else None
+
+
+def run_entry(o, file_format: str = "npz") -> dict:
+    """The entry of one run (a RunOutcome) in ``summary.json``; ``file`` names its run file
+    (in ``file_format``), ``ellipsoid.file`` its ellipsoid file."""
+    run_suffix, ellipsoid_suffix = suffixes(file_format)
     entry = o.spec.describe()
     entry["status"] = "ok" if o.error is None else "failed"
     entry["error"] = o.error
@@ -232,9 +345,9 @@ def run_entry(o) -> dict:
     entry["metrics"] = o.metrics
     entry["checks"] = [c.to_dict() for c in o.checks]
     entry["passed"] = o.passed
-    entry["csv"] = f"runs/{o.spec.run_id}{RUN_SUFFIX}" if o.error is None else None
+    entry["file"] = f"runs/{o.spec.run_id}{run_suffix}" if o.error is None else None
     entry["lyapunov"] = o.monitors["summary"] if o.monitors else None
-    entry["ellipsoid"] = ({"csv": f"runs/{o.spec.run_id}{ELLIPSOID_SUFFIX}", **ellipsoid.summary(o.ellipsoid)}
+    entry["ellipsoid"] = ({"file": f"runs/{o.spec.run_id}{ellipsoid_suffix}", **ellipsoid.summary(o.ellipsoid)}
                           if o.ellipsoid else None)
     return jsonio.jsonable(entry)
 
@@ -268,11 +381,12 @@ SWEEP_SIGNALS = ("x", "v")
 class WriteRunFiles:
     """A task's finisher (:attr:`reacharm.experiments.runs.Task.finish`): the run's files where it ran.
 
-    The run's CSV and, with ``figures``, its own figures (stick figure, muscle forces) are
-    made by the worker: written into ``directory`` and ``plots`` (a worker on this file
-    system), or sent back as bytes in ``outcome.files`` (a remote one). Of the samples only
-    :data:`SWEEP_SIGNALS` travel back, and only when ``keep_samples`` (the scenario's sweep
-    figures draw them). ``only``: the run ids that get figures (the scenario's ``plots.runs``).
+    The run's file (in ``file_format``) and, with ``figures``, its own figures (stick
+    figure, muscle forces) are made by the worker: written into ``directory`` and ``plots``
+    (a worker on this file system), or sent back as bytes in ``outcome.files`` (a remote
+    one). Of the samples only :data:`SWEEP_SIGNALS` travel back, and only when
+    ``keep_samples`` (the scenario's sweep figures draw them). ``only``: the run ids that get
+    figures (the scenario's ``plots.runs``).
     """
 
     directory: str | None
@@ -280,18 +394,19 @@ class WriteRunFiles:
     plots: str | None = None
     figures: bool = False
     only: frozenset[str] | None = None
+    file_format: str = "npz"
 
     def __call__(self, o):
         if o.result is None:
             return o if self.keep_samples else o.without_samples(keep_files=True)
         files = {}
-        data = render_csv(o.result, o.monitors, o.outputs)
+        data = render_run(o.result, o.monitors, o.outputs, self.file_format)
         try:  # a failed write is the command's failure, not the run's: it travels back to the writer
             if self.directory is not None:
-                write_bytes(Path(self.directory) / f"{o.spec.run_id}{RUN_SUFFIX}", data)
-                files["csv_written"] = True
+                write_bytes(Path(self.directory) / f"{o.spec.run_id}{suffixes(self.file_format)[0]}", data)
+                files["run_written"] = True
             else:
-                files["csv"] = data
+                files["run"] = data
             if self.figures and (self.only is None or o.spec.run_id in self.only):
                 from .figures import draw_run
 
@@ -327,13 +442,18 @@ def _draw_shared(result, outdir: Path, per_run: bool, helpers) -> None:
 class ScenarioWriter:
     """Sink of :func:`~reacharm.experiments.sweep.run_scenarios`: each scenario's files, atomically.
 
-    ``shares_files``: the workers write the run CSVs into the staging directories
+    ``shares_files``: the workers write the run files into the staging directories
     themselves. ``figures`` draws a complete scenario's figures into a directory (default:
-    :func:`reacharm.outputs.figures.draw_scenario`).
+    :func:`reacharm.outputs.figures.draw_scenario`). ``file_format``: the run and ellipsoid
+    files' format, "npz" or "csv" (:data:`FILE_FORMATS`); None: each scenario's
+    ``outputs.file_format``.
     """
 
     def __init__(self, out_dir: Path, scenarios: Sequence, *, plots: bool = True, shares_files: bool = False,
-                 figures=None, helpers=None):
+                 figures=None, helpers=None, file_format: str | None = None):
+        if file_format is not None:
+            suffixes(file_format)
+        self.file_format = file_format
         self.out_dir = Path(out_dir)
         self.scenarios = list(scenarios)
         self.plots = plots
@@ -354,6 +474,10 @@ class ScenarioWriter:
             self._staging[index] = tmp
         return self._staging[index] / "runs"
 
+    def format_of(self, index: int) -> str:
+        """The run files' format of scenario ``index``: the writer's, else the scenario's."""
+        return self.file_format or getattr(self.scenarios[index], "file_format", "npz")
+
     def draws_stick_figures(self, index: int) -> bool:
         """Whether the runs of scenario ``index`` must log the arm's geometry for the figures."""
         return _draws_runs(self.scenarios[index], self.plots)
@@ -362,29 +486,32 @@ class ScenarioWriter:
         scenario = self.scenarios[index]
         draws = _draws_runs(scenario, self.plots)
         only = frozenset(s.run_id for s in scenario.runs if scenario.plotted("runs", s))
+        fmt = self.format_of(index)
         if self.shares_files:
             runs = self._runs_dir(index)
-            return WriteRunFiles(str(runs), draws, str(runs.parent / "plots"), draws, only)
-        return WriteRunFiles(None, draws, None, draws, only)
+            return WriteRunFiles(str(runs), draws, str(runs.parent / "plots"), draws, only, fmt)
+        return WriteRunFiles(None, draws, None, draws, only, fmt)
 
     def add(self, index: int, task, o):
         """Write one run's files; returns the outcome without the samples the figures do not need."""
         runs = self._runs_dir(index)
         if (o.files or {}).get("write_error"):  # the worker could not write the run's files
             raise OSError(*o.files["write_error"])
-        if o.error is None and not (o.files or {}).get("csv_written"):
-            data = (o.files or {}).get("csv")
-            write_bytes(runs / f"{o.spec.run_id}{RUN_SUFFIX}",
-                        data if data is not None else render_csv(o.result, o.monitors, o.outputs))
+        fmt = self.format_of(index)
+        run_suffix, ellipsoid_suffix = suffixes(fmt)
+        if o.error is None and not (o.files or {}).get("run_written"):
+            data = (o.files or {}).get("run")
+            write_bytes(runs / f"{o.spec.run_id}{run_suffix}",
+                        data if data is not None else render_run(o.result, o.monitors, o.outputs, fmt))
         if o.ellipsoid is not None:
-            write_ellipsoid_csv(runs / f"{o.spec.run_id}{ELLIPSOID_SUFFIX}", o.ellipsoid)
+            write_bytes(runs / f"{o.spec.run_id}{ellipsoid_suffix}", render_ellipsoid(o.ellipsoid, fmt))
         for name, png in (o.files or {}).get("figures", {}).items():  # drawn by a remote worker
             (runs.parent / "plots").mkdir(exist_ok=True)
             write_bytes(runs.parent / "plots" / name, png)
         if (o.files or {}).get("figures_drawn") or (o.files or {}).get("figures"):
             self._drawn.add((index, o.spec.run_id))
         # the entry now: it summarises arrays (the ellipsoid) that are dropped below
-        self._entries.setdefault(index, {})[o.spec.run_id] = run_entry(o)
+        self._entries.setdefault(index, {})[o.spec.run_id] = run_entry(o, fmt)
         return replace(o, files=None) if _draws_runs(self.scenarios[index], self.plots) else o.without_samples()
 
     def commit(self, index: int, result) -> None:
@@ -400,7 +527,7 @@ class ScenarioWriter:
                 else:
                     _draw_shared(result, tmp / "plots", not drawn, self.helpers)
             known = self._entries.pop(index, {})
-            entries = [known.get(o.spec.run_id) or run_entry(o) for o in result.runs]
+            entries = [known.get(o.spec.run_id) or run_entry(o, self.format_of(index)) for o in result.runs]
             for part in (tmp / "runs").glob(".*"):  # the temporary file of a worker killed mid-write
                 part.unlink()
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu, result.engine,
@@ -423,7 +550,9 @@ class ScenarioWriter:
         self.written.append(dest)
         result.written_to = dest
         # what the caller keeps: no samples once written, read back from the run files when asked for
-        result.runs[:] = [replace(o.without_samples(), reload=RunFile.of(dest, o.spec, result.engine, result.fmu)
+        files = {e["id"]: run_file_of(e) for e in entries}
+        result.runs[:] = [replace(o.without_samples(), reload=RunFile.of(dest, o.spec, result.engine, result.fmu,
+                                                                         files.get(o.spec.run_id))
                                   if o.error is None else None) for o in result.runs]
 
     def discard(self) -> None:
@@ -432,15 +561,16 @@ class ScenarioWriter:
         self._staging.clear()
 
 
-def save(results: Sequence, out_dir: Path, *, plots: bool = True) -> list[Path]:
+def save(results: Sequence, out_dir: Path, *, plots: bool = True, file_format: str | None = None) -> list[Path]:
     """Write in-memory scenario results (:class:`~reacharm.experiments.sweep.ScenarioResult`)
     into ``out_dir``, one directory per scenario, each swapped in atomically; returns them.
 
-    The results keep their samples (the files are written from copies).
+    The results keep their samples (the files are written from copies). ``file_format``: the
+    run files' format, "npz" or "csv"; None: each scenario's ``outputs.file_format``.
     """
     out = []
     for result in results:
-        writer = ScenarioWriter(out_dir, [result.scenario], plots=plots)
+        writer = ScenarioWriter(out_dir, [result.scenario], plots=plots, file_format=file_format)
         try:
             runs = [writer.add(0, None, o) for o in result.runs]
             copy = replace(result, runs=runs)
@@ -458,9 +588,10 @@ class RunFile:
     (what :attr:`RunOutcome.samples <reacharm.experiments.runs.RunOutcome.samples>` calls once
     the samples were dropped).
 
-    The signals are the file's columns (x, v, theta, omega, abar, F, E, V and the outputs the
-    run logged besides, to 6 significant digits); ``saturated`` is where some ``abar`` is 0,
-    which the saturation max(0, abar) writes exactly.
+    The signals are the file's (x, v, theta, omega, abar, F, E, V and the outputs the run
+    logged besides, to the file's precision: float32 in a .npz, 6 significant digits in a
+    CSV); ``saturated`` is where some ``abar`` is 0, which the saturation max(0, abar) writes
+    exactly.
     """
 
     path: str
@@ -469,8 +600,10 @@ class RunFile:
     fmu: str | None = None
 
     @classmethod
-    def of(cls, scenario_dir: Path, spec: RunSpec, engine: str = "", fmu=None) -> "RunFile":
-        return cls(str(Path(scenario_dir) / "runs" / f"{spec.run_id}{RUN_SUFFIX}"), spec, engine,
+    def of(cls, scenario_dir: Path, spec: RunSpec, engine: str = "", fmu=None, file: str | None = None) -> "RunFile":
+        """The run file ``file`` (relative to ``scenario_dir``, as the run's summary entry names
+        it; default: the .npz of ``spec``)."""
+        return cls(str(Path(scenario_dir) / (file or f"runs/{spec.run_id}{RUN_SUFFIX}")), spec, engine,
                    str(fmu) if fmu else None)
 
     def __call__(self) -> RunResult:
@@ -499,7 +632,8 @@ def load(out_dir: Path) -> list[ScenarioResult]:
     the runs' metrics, checks, Lyapunov summaries and the comparisons from ``summary.json``, the
     samples read from the run files when asked for (:attr:`RunOutcome.samples`). A failed
     attempt kept beside earlier results (``<name>.failed``) is not read, nor the ellipsoid along
-    each run (its summary is in the metrics; the file is ``runs/<id>.ellipsoid.csv.gz``). The scenarios carry
+    each run (its summary is in the metrics; the file is ``runs/<id>.ellipsoid.npz``). Run files
+    of either format are read (.npz, or the .csv.gz of ``--csv`` and of earlier results). The scenarios carry
     their runs and settings; their checks are the outcomes recorded, not the criteria (reload
     the scenario file for those). Raises FileNotFoundError when ``out_dir`` holds no results.
     """
@@ -523,7 +657,8 @@ def load(out_dir: Path) -> list[ScenarioResult]:
         runs = [RunOutcome(spec, None, e["error"], Metrics.from_dict(e["metrics"]) if e["metrics"] else None,
                            [CheckOutcome.from_dict(c) for c in e["checks"]],
                            {"summary": e["lyapunov"]} if e["lyapunov"] else None, None, e["wall_time_s"],
-                           reload=RunFile.of(path.parent, spec, engine, fmu) if e["error"] is None else None)
+                           reload=RunFile.of(path.parent, spec, engine, fmu, run_file_of(e))
+                           if e["error"] is None else None)
                 for spec, e in zip(specs, doc["runs"])]
         results.append(ScenarioResult(scenario, runs, [ComparisonOutcome.from_dict(c) for c in doc["comparisons"]],
                                       engine=engine, fmu=fmu, plant_fmu=doc.get("plant_fmu", fmu),

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import gzip
 import re
 from pathlib import Path
 
@@ -11,7 +9,7 @@ import numpy as np
 
 from ...analysis import ellipsoid as ell_analysis
 from ..integrity import ellipsoid_file_problem, read_json, run_file_problem, summary_problem
-from ..results import load_run
+from ..results import ellipsoid_file_of, load_run, run_file_of
 
 __all__ = ["PAPER_SCENARIOS", "Results", "run_id", "figures_named"]
 
@@ -21,15 +19,10 @@ PAPER_SCENARIOS = ("paper_short_range", "paper_middle_range", "paper_virtual_dam
 
 # ---------------------------------------------------------------------- reading the results
 def _read_ellipsoid(path: Path) -> dict[str, np.ndarray]:
-    """An ellipsoid file (time, x, the three entries of the symmetric D, ...) as arrays, D as (n, 2, 2)."""
-    with gzip.open(path, "rt") as f:
-        columns = next(csv.reader([f.readline()]))
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
-    col = {c: data[:, i] for i, c in enumerate(columns)}
-    D = np.empty((len(data), 2, 2))
-    D[:, 0, 0], D[:, 0, 1], D[:, 1, 1] = col["D[1,1]"], col["D[1,2]"], col["D[2,2]"]
-    D[:, 1, 0] = D[:, 0, 1]
-    return {"time": col["time"], "x": np.column_stack([col["x[1]"], col["x[2]"]]), "D": D}
+    """An ellipsoid file (.npz, or gzip CSV with the three entries of the symmetric D) as
+    arrays: time, x (n, 2) and D (n, 2, 2)."""
+    col = load_run(path)
+    return {"time": col["time"], "x": col["x"], "D": col["D"]}
 
 
 def run_id(target: str, ke: float, zeta: float, k: float = 10.0) -> str:
@@ -100,8 +93,8 @@ class Results:
         if key not in self._series:
             e = self.entry(scenario, rid)
             data = None
-            if e is not None and isinstance(e.get("csv"), str):
-                path = self.dir / scenario / e["csv"]
+            if e is not None and run_file_of(e):
+                path = self.dir / scenario / run_file_of(e)
                 problem = run_file_problem(path, e)
                 if problem:
                     self._problem(path, problem)
@@ -114,9 +107,9 @@ class Results:
         """The run's damping ellipsoid file with the axes and angles of Section 5 (and the speed),
         or None (no ellipsoid computed, or its file or the run file missing or damaged)."""
         e = self.entry(scenario, rid)
-        if e is None or not isinstance(e.get("ellipsoid"), dict) or not isinstance(e["ellipsoid"].get("csv"), str):
+        if e is None or not ellipsoid_file_of(e):
             return None
-        path = self.dir / scenario / e["ellipsoid"]["csv"]
+        path = self.dir / scenario / ellipsoid_file_of(e)
         problem = ellipsoid_file_problem(path)
         s = self.series(scenario, rid)
         if problem:
