@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import re
 import time as _time
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -36,15 +37,36 @@ __all__ = ["read_description", "real_parameters", "array_variables", "resolve_ou
 _INDEXED = re.compile(r"^(.*)\[(\d+)(?:,(\d+))?\]$")
 
 
+_DESCRIPTIONS: dict[tuple, object] = {}  # (path, inode, size, mtime) -> ModelDescription
+_MAX_DESCRIPTIONS = 16
+
+
 def read_description(fmu: str | Path):
-    """fmpy's ModelDescription of ``fmu``, with a clear error when the file is missing or broken."""
+    """fmpy's ModelDescription of ``fmu``, with a clear error when the file is missing or broken.
+
+    Parsed once per file as it is on disk (its path, inode, size and modification time): a
+    command asks for the same FMU's description several times as it starts (its role, its
+    parameters, each engine), 12 ms each; a rebuilt or replaced FMU is read again. The object
+    is shared: read it, do not change it."""
     fmu = Path(fmu)
     if not fmu.is_file():
         raise FmuError(f"{fmu}: FMU not found (build it with `reacharm build-fmu`)")
     try:
-        return read_model_description(str(fmu))
+        st = fmu.stat()
+        key = (str(fmu.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    except OSError:
+        key = None
+    if key is not None and key in _DESCRIPTIONS:
+        return _DESCRIPTIONS[key]
+    try:
+        md = read_model_description(str(fmu))
     except Exception as exc:  # fmpy raises zipfile, XML and its own errors
         raise FmuError(f"{fmu}: not a readable FMI 2.0 or 3.0 FMU: {exc}") from None
+    if key is not None:
+        if len(_DESCRIPTIONS) >= _MAX_DESCRIPTIONS:
+            _DESCRIPTIONS.clear()
+        _DESCRIPTIONS[key] = md
+    return md
 
 
 def real_parameters(md) -> dict[str, float]:
@@ -74,15 +96,20 @@ def array_variables(md, causalities=("output", "local")) -> dict[str, tuple[int,
     return {k: tuple(v) for k, v in shapes.items()}
 
 
+_VARIABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # md -> (arrays, Real scalar names)
+
+
 def resolve_outputs(path: Path, md, names) -> list[tuple[str, tuple[int, ...]]]:
     """``(name, shape)`` for each requested output, by array name (``lm``) or scalar name (``lm[3]``).
 
-    Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name.
+    Raises :class:`FmuError` naming the FMU and listing what it has for an unknown name. The
+    variables of ``md`` are gathered once (every run asks, 1 ms each time).
     """
     if not names:  # every run asks: no need to read the variables for none
         return []
-    arrays = array_variables(md)
-    scalars = {n for n, s in Variables(md).scalars.items() if s.real}
+    if md not in _VARIABLES:
+        _VARIABLES[md] = (array_variables(md), frozenset(n for n, s in Variables(md).scalars.items() if s.real))
+    arrays, scalars = _VARIABLES[md]
     out = []
     for name in names:
         if name in arrays:
