@@ -51,12 +51,14 @@ test: fmu
 # printed beside its goal. `make bench` takes about 8 minutes; `make bench-quick` about one.
 bench: fmu
 	$(BIN)/python bench/bench_engines.py --json
+	$(BIN)/python bench/bench_runs.py --json
 	$(BIN)/python bench/bench_job.py --json
 	$(BIN)/python bench/bench_parallel.py
 	$(BIN)/python bench/bench_fmu.py
 
 bench-quick: fmu
 	$(BIN)/python bench/bench_engines.py --quick
+	$(BIN)/python bench/bench_runs.py --quick
 
 clean:
 	rm -rf fmu/build $(OUT)

@@ -8,8 +8,10 @@ Measured here, each beside its goal (issue 10):
   with no figures at all: goal >= 3x for the main job, which should take well under a minute;
 - figure time per run: ``reacharm run -j 1`` with figures minus ``--no-plots``, over the
   runs, against the python engine's simulation time of the same runs in this process;
-- result bytes: the run and ellipsoid files of paper_middle_range as written now against the
-  plain CSV (10 significant digits) written before, for the same runs: goal <= 1/5;
+- result bytes: the run and ellipsoid files of paper_middle_range as written now (.npz, and
+  the gzip CSV of ``--csv``) against the plain CSV (10 significant digits) written before,
+  for the same runs: goal <= 1/5 (issue 10; the default .npz trades bytes for the time of
+  writing them, issue 18: bench/bench_runs.py);
 - the HTML report of the main job (figures linked beside it) and, for comparison, the same
   report with every figure embedded (``--self-contained``): goal <= 3 MB;
 - ``--jobs 2`` against ``--jobs 1`` on paper_middle_range with every figure: goal >= 1.6x.
@@ -81,7 +83,8 @@ def simulation_seconds(scenario, engine) -> float:
 
 
 def result_bytes(scenario) -> dict:
-    """Bytes of the run files (and ellipsoid files) now and in the earlier plain-CSV format."""
+    """Bytes of the run files (and ellipsoid files) now (.npz; gzip CSV with --csv) and in the
+    earlier plain-CSV format."""
     import io
 
     from reacharm.experiments.runs import execute
@@ -91,19 +94,21 @@ def result_bytes(scenario) -> dict:
         np.savetxt(buf, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
         return len(buf.getvalue())
 
-    now = before = 0
+    now = csv = before = 0
     with CosimEngine(compiler.ensure_fmu()) as engine:
         for spec in scenario.runs:
             o = execute(spec, [], engine, ellipsoids=scenario.ellipsoids)
             r = o.result
-            now += len(res.render_csv(r, o.monitors))
+            now += len(res.render_run(r, o.monitors, (), "npz"))
+            csv += len(res.render_run(r, o.monitors, (), "csv"))
             before += plain_csv(res.CSV_COLUMNS, np.column_stack([r.time, r.x, r.v, r.theta, r.omega, r.abar,
                                                                   r.F, r.E, o.monitors["V"]]))
             if o.ellipsoid is not None:
-                rows = res.ellipsoid_rows(o.ellipsoid)
-                now += len(res._gzip_csv(res.ELLIPSOID_COLUMNS, rows))
-                before += plain_csv(res.ELLIPSOID_COLUMNS, rows)
-    return {"runs": len(scenario.runs), "now_bytes": now, "before_bytes": before, "ratio": before / now}
+                now += len(res.render_ellipsoid(o.ellipsoid, "npz"))
+                csv += len(res.render_ellipsoid(o.ellipsoid, "csv"))
+                before += plain_csv(res.ELLIPSOID_COLUMNS, res.ellipsoid_rows(o.ellipsoid))
+    return {"runs": len(scenario.runs), "now_bytes": now, "csv_bytes": csv, "before_bytes": before,
+            "ratio": before / now, "csv_ratio": before / csv}
 
 
 def _du(path: Path, pattern: str = "**/*") -> int:
@@ -174,10 +179,11 @@ def main(argv=None) -> int:
         ok = e["figures_per_run_s"] <= e["simulation_per_run_s"]
         print(f"{name:22s} {e['runs']:4d} {e['wall_s']:9.2f} {e['fair_s']:9.2f} {e['fair_s'] / e['wall_s']:6.2f}x "
               f"{e['figures_per_run_s']:16.3f} {e['simulation_per_run_s']:19.3f}  <= simulation: {verdict(ok)}")
-    print(f"\nresult files of paper_middle_range ({b['runs']} runs): {b['now_bytes'] / 1e6:.2f} MB now, "
+    print(f"\nresult files of paper_middle_range ({b['runs']} runs): {b['now_bytes'] / 1e6:.2f} MB now (.npz), "
           f"{b['before_bytes'] / 1e6:.2f} MB as plain CSV: {b['ratio']:.1f}x smaller "
           f"(goal >= {GOALS['bytes_ratio']:g}x: {verdict(b['ratio'] >= GOALS['bytes_ratio'])}); "
-          f"{b['now_bytes'] / b['runs'] / 1e3:.0f} KB per run")
+          f"{b['now_bytes'] / b['runs'] / 1e3:.0f} KB per run; with --csv (gzip CSV) {b['csv_bytes'] / 1e6:.2f} MB, "
+          f"{b['csv_ratio']:.1f}x smaller ({verdict(b['csv_ratio'] >= GOALS['bytes_ratio'])})")
     print(f"main job results: {mj['results_bytes'] / 1e6:.1f} MB in all, of which figures {mj['figure_bytes'] / 1e6:.1f} MB")
     print(f"report: {mj['report_bytes'] / 1e6:.3f} MB with its figures linked (goal <= {GOALS['report_mb']:g} MB: "
           f"{verdict(mj['report_bytes'] <= GOALS['report_mb'] * 1e6)}); "
