@@ -119,7 +119,7 @@ class DaskCluster:
     """The workers of the Dask cluster at ``address``, or of a LocalCluster (``"local"``).
 
     A LocalCluster has ``jobs`` single-threaded worker processes (default: all cores). The
-    results come back to this process; the run CSVs too, except from a LocalCluster, whose
+    results come back to this process; the run files too, except from a LocalCluster, whose
     workers write them into the results' staging directories themselves.
     """
 

@@ -46,7 +46,7 @@ __all__ = ["Serial", "LocalPool", "DaskCluster", "DaskError", "open_executor", "
 class Serial:
     """The runs one after the other on ``engine`` in this process."""
 
-    shares_files = True  # the run CSVs are written where the results go, not sent back
+    shares_files = True  # the run files are written where the results go, not sent back
 
     def __init__(self, engine, *, owns_engine: bool = False):
         self.engine = engine

@@ -46,7 +46,7 @@ class RunOutcome:
     (:class:`~.checks.CheckOutcome`) are typed, as is :attr:`lyapunov`; each has ``to_dict()``,
     its entry in ``summary.json``.
 
-    ``files`` holds what the worker rendered for the result files (e.g. the CSV bytes), if
+    ``files`` holds what the worker rendered for the result files (e.g. the run file's bytes), if
     the task asked for it. The samples (``result``, the arrays of ``monitors`` and
     ``ellipsoid``) may have been dropped once written (:meth:`without_samples`); everything
     the summary and the table need stays.
