@@ -148,6 +148,14 @@ def prominent_peaks(x, min_prominence: float) -> np.ndarray:
         return np.array([], dtype=int)
     nxt = nz[np.searchsorted(nz, rise_fall, side="right")]
     peaks = (rise_fall + 1 + nxt) // 2  # the middle of the flat top [rise + 1, fall]
+    if len(peaks) <= _FEW_PEAKS:  # a reach has one or two: a direct search each is cheaper than the table
+        prom = np.empty(len(peaks))
+        for i, p in enumerate(peaks):
+            higher_left, higher_right = np.flatnonzero(x[:p] > x[p]), np.flatnonzero(x[p + 1:] > x[p])
+            left = higher_left[-1] if len(higher_left) else -1
+            right = p + 1 + higher_right[0] if len(higher_right) else n
+            prom[i] = x[p] - max(x[left + 1:p + 1].min(), x[p:right].min())
+        return peaks[prom >= min_prominence]
     table = _SparseTable(x)
     left = table.nearest_higher(peaks, -1)
     right = table.nearest_higher(peaks, +1)
@@ -155,6 +163,9 @@ def prominent_peaks(x, min_prominence: float) -> np.ndarray:
     base_right = table.min(peaks, right - 1)
     prom = x[peaks] - np.maximum(base_left, base_right)
     return peaks[prom >= min_prominence]
+
+
+_FEW_PEAKS = 8
 
 
 class _SparseTable:
