@@ -411,6 +411,23 @@ def test_each_kind_of_damage_to_an_npz_file_is_named(tmp_path, good_results):
     assert cases["other run"] == "501 samples, expected 1001 (cut short?)"
 
 
+def test_the_samples_of_a_damaged_npz_file_are_an_error_naming_it(tmp_path, good_results):
+    """load_results reads the summaries; a run's samples from a damaged .npz raise a ValueError
+    that names the file and what is wrong (numpy alone would try the bytes as a pickle)."""
+    import re
+
+    import reacharm
+
+    out = _copy(good_results, tmp_path / "res")
+    cut = out / "two" / "runs" / "short_k10_ke10_zeta0.npz"
+    cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])
+    (back,) = reacharm.load_results(out)
+    with pytest.raises(ValueError, match=re.escape(f"{cut}: not a readable run file (.npz): truncated or not a "
+                                                   "numpy archive")):
+        back["short_k10_ke10_zeta0"].samples
+    assert back["short_k10_ke20_zeta0"].samples.x.shape == (501, 2)
+
+
 def test_results_of_reproduce_record_each_damaged_file_and_return_none(tmp_path, good_results, good_csv_results):
     out = tmp_path / "res"
     paper = _copy(good_results / "two", out / PAPER_SCENARIOS[0])

@@ -251,12 +251,17 @@ def _load_npz(path: Path) -> dict[str, np.ndarray]:
     """A .npz run or ellipsoid file as :func:`load_run` returns a CSV one: its arrays as the
     columns they would be (``x`` as ``x[1]``, ``x[2]``), in the file's order, then named."""
     columns, data = [], []
-    with np.load(path, allow_pickle=False) as z:
-        for name in z.files:
-            a = z[name].astype(np.float64)
-            columns += [name] if a.ndim == 1 else scalar_names(name, a.shape[1:])
-            data.append(a.reshape(len(a), -1))
-    return _named(columns, np.concatenate(data, axis=1) if data else np.empty((0, 0)))
+    if path.is_file() and not zipfile.is_zipfile(path):  # numpy would try it as a pickle
+        raise ValueError(f"{path}: not a readable run file (.npz): truncated or not a numpy archive")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for name in z.files:
+                a = z[name].astype(np.float64)
+                columns += [name] if a.ndim == 1 else scalar_names(name, a.shape[1:])
+                data.append(a.reshape(len(a), -1))
+        return _named(columns, np.concatenate(data, axis=1) if data else np.empty((0, 0)))
+    except (zipfile.BadZipFile, EOFError, TypeError, ValueError) as e:  # cut short, not an archive, odd arrays
+        raise ValueError(f"{path}: not a readable run file (.npz): {e}") from None
 
 
 def _named(columns: Sequence[str], data: np.ndarray) -> dict[str, np.ndarray]:
