@@ -34,11 +34,12 @@ def min_jerk_speed(t, distance: float, duration: float) -> np.ndarray:
     return distance / duration * (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4)
 
 
-def humanlike_metrics(time, x, v, target, movement_time: float | None) -> dict:
-    """The three measures of the module docstring for one reach (``movement_time``: T, or None for t_end)."""
+def humanlike_metrics(time, x, v, target, movement_time: float | None, *, speed=None) -> dict:
+    """The three measures of the module docstring for one reach (``movement_time``: T, or None for
+    t_end); ``speed``: |v| if the caller has it already."""
     time = np.asarray(time, dtype=float)
     x = np.asarray(x, dtype=float)
-    speed = np.linalg.norm(np.asarray(v, dtype=float), axis=1)
+    speed = np.linalg.norm(np.asarray(v, dtype=float), axis=1) if speed is None else np.asarray(speed, dtype=float)
     T = float(time[-1] if movement_time is None else movement_time)
     distance = float(np.linalg.norm(np.asarray(target, dtype=float) - x[0]))
     moving = time <= T + 1e-12

@@ -294,7 +294,9 @@ def reach_metrics(time, x, v, F, E, saturated, target, theta=None, *,
         energy_monotone=EnergyMonotone(**energy_monotone(E, saturated)),
         saturated_fraction=float(np.mean(saturated)),
         final_wrist_angle_deg=float(np.degrees(np.asarray(theta)[-1, 2])) if theta is not None else None,
-        humanlike=Humanlike(**humanlike_metrics(time, x, v, target, sv["value"])),
+        # the same |v| (computed once) when v is float64 already, as the engines log it
+        humanlike=Humanlike(**humanlike_metrics(time, x, v, target, sv["value"],
+                                                speed=speed if np.asarray(v).dtype == np.float64 else None)),
     )
 
 
