@@ -41,6 +41,7 @@ def jsonable(obj, *, digits: int | None = 12, private: bool = False):
     return obj
 
 
-def dumps(obj, *, digits: int | None = 12) -> str:
-    """Indented JSON text of :func:`jsonable` ``(obj)``, with a final newline."""
-    return json.dumps(jsonable(obj, digits=digits), indent=2) + "\n"
+def dumps(obj, *, digits: int | None = 12, plain: bool = False) -> str:
+    """Indented JSON text of :func:`jsonable` ``(obj)``, with a final newline; ``plain``: ``obj``
+    is what :func:`jsonable` returns already (a summary), written as it is."""
+    return json.dumps(obj if plain else jsonable(obj, digits=digits), indent=2) + "\n"

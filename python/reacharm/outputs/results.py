@@ -536,7 +536,7 @@ class ScenarioWriter:
             for part in (tmp / "runs").glob(".*"):  # the temporary file of a worker killed mid-write
                 part.unlink()
             text = jsonio.dumps(summary(result.scenario, entries, result.comparisons, result.fmu, result.engine,
-                                        result.plant_fmu), digits=None)
+                                        result.plant_fmu), plain=True)  # summary() made it plain JSON
             (tmp / "summary.json").write_text(text)
             name = result.scenario.name
             dest, attempt = self.out_dir / name, self.out_dir / (name + FAILED_SUFFIX)
