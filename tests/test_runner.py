@@ -406,7 +406,7 @@ def test_run_files_read_back_agree_with_the_run_in_memory_to_float32(plant_fmu, 
         np.testing.assert_array_equal(b.saturated, a.saturated)
         again = metrics.of_run(b, settling_fraction=o.spec.settling_fraction)
         for key in ("final_error_m", "max_force_N", "peak_speed_mps", "overshoot_m", "max_path_deviation_m"):
-            assert again[key] == pytest.approx(o.metrics[key], rel=1e-6, abs=1e-7), key  # 1e-7 m: float32 of 0.6 m
+            assert getattr(again, key) == pytest.approx(getattr(o.metrics, key), rel=1e-6, abs=1e-7), key  # 1e-7 m: f32
 
 
 def test_run_keeps_the_files_of_other_commands(tmp_path, plant_fmu):
