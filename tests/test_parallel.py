@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reacharm import cli
+from reacharm import api, cli
 from reacharm.engines import ArmModel, EngineSpec
 from reacharm.engines.cosim import CosimEngine as Plant
 from reacharm.experiments import parallel, runs
@@ -356,6 +356,33 @@ def test_ctrl_c_keeps_the_complete_scenarios(tmp_path, plant_fmu, options):
     while _running_in_group(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _running_in_group(proc.pid)  # the workers are gone too
+
+
+def test_ctrl_c_while_a_scenario_is_committed_counts_it_complete(tmp_path, plant_fmu, monkeypatch):
+    """Ctrl-C right after a scenario's directory is swapped in (inside its commit) is held back
+    until the scenario is counted complete: it is reported kept, not dropped."""
+    from reacharm.experiments import sweep
+
+    first = write(tmp_path, GRID, "grid")
+    second = write(tmp_path, GRID.replace("name: grid", "name: other"), "other")
+    real = results.ScenarioWriter.commit
+
+    def commit_then_ctrl_c(self, index, result):
+        real(self, index, result)
+        if index == 0:
+            os.kill(os.getpid(), signal.SIGINT)  # delivered here, between the swap and the count
+            time.sleep(0.05)
+
+    monkeypatch.setattr(results.ScenarioWriter, "commit", commit_then_ctrl_c)
+    with pytest.raises(sweep.Interrupted) as caught:
+        api.run([first, second], out_dir=tmp_path / "res", fmu=plant_fmu, jobs=1, plots=False)
+    assert [r.name for r in caught.value.complete] == ["grid"] and caught.value.dropped == ["other"]
+    assert sorted(p.name for p in (tmp_path / "res").iterdir()) == ["grid"]
+    with sweep.ctrl_c_deferred():  # the handler is back afterwards: a later Ctrl-C still interrupts
+        pass
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
 
 
 def _running_in_group(pgid: int) -> list[int]:

@@ -10,6 +10,9 @@ order, whatever the executor and however many workers.
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -111,6 +114,30 @@ class Collect:
         pass
 
 
+@contextlib.contextmanager
+def ctrl_c_deferred():
+    """Hold Ctrl-C back while the block runs; raise it (KeyboardInterrupt) as the block ends.
+
+    A scenario's commit swaps its directory in and then counts it complete; a Ctrl-C between
+    the two would leave a written scenario reported as dropped. The SIGINT handler is swapped
+    for one that only notes the signal (a signal mask would not do: Python runs its handlers in
+    the main thread whichever thread the kernel chose). Outside the main thread, a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            if callable(previous):
+                previous(signal.SIGINT, None)  # the default handler raises KeyboardInterrupt
+            elif previous != signal.SIG_IGN:
+                raise KeyboardInterrupt
+
+
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C during :func:`run_scenarios`: which scenarios were complete and which were dropped."""
 
@@ -148,8 +175,9 @@ def run_scenarios(scenarios: Sequence[Scenario], executor, *, sink=None, ellipso
         comparisons = [c for cmp in scenario.comparisons for c in cmp.evaluate(mets, scenario.runs)]
         start = [float(c) for c in start_point(scenario.parameters)] if start_point is not None else None
         result = ScenarioResult(scenario, runs, comparisons, **provenance, start=start)
-        sink.commit(si, result)
-        results[si] = result
+        with ctrl_c_deferred():  # written and counted complete, or neither: Ctrl-C waits for both
+            sink.commit(si, result)
+            results[si] = result
 
     stream = None
     try:
