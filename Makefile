@@ -54,6 +54,7 @@ bench: fmu
 	$(BIN)/python bench/bench_runs.py --json
 	$(BIN)/python bench/bench_job.py --json
 	$(BIN)/python bench/bench_parallel.py
+	$(BIN)/python bench/bench_study.py --json
 	$(BIN)/python bench/bench_fmu.py
 
 bench-quick: fmu

@@ -18,7 +18,9 @@ process for:
 Accuracy: every path's largest distance from the continuous closed loop (the fair baseline
 at rtol 1e-10). Marginal cost through the command line: ``reacharm run -j 1 --no-plots`` with
 its default monitors and result files on 7 reaches minus 1 reach, over 6, for both engines,
-against the fair baseline of the same 6 reaches. Goals (issue 10) are printed beside.
+against the fair baseline of the same 6 reaches. Goals are printed beside: the engine alone
+>= 20x fair for the fmu engine (issue 18) and the python engine (issue 10); through the runner
+20x and 100x (issue 10).
 
     .venv/bin/python bench/bench_engines.py [--quick] [--json]     (~1.5 min; --quick ~40 s)
 """
@@ -51,7 +53,9 @@ from reacharm.engines.fmu_loop import FmuLoopEngine  # noqa: E402
 
 MIDDLE = (-0.40, 0.20)
 CASE = dict(k=10.0, ke=25.0, zeta=0.0)
-GOALS = {"python": 20.0, "fmu": 100.0}  # x the fair baseline per reach (issue 10)
+# x the fair baseline per reach, and the issue that set each goal
+GOALS = {"python": 20.0, "fmu": 20.0}  # the engine alone: python (issue 10), fmu (issue 18)
+RUNNER_GOALS = {"python": 20.0, "fmu": 100.0}  # one more reach through `reacharm run` (issue 10)
 PATH_GOAL_M = 1e-3
 # the reaches of the marginal-cost runs: around the middle-range target
 TARGETS = [(-0.40, 0.20), (-0.38, 0.22), (-0.42, 0.18), (-0.36, 0.24), (-0.44, 0.20), (-0.40, 0.24), (-0.36, 0.18)]
@@ -171,7 +175,7 @@ def main(argv=None) -> int:
         ratio = m["fair_per_reach_s"] / e["per_reach_s"]
         body.append((f"{engine} engine", f"{e['one_s']:.2f}", f"{e['seven_s']:.2f}", f"{e['per_reach_s']:.3f}",
                      f"{ratio:.2f}x", f"{plain_s / e['per_reach_s']:.1f}x",
-                     f">= {GOALS[engine]:g}x fair: {'met' if ratio >= GOALS[engine] else 'NOT met'}"))
+                     f">= {RUNNER_GOALS[engine]:g}x fair: {'met' if ratio >= RUNNER_GOALS[engine] else 'NOT met'}"))
     print(table(("engine", "1 reach [s]", "7 reaches [s]", "per reach [s]", "vs fair", "vs plain", "goal"), body))
     print(f"fair baseline per reach over the same 6 reaches: {m['fair_per_reach_s']:.4f} s")
 
@@ -180,7 +184,7 @@ def main(argv=None) -> int:
         out.mkdir(exist_ok=True)
         (out / "bench_engines.json").write_text(json.dumps({
             "machine": platform.platform(), "python": platform.python_version(), "per_reach": single,
-            "marginal": m, "goals": GOALS, "path_goal_m": PATH_GOAL_M}, indent=2) + "\n")
+            "marginal": m, "goals": GOALS, "runner_goals": RUNNER_GOALS, "path_goal_m": PATH_GOAL_M}, indent=2) + "\n")
         print(f"wrote {out / 'bench_engines.json'}")
     return 0
 

@@ -1,11 +1,12 @@
 """Benchmark: the main job a user runs, with every figure, against the fair baseline of its reaches.
 
-Measured here, each beside its goal (issue 10):
+Measured here, each beside its goal (issues 10 and 18, see GOALS):
 
 - ``make paper`` after set-up (runs, stability, report, every figure), and each paper
   scenario file through ``reacharm run`` (default jobs, every figure), against the fair
   baseline (bench/fair_baseline.py, its fastest scipy method) simulating the same reaches
-  with no figures at all: goal >= 3x for the main job, which should take well under a minute;
+  with no figures at all: goal >= 3x for the main job (issue 10), which should take at most 30 s
+  (issue 18); the four files together in at most 1.5x the fair baseline's time (issue 18);
 - figure time per run: ``reacharm run -j 1`` with figures minus ``--no-plots``, over the
   runs, against the python engine's simulation time of the same runs in this process;
 - result bytes: the run and ellipsoid files of paper_middle_range as written now (.npz, and
@@ -45,7 +46,11 @@ from reacharm.engines.cosim import CosimEngine  # noqa: E402
 from reacharm.outputs import results as res  # noqa: E402
 
 PAPER = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range")
-GOALS = {"job_vs_fair": 3.0, "make_paper_s": 60.0, "bytes_ratio": 5.0, "report_mb": 3.0, "jobs2": 1.6}
+GOALS = {"job_vs_fair": 3.0, "make_paper_s": 30.0, "files_vs_fair": 1.5, "bytes_ratio": 5.0, "report_mb": 3.0,
+         "jobs2": 1.6}
+"""make_paper_s (issue 18: 30 s on 2 cores, with the studies and the calibrated runs), files_vs_fair (issue 18:
+the four paper files through `reacharm run` with every figure in at most 1.5x the fair baseline's time for
+their reaches), jobs2 (issues 10 and 18); job_vs_fair, bytes_ratio and report_mb from issue 10."""
 
 
 def _reacharm(*args, cwd=ROOT) -> float:
@@ -171,7 +176,7 @@ def main(argv=None) -> int:
     print(f"\nmain job `make paper` after set-up ({mj['reaches']} reaches, every figure, stability, report): "
           f"{mj['make_paper_s']:.1f} s; fair baseline of the same reaches, no figures: {mj['fair_s']:.1f} s")
     print(f"  ratio {mj['ratio']:.2f}x (goal >= {GOALS['job_vs_fair']:g}x: {verdict(mj['ratio'] >= GOALS['job_vs_fair'])}); "
-          f"well under a minute (goal <= {GOALS['make_paper_s']:g} s): {verdict(mj['make_paper_s'] <= GOALS['make_paper_s'])}")
+          f"after set-up in at most {GOALS['make_paper_s']:g} s: {verdict(mj['make_paper_s'] <= GOALS['make_paper_s'])}")
     print("\nper paper file: `reacharm run FILE` (default jobs, every figure)")
     print(f"{'file':22s} {'runs':>4s} {'wall [s]':>9s} {'fair [s]':>9s} {'ratio':>7s} {'figures/run [s]':>16s} "
           f"{'simulation/run [s]':>19s}  figure goal")
@@ -179,6 +184,12 @@ def main(argv=None) -> int:
         ok = e["figures_per_run_s"] <= e["simulation_per_run_s"]
         print(f"{name:22s} {e['runs']:4d} {e['wall_s']:9.2f} {e['fair_s']:9.2f} {e['fair_s'] / e['wall_s']:6.2f}x "
               f"{e['figures_per_run_s']:16.3f} {e['simulation_per_run_s']:19.3f}  <= simulation: {verdict(ok)}")
+    walls = sum(e["wall_s"] for e in out["files"].values())
+    fairs = sum(e["fair_s"] for e in out["files"].values())
+    out["files_vs_fair"] = walls / fairs
+    print(f"the {len(out['files'])} files: {walls:.1f} s against the fair baseline's {fairs:.1f} s: "
+          f"{walls / fairs:.2f} times as long (goal <= {GOALS['files_vs_fair']:g}: "
+          f"{verdict(walls / fairs <= GOALS['files_vs_fair'])})")
     print(f"\nresult files of paper_middle_range ({b['runs']} runs): {b['now_bytes'] / 1e6:.2f} MB now (.npz), "
           f"{b['before_bytes'] / 1e6:.2f} MB as plain CSV: {b['ratio']:.1f}x smaller "
           f"(goal >= {GOALS['bytes_ratio']:g}x: {verdict(b['ratio'] >= GOALS['bytes_ratio'])}); "

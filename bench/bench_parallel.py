@@ -1,6 +1,7 @@
 """Benchmark: a workspace sweep in this process, on 2 local worker processes, on a 2-worker Dask LocalCluster.
 
-Each strategy runs the same sweep (``scenarios/workspace_sweep.yaml``, 339 runs of 5 s;
+The external cluster is a ``dask scheduler`` and a ``dask worker --nworkers 2 --nthreads 1``
+started on this machine for the run (and stopped after). Each strategy runs the same sweep (``scenarios/workspace_sweep.yaml``, 339 runs of 5 s;
 ``--quick``: the same file on a coarser grid, 57 runs) through ``reacharm.run``
 in a fresh Python process, with the figures, as ``reacharm run`` does after loading the
 scenario. Reported per strategy: wall time (worker start-up, the runs, writing the CSVs,
@@ -30,7 +31,9 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "python"))
 
 SWEEP = ROOT / "scenarios" / "workspace_sweep.yaml"
-CASES = {"serial": ("--jobs 1 (this process)", 1), "jobs2": ("--jobs 2", 2), "dask2": ("--dask local --jobs 2", 2)}
+CASES = {"serial": ("--jobs 1 (this process)", 1), "jobs2": ("--jobs 2", 2), "dask2": ("--dask local --jobs 2", 2),
+         "dask_ext": ("--dask ADDR: `dask scheduler` + `dask worker --nworkers 2`", 2)}
+DASK_GOAL = 0.15  # the external Dask cluster within 15 % of --jobs 2 (issue 18)
 
 
 def _quick(path: Path, tmp: Path) -> Path:
@@ -72,13 +75,14 @@ def _peak_mb(pid: int) -> float | None:
     return int(hwm.split()[0]) / 1024 if hwm else None
 
 
-def run_case(case: str, scenario: Path, out: Path) -> dict:
+def run_case(case: str, scenario: Path, out: Path, address: str | None = None) -> dict:
     """One strategy in this process; returns its timings and memory."""
     import reacharm
 
     (loaded,) = [reacharm.load_scenario(scenario)]
     runs = len(loaded.runs)
-    options = {"serial": dict(jobs=1), "jobs2": dict(jobs=2), "dask2": dict(dask="local", jobs=2)}[case]
+    options = {"serial": dict(jobs=1), "jobs2": dict(jobs=2), "dask2": dict(dask="local", jobs=2),
+               "dask_ext": dict(dask=address, jobs=None)}[case]
     t0 = time.perf_counter()
     t_open = 0.0  # opening the workers is part of the run
     first = []
@@ -98,6 +102,42 @@ def run_case(case: str, scenario: Path, out: Path) -> dict:
     return {"case": case, "runs": runs, "passed": result.passed, "failed_runs": len(result.failed_runs),
             "wall_s": wall, "open_s": t_open, "first_result_s": first[0] if first else None,
             "runs_per_s": runs / wall, "worker_peak_rss_mb": worker_mb, "parent_peak_rss_mb": _peak_mb(os.getpid())}
+
+
+class ExternalDask:
+    """A ``dask scheduler`` and one ``dask worker`` process with 2 single-threaded workers, as
+    separate processes on this machine (stopped, by their process ids, on exit)."""
+
+    def __init__(self, tmp: Path):
+        self.tmp = tmp
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> str:
+        import distributed
+
+        dask = str(Path(sys.executable).parent / "dask")
+        file = self.tmp / "scheduler.json"
+        quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+        self.procs.append(subprocess.Popen([dask, "scheduler", "--scheduler-file", str(file), "--port", "0",
+                                            "--no-dashboard"], **quiet))
+        for _ in range(600):
+            if file.is_file():
+                break
+            time.sleep(0.1)
+        self.procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(file), "--nworkers", "2",
+                                            "--nthreads", "1", "--no-dashboard"], **quiet))
+        with distributed.Client(scheduler_file=str(file), timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            return client.scheduler.address
+
+    def __exit__(self, *exc):
+        for proc in reversed(self.procs):
+            proc.terminate()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
 
 
 def snapshot(out: Path) -> dict:
@@ -121,10 +161,11 @@ def main(argv=None) -> int:
     ap.add_argument("--case", choices=CASES, help=argparse.SUPPRESS)  # one strategy, in a child process
     ap.add_argument("--scenario", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
+    ap.add_argument("--address", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
     if args.case:
-        print(json.dumps(run_case(args.case, args.scenario, args.out)))
+        print(json.dumps(run_case(args.case, args.scenario, args.out, args.address)))
         return 0
 
     from reacharm import compiler
@@ -136,8 +177,12 @@ def main(argv=None) -> int:
         scenario = _quick(SWEEP, tmp) if args.quick else SWEEP
         results = {}
         for case in CASES:
-            proc = subprocess.run([sys.executable, __file__, "--case", case, "--scenario", str(scenario),
-                                   "--out", str(tmp / case)], capture_output=True, text=True)
+            cmd = [sys.executable, __file__, "--case", case, "--scenario", str(scenario), "--out", str(tmp / case)]
+            if case == "dask_ext":
+                with ExternalDask(tmp) as address:
+                    proc = subprocess.run(cmd + ["--address", address], capture_output=True, text=True)
+            else:
+                proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 print(proc.stderr, file=sys.stderr)
                 return 1
@@ -170,6 +215,11 @@ def main(argv=None) -> int:
     print("  ".join("-" * w for w in widths))
     for row in rows:
         print("  ".join(str(c).ljust(w) for c, w in zip(row, widths)))
+    behind = results["dask_ext"]["wall_s"] / results["jobs2"]["wall_s"] - 1
+    print(f"external Dask cluster against --jobs 2: {100 * behind:+.0f} % wall time (goal within "
+          f"{100 * DASK_GOAL:.0f} %: {'met' if behind <= DASK_GOAL else 'NOT met'}); --jobs 2 speed-up "
+          f"{results['jobs2']['speed_up']:.2f}x (goal >= 1.8x on >= 200 runs: "
+          f"{'met' if results['jobs2']['speed_up'] >= 1.8 and results['serial']['runs'] >= 200 else 'NOT met'})")
 
     out = HERE / "out"
     out.mkdir(exist_ok=True)
