@@ -4,10 +4,10 @@ step computed before dense output (fmu/src/layer.h, before ``RUN_CARRY``).
 ``tests/data/cs_landing_golden.json`` holds the numbers of the FMUs built from the layer
 without dense output (``tests/data/make_cs_landing_golden.py`` wrote it): the arm FMU driven
 as the python engine drives it (inputs and slopes set every 1 to 5 samples, plain steps in
-between), the closed-loop FMU after the first step of a run, and its first 0.4 s with every
-step landing. The test replays the same calls on today's FMUs and asks for the same bits: a
-host that drives the inputs, the python engine among them, gets what it got before, and so
-does the fmu engine told to land (the stability analysis).
+between, which landed then and land today when told to), the closed-loop FMU after the first step of a run, and its first 0.4 s with every
+step landing. The test replays the same calls on today's FMUs and asks for the same bits: the
+python engine and the fmu engine told to land (the stability analysis) get what they got
+before.
 """
 
 from __future__ import annotations
@@ -46,8 +46,13 @@ def test_the_golden_file_is_of_these_signals():
 
 
 @pytest.mark.parametrize("hold", ["linear", "constant"])
-def test_a_driven_arm_computes_what_it_computed_before_dense_output(unpacked, hold):
-    assert make.arm_sequence(unpacked["MusculoskeletalArm"], hold) == GOLDEN["arm"][hold]
+def test_a_driven_arm_told_to_land_computes_what_it_computed_before_dense_output(unpacked, hold):
+    assert make.arm_sequence(unpacked["MusculoskeletalArm"], hold, land=True) == GOLDEN["arm"][hold]
+    # left to itself between the controller points it carries on: other bits, within the
+    # tolerance (1e-6 relative, on inputs swinging by 60 N)
+    dense = make.arm_sequence(unpacked["MusculoskeletalArm"], hold)
+    assert dense != GOLDEN["arm"][hold]
+    assert max(abs(a - b) for r, g in zip(dense, GOLDEN["arm"][hold]) for a, b in zip(r[:2], g[:2])) < 5e-6
 
 
 def test_the_first_step_of_a_run_lands_as_before(unpacked):

@@ -4,8 +4,10 @@ oscillator of tests/test_fmi_layer.py (whose solution is known in closed form).
 The rules (fmu/src/layer.h, before ``RUN_CARRY`` and ``STEPS_DONE``): the first step of a run
 lands on its communication point; while the host sets nothing after initialization the
 integrator carries on past the communication points with its own step sizes and each step's
-state comes from the continuous extension of DOPRI5 (never past a declared stopTime); once the
-host sets an input or its slope, every later step of the run lands. An FMU state holds the
+state comes from the continuous extension of DOPRI5 (never past a declared stopTime); the step
+after the host sets an input, its slope or a parameter lands, and the integrator carries on
+again from there (a host that sets an input before every step gets landing steps only, as
+before dense output). An FMU state holds the
 integrator's own trajectory. ``reacharm_fmi2DoStepsLog`` is the standard calls in a loop.
 """
 
@@ -90,13 +92,13 @@ def test_an_undriven_run_carries_on_with_dense_output_within_the_tolerance(unzip
         s.freeInstance()
 
 
-def test_setting_an_input_makes_every_later_step_of_the_run_land(unzipped) -> None:
+def test_setting_an_input_makes_the_next_step_land_and_the_integrator_carry_on_from_there(unzipped) -> None:
     slave, host = logging_slave(unzipped)
     free = steps(slave, 0.0, 20)
-    slave.setReal([VR["F"]], [F])  # the same value: the host drives the input all the same
+    slave.setReal([VR["F"]], [F])  # the same value: the next step lands all the same
     steps(slave, 0.2, 20)
-    assert kinds(host) == ["landed"] + ["dense"] * 19 + ["landed"] * 20
-    # a reset starts a new run: undriven again, until a slope is set
+    assert kinds(host) == ["landed"] + ["dense"] * 19 + ["landed"] + ["dense"] * 19
+    # a reset starts a new run; a slope set lands the next step too
     slave.reset()
     host.messages.clear()
     initialize(slave)
@@ -104,8 +106,8 @@ def test_setting_an_input_makes_every_later_step_of_the_run_land(unzipped) -> No
     np.testing.assert_array_equal(again, free)
     slave.setRealInputDerivatives([VR["F"]], [1], [0.0])
     steps(slave, 0.2, 5)
-    assert kinds(host) == ["landed"] + ["dense"] * 19 + ["landed"] * 5
-    # values set before the end of initialization are the run's start values, not driving
+    assert kinds(host) == ["landed"] + ["dense"] * 19 + ["landed"] + ["dense"] * 4
+    # values set before the end of initialization are the run's start values: only the first step lands
     slave.reset()
     host.messages.clear()
     initialize(slave, F=1.0, k=5.0)

@@ -49,28 +49,29 @@ enum { LAYER_OK = 0, LAYER_WARNING = 1, LAYER_DISCARD = 2, LAYER_ERROR = 3 };
 
 /* Co-Simulation steps (layer_step.c). A step whose integration starts from the communication
  * point lands on t + h: the integrator's last step is cut short to end there, as every step
- * did before dense output. Once the run is under way and as long as the host has set nothing
- * since the end of initialization mode (no input, input derivative or parameter), the
- * integrator instead carries on along its own trajectory with the step sizes its error
- * control chooses, past the communication points, and the state at t + h comes from the
- * 4th-order continuous extension of its step that contains t + h (dense output, Hairer,
- * Norsett and Wanner I, II.6); the outputs are evaluated there. It never steps beyond a
- * defined stopTime: the step that would pass it lands on it. The first step of a run lands.
- * A host that sets an input (or its derivative) after initialization is co-simulating on its
- * own sample grid: from then on every step starts from the communication point and lands, as
- * before, until a reset. So an FMU whose inputs are set at some communication points computes
- * exactly what it computed before dense output existed. When carrying on fails (a model
- * evaluation or a step past the communication point), the step starts again from the
- * communication point and lands; only that landing's failure is an error. The logIntegrator
- * category tells for every step how it went: integrator steps, evaluations, where the
- * integrator is.
+ * did before dense output. A step lands when it is the first of the run (after
+ * initialization or a reset) or when the host has set an input, an input derivative or a
+ * parameter since the previous step; otherwise the integrator carries on along its own
+ * trajectory from where the previous step left it, with the step sizes its error control
+ * chooses, past the communication points, and the state at t + h comes from the 4th-order
+ * continuous extension of its step that contains t + h (dense output, Hairer, Norsett and
+ * Wanner I, II.6); the outputs are evaluated there. It never steps beyond a defined
+ * stopTime: the step that would pass it lands on it. So a host that sets its inputs at some
+ * communication points (a controller on its own, coarser grid) gets landing steps there and
+ * dense output in between; a host that sets them at every communication point gets landing
+ * steps only, exactly what every step computed before dense output existed. When carrying
+ * on fails (a model evaluation or a step past the communication point), the step starts
+ * again from the communication point and lands; only that landing's failure is an error.
+ * The logIntegrator category tells for every step how it went: integrator steps,
+ * evaluations, where the integrator is.
  *
  * Instance.run keeps the integrator's own trajectory between steps, inside Instance.values so
  * that FMU states (and their serialisation) hold it and a restored state goes on exactly as
  * the original did: */
 enum {
     RUN_CARRY,  /* 1: the next step carries on from the integrator's point, 0: it lands */
-    RUN_DRIVEN, /* 1: the host has set an input or parameter since initialization mode */
+    RUN_DRIVEN, /* 1: the host has set an input or parameter since initialization mode (kept
+                 * for the record and the FMU state layout; it no longer decides the steps) */
     RUN_T,      /* the integrator's point (>= the instance's time when RUN_CARRY) */
     RUN_T_OLD,  /* the start of its last step */
     RUN_H_OLD,  /* the length of its last step, 0: no step since it took over */
@@ -89,7 +90,7 @@ enum {
  * squares above bound (that row counts as written). With land != 0 every one of its steps
  * starts from the communication point and lands, as a step always did before dense output:
  * for a host that needs the trajectory more accurate than the tolerance asks (the decay of a
- * motion far below it) and has no input to drive; later steps carry on again. *n_rows says
+ * motion far below it), whether or not it drives inputs; later steps carry on again. *n_rows says
  * how many rows it wrote and *stopped why it stopped: */
 enum {
     STEPS_DONE = 0,        /* all n_steps done, n_steps rows written */
@@ -371,7 +372,7 @@ void layer_advance_inputs(Instance *c);
  * there, or carrying on past it with dense output (see RUN_* above). */
 Status layer_do_step(Instance *c, const char *function, double t, double h);
 /* The host has set an input, an input derivative or a parameter: the next step starts from
- * the communication point, and after initialization every later one too (RUN_DRIVEN). */
+ * the communication point and lands (later ones carry on again); RUN_DRIVEN records it. */
 void layer_host_set(Instance *c);
 /* The next step starts from the communication point and lands (the integrator may carry on
  * again after it). */

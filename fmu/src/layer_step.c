@@ -39,11 +39,11 @@ static Dp5Run run_of(Instance *c)
 }
 
 /* After a step that landed on the communication point: the integrator may carry on from
- * there at the next step unless the host drives the inputs (the FSAL derivative is valid
- * after every successful integration). */
+ * there at the next step, unless the host sets something before it (layer_host_set); the
+ * FSAL derivative is valid after every successful integration. */
 static void take_over(Instance *c)
 {
-    if (c->run[RUN_DRIVEN] != 0.0 || c->nx == 0 || !c->xdot_valid)
+    if (c->nx == 0 || !c->xdot_valid)
         return;
     c->run[RUN_CARRY] = 1.0;
     c->run[RUN_T] = c->run[RUN_T_OLD] = c->time;

@@ -1,9 +1,10 @@
 """Write ``cs_landing_golden.json``: what the FMUs' Co-Simulation step computed before dense output.
 
 Before dense output (fmu/src/layer.h, before ``RUN_CARRY``) every fmi2DoStep landed its
-integrator on the communication point. A step still does exactly that when the host drives the
-inputs, as the python engine does (values and slopes at its controller points, 1 to 5 samples
-apart), and the first step of every run does. This file freezes those numbers, so that
+integrator on the communication point. A step still does exactly that right after the host has
+set an input (the python engine's controller points, 1 to 5 samples apart), and the first step
+of every run does; a block of steps told to land makes every step do it (the python engine's
+and the fmu engine's ``land``). This file freezes those numbers, so that
 ``tests/test_cs_landing_golden.py`` can show that the layer's landing path computes them bit for
 bit. It was written against the FMUs built from commit 9464705 (the layer without dense
 output):
@@ -53,9 +54,27 @@ def _abar(i: int) -> list[float]:
     return [25.0 + 30.0 * math.sin(0.013 * i + 0.7 * k) for k in range(9)]
 
 
-def arm_sequence(unzipped: str, hold: str) -> list[list[float]]:
+def _landing_step(slave: FMU2Slave, t: float, logged: list[int]) -> list[float]:
+    """One step from t over DT that lands (reacharm_fmi2DoStepsLog of one step with land = 1:
+    what every step did before dense output), and the values ``logged`` after it."""
+    from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    f = slave.dll.reacharm_fmi2DoStepsLog
+    f.argtypes = [c_void_p, c_double, c_double, c_size_t, POINTER(c_uint), c_size_t, POINTER(c_double),
+                  POINTER(c_size_t), c_size_t, c_double, c_int, POINTER(c_size_t), POINTER(c_int)]
+    buf, n_rows, why = (c_double * len(logged))(), c_size_t(), c_int()
+    status = f(slave.component, t, DT, 1, (c_uint * len(logged))(*logged), len(logged), buf,
+               (c_size_t * 1)(), 0, 0.0, 1, byref(n_rows), byref(why))
+    assert (status, n_rows.value, why.value) == (0, 1, 0)
+    return list(buf)
+
+
+def arm_sequence(unzipped: str, hold: str, land: bool = False) -> list[list[float]]:
     """The arm FMU driven as the python engine drives it: inputs (with their slopes for the
-    first-order hold) set at irregular controller points, plain steps in between."""
+    first-order hold) set at irregular controller points, plain steps in between. Before dense
+    output every step landed; today the steps between the controller points carry on (dense
+    output) unless ``land`` makes each of them land (:func:`_landing_step`, what the python
+    engine's ``land`` option does)."""
     slave, vr = _slave(unzipped, 1e-6)
     slave.enterInitializationMode()
     slave.exitInitializationMode()
@@ -69,6 +88,9 @@ def arm_sequence(unzipped: str, hold: str) -> list[list[float]]:
                 slave.setRealInputDerivatives(inputs, [1] * 9, slope)
             gap = gap % 5 + 1  # 1, 2, 3, 4, 5, 1, ... samples to the next controller point
             next_c = i + gap
+        if land:
+            rows.append(_landing_step(slave, i * DT, logged))
+            continue
         slave.doStep(i * DT, DT)
         rows.append(slave.getReal(logged))
     slave.terminate()

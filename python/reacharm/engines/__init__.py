@@ -94,7 +94,7 @@ class EngineSpec:
     kind: str
     fmu: Path  # the engine's FMU: the plant (python) or the closed loop (fmu)
     plant_fmu: Path  # the plant FMU (the same file for the python engine)
-    land: bool = False  # fmu engine: every step lands on its sample (FmuLoopEngine, no dense output)
+    land: bool = False  # every step lands on its sample (no dense output between the controller points)
 
     @classmethod
     def resolve(cls, kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None,
@@ -138,7 +138,7 @@ class EngineSpec:
         from .cosim import CosimEngine
 
         check_role(self.fmu, "plant")
-        return CosimEngine(self.fmu)
+        return CosimEngine(self.fmu, land=self.land)
 
 
 def open_engine(kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import time as _time
+from ctypes import c_double, c_int, c_size_t, c_void_p
 
 import numpy as np
 from fmpy.fmi2 import fmi2True
@@ -32,6 +33,12 @@ from .errors import FmuError, SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count
 from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
+
+STEPS_LOG = "reacharm_fmi2DoStepsLog"
+"""The FMU's non-standard block of steps and logs (fmu/src/layer.h, before ``STEPS_DONE``)."""
+_STEPS_LOG_ARGS = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p,
+                   c_size_t, c_double, c_int, c_void_p, c_void_p)
+_STEPS_DONE, _STEP_FAILED, _GET_FAILED = 0, 1, 2  # why a block stopped (STEPS_* in fmu/src/layer.h)
 
 __all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "HOLDS", "hold_refused", "hold_samples"]
 
@@ -93,10 +100,14 @@ class CosimEngine(FmuSession):
     """
 
     kind = "python"
+    steps_in_c = True
+    """Between controller points, the FMU's :data:`STEPS_LOG` does the samples in one call when it
+    has one (False: one fmi2DoStep and one fmi2GetReal per sample, the same log bit for bit)."""
 
-    def __init__(self, fmu_path, instance_name: str = "arm"):
+    def __init__(self, fmu_path, instance_name: str = "arm", *, land: bool = False):
         names, _, _ = layout(LOGGED)
         super().__init__(fmu_path, instance_name, needed=names + list(INPUTS))
+        self.land = bool(land)
         self.parameter_defaults = real_parameters(self.model_description)
         vrs, n_in, positions = self.variables.read_plan(INPUTS)
         if n_in != N_MUSCLES or positions != list(range(N_MUSCLES)):
@@ -209,7 +220,6 @@ class CosimEngine(FmuSession):
         row_bytes = self._n_out * 8
         log_buf = (ctypes.c_double * ((n + 1) * self._n_out))()
         log = np.frombuffer(log_buf, dtype=np.float64).reshape(n + 1, self._n_out)
-        byref, origin = ctypes.byref, ctypes.c_double.from_buffer(log_buf)  # byref(origin, offset): a double* into the log
         adaptive = linear and input_tol is not None
         m_max = m
         if adaptive:
@@ -217,7 +227,6 @@ class CosimEngine(FmuSession):
         held = np.empty((n + 1, N_MUSCLES))  # abar at each controller point ...
         slope = np.zeros((n + 1, N_MUSCLES))  # ... its rate (first-order hold) ...
         starts = np.zeros(n + 1, dtype=np.int64)  # ... and the sample it starts at
-        next_c = 0
         hi = -1
         lay = self._layout
         sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
@@ -251,45 +260,66 @@ class CosimEngine(FmuSession):
             if status > 1:  # fmi2Error, fmi2Fatal: the FMU's logger has said why
                 raise fail(i, f"FMU error: {name} failed with status {status}")
 
+        steps_log = self._steps_log()
+        if steps_log is not None:
+            n_rows, why = c_size_t(0), c_int(_STEPS_DONE)
+            at_rows, at_why = ctypes.addressof(n_rows), ctypes.addressof(why)
+            log_at, land = log.ctypes.data, int(self.land)
+        else:
+            byref, origin = ctypes.byref, ctypes.c_double.from_buffer(log_buf)  # a double* into the log
+            get_all = get
         i = 0
         try:
             while True:
-                if i == next_c:  # the controller's turn
-                    check(get(comp, vr_pre, n_pre, out_buf), "fmi2GetReal", i)
-                    hi += 1
-                    starts[hi] = i
-                    x = out[sx]
-                    if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
-                        log[i] = out
-                        raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
-                    v, J, W, pv = out[sv], out[sJ].reshape(2, 3), out[sW].reshape(W_shape), out[sp]
-                    a, state = solve(x, v, J, W, pv, target)
-                    held[hi] = a
-                    if adaptive and hi > 0:  # how far the last ramp missed: O(step^2), so scale by sqrt
-                        miss = np.max(np.abs(np.maximum(a, 0.0) - np.maximum(
-                            held[hi - 1] + slope[hi - 1] * ((i - starts[hi - 1]) * dt), 0.0)))
-                        grow = 2.0 if miss == 0.0 else min(2.0, max(0.5, 0.9 * (input_tol / miss) ** 0.5))
-                        m = max(1, min(m_max, int(m * grow)))
-                    next_c = i + m
-                    if linear:  # the FMU clamps each input at 0 itself, continuously along the ramp
-                        u[:] = a
-                        check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
-                        check(get_rate(comp, vr_rate, n_rate, ones, rate_buf), "fmi2GetRealOutputDerivatives", i)
-                        du[:] = slope[hi] = ramp(state, v, J, W, pv, rate[0:2], rate[2:8].reshape(2, 3),
-                                                 rate[8:35].reshape(W_shape), rate[35:44])
-                        check(put_rate(comp, vr_in, N_MUSCLES, ones, du_buf),
-                              "fmi2SetRealInputDerivatives", i)
-                    else:
-                        np.maximum(a, 0.0, out=u)
-                        check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
-                    check(get(comp, vr_post, n_post, post_buf), "fmi2GetReal", i)
+                # sample i is a controller point
+                check(get(comp, vr_pre, n_pre, out_buf), "fmi2GetReal", i)
+                hi += 1
+                starts[hi] = i
+                x = out[sx]
+                if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
                     log[i] = out
+                    raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
+                v, J, W, pv = out[sv], out[sJ].reshape(2, 3), out[sW].reshape(W_shape), out[sp]
+                a, state = solve(x, v, J, W, pv, target)
+                held[hi] = a
+                if adaptive and hi > 0:  # how far the last ramp missed: O(step^2), so scale by sqrt
+                    miss = np.max(np.abs(np.maximum(a, 0.0) - np.maximum(
+                        held[hi - 1] + slope[hi - 1] * ((i - starts[hi - 1]) * dt), 0.0)))
+                    grow = 2.0 if miss == 0.0 else min(2.0, max(0.5, 0.9 * (input_tol / miss) ** 0.5))
+                    m = max(1, min(m_max, int(m * grow)))
+                next_c = i + m
+                if linear:  # the FMU clamps each input at 0 itself, continuously along the ramp
+                    u[:] = a
+                    check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
+                    check(get_rate(comp, vr_rate, n_rate, ones, rate_buf), "fmi2GetRealOutputDerivatives", i)
+                    du[:] = slope[hi] = ramp(state, v, J, W, pv, rate[0:2], rate[2:8].reshape(2, 3),
+                                             rate[8:35].reshape(W_shape), rate[35:44])
+                    check(put_rate(comp, vr_in, N_MUSCLES, ones, du_buf), "fmi2SetRealInputDerivatives", i)
                 else:
-                    check(get(comp, vr_all, n_all, byref(origin, i * row_bytes)), "fmi2GetReal", i)
+                    np.maximum(a, 0.0, out=u)
+                    check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
+                check(get(comp, vr_post, n_post, post_buf), "fmi2GetReal", i)
+                log[i] = out
                 if i == n:
                     break
-                check(do_step(comp, i * dt, dt, fmi2True), "fmi2DoStep", i)
-                i += 1
+                # the samples up to the next controller point (or the end) with the input held
+                end = min(next_c, n)
+                if steps_log is None:
+                    for j in range(i, end):  # the sample times of a STEPS_LOG call, exactly
+                        check(do_step(comp, j * dt if self.land else i * dt + (j - i) * dt, dt, fmi2True),
+                              "fmi2DoStep", j)
+                        check(get_all(comp, vr_all, n_all, byref(origin, (j + 1) * row_bytes)), "fmi2GetReal",
+                              j + 1)
+                elif land:  # one landing step per call: the sample times of the loop above, exactly
+                    for j in range(i, end):
+                        self._block(steps_log, comp, j, 1, dt, vr_all, n_all, log_at + (j + 1) * row_bytes,
+                                    land, at_rows, at_why, n_rows, why, fail)
+                else:
+                    self._block(steps_log, comp, i, end - i, dt, vr_all, n_all, log_at + (i + 1) * row_bytes,
+                                land, at_rows, at_why, n_rows, why, fail)
+                i = end
+                if i == n and next_c != n:
+                    break
         except np.linalg.LinAlgError as e:
             raise fail(i, f"singular Wbar Wbar^T in the controller ({e})") from None
         abar_raw = raw_inputs(n + 1)
@@ -298,6 +328,29 @@ class CosimEngine(FmuSession):
             raise fail(first, "non-finite values in the outputs or the controller input")
         return self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
                             log, abar_raw, wall0)
+
+    def _steps_log(self):
+        """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
+        if not self.steps_in_c:
+            return None
+        try:
+            return self.c_function(STEPS_LOG, _STEPS_LOG_ARGS)
+        except AttributeError:  # a binary without it: any standard FMU
+            return None
+
+    @staticmethod
+    def _block(steps_log, comp, i, k, dt, vr_all, n_all, rows_at, land, at_rows, at_why, n_rows, why, fail):
+        """Samples i + 1 .. i + k by one :data:`STEPS_LOG` call (steps from i dt, no bound checked);
+        raises the run's failure at the sample a per-sample loop would."""
+        status = steps_log(comp, i * dt, dt, k, vr_all, n_all, rows_at, None, 0, float("inf"), land,
+                           at_rows, at_why)
+        if status > 1:
+            done = n_rows.value
+            if why.value == _STEP_FAILED:
+                raise fail(i + done, f"FMU error: fmi2DoStep failed with status {status}")
+            if why.value == _GET_FAILED:
+                raise fail(i + done + 1, f"FMU error: fmi2GetReal failed with status {status}")
+            raise fail(i, f"FMU error: {STEPS_LOG} failed with status {status}")
 
     def _result(self, run_id, target, controller, parameters, t_end, dt, tolerance, log, abar_raw,
                 wall0) -> RunResult:

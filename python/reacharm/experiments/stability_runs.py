@@ -102,8 +102,8 @@ def stability_entries(scenario: Scenario | Sequence[Scenario], *, plant_fmu: Pat
         raise ValueError("the fmu engine runs ClosedLoopReach.fmu, built from the default arm: to analyse "
                          f"{plant_fmu}, use the python engine")
     spec = EngineSpec.resolve(engine, None if engine == "fmu" else plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
-    # the decay is measured far below the tolerance: the closed-loop FMU lands on every sample
-    spec = dataclasses.replace(spec, land=spec.kind == "fmu")
+    # the decay is measured far below the tolerance: the FMU lands on every sample (either engine)
+    spec = dataclasses.replace(spec, land=True)
     finish = _AnalyseWhereRun(str(spec.plant_fmu))
 
     class Sink(Collect):
