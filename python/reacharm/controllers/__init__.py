@@ -4,6 +4,6 @@ The package is ``controllers`` rather than ``control`` so that it never shadows
 python-control.
 """
 
-from .taskspace import DEFAULT_K, DEFAULT_KE, TaskSpaceController
+from .taskspace import DEFAULT_K, DEFAULT_KE, Gains, TaskSpaceController
 
-__all__ = ["TaskSpaceController", "DEFAULT_K", "DEFAULT_KE"]
+__all__ = ["TaskSpaceController", "Gains", "DEFAULT_K", "DEFAULT_KE"]

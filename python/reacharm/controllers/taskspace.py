@@ -20,12 +20,66 @@ import numpy as np
 
 from ..arm import N_MUSCLES
 
-__all__ = ["TaskSpaceController", "DEFAULT_KE", "DEFAULT_K"]
+__all__ = ["TaskSpaceController", "Gains", "DEFAULT_KE", "DEFAULT_K"]
 
 DEFAULT_K = 10.0
 """Virtual spring stiffness k (N/m) of the paper's experiments (Table 3)."""
 DEFAULT_KE = 25.0
 """Internal force ke (N) when none is given: the same default as the Modelica controller."""
+
+
+def _mv(A, b):
+    """Matrix times vector for stacks: (N, r, c) @ (N, c) -> (N, r)."""
+    return (A @ b[:, :, None])[:, :, 0]
+
+
+def _t(A):
+    """Transpose of each matrix of a stack."""
+    return A.transpose(0, 2, 1)
+
+
+@dataclass(frozen=True, eq=False)
+class Gains:
+    """The gains of N controllers as arrays, for the controller evaluated on a batch of N arms.
+
+    Every row of :meth:`solve` and :meth:`rate` is what :meth:`TaskSpaceController.solve` and
+    :meth:`TaskSpaceController.rate` give for that arm alone, to the last bit: the same
+    operations in the same order, and numpy's stacked ``matmul`` and ``linalg.inv`` treat each
+    matrix of a stack as the 2-D ones do (tests/test_batched.py checks it).
+    """
+
+    k: np.ndarray  # (N,) N/m
+    ke: np.ndarray  # (N, 9) N
+    damping: np.ndarray  # (N,) zeta sqrt(k)
+
+    @classmethod
+    def of(cls, controllers) -> "Gains":
+        cs = list(controllers)
+        return cls(np.array([c.k for c in cs], dtype=float), np.array([c._ke_vec for c in cs]),
+                   np.array([c._damping for c in cs], dtype=float))
+
+    def take(self, rows) -> "Gains":
+        """The gains of the arms ``rows`` (indices into the batch)."""
+        return Gains(self.k[rows], self.ke[rows], self.damping[rows])
+
+    def solve(self, x, v, J, W, p, target):
+        """abar of Eq. (14)/(43) before saturation for each arm (N, 9), with what :meth:`rate`
+        reuses: ``abar = ke - Wbar' y``, ``(Wbar Wbar') y = J' f + Wbar ke``, one 3 x 3 inverse
+        per arm. Arguments are stacks: x, v, target (N, 2), J (N, 2, 3), W (N, 3, 9), p (N, 9)."""
+        Wbar = W * p[:, None, :]
+        f = self.k[:, None] * (x - target) + self.damping[:, None] * v
+        Minv = np.linalg.inv(Wbar @ _t(Wbar))
+        y = _mv(Minv, _mv(_t(J), f) + _mv(Wbar, self.ke))
+        return self.ke - _mv(_t(Wbar), y), (Wbar, Minv, y, f)
+
+    def rate(self, state, v, J, W, p, a, dJ, dW, dp):
+        """Time derivative of the unsaturated abar of each arm (N, 9); see :meth:`TaskSpaceController.rate`."""
+        Wbar, Minv, y, f = state
+        dWbar = dW * p[:, None, :] + W * dp[:, None, :]
+        df = self.k[:, None] * v + self.damping[:, None] * a
+        G = dWbar @ _t(Wbar)
+        dy = _mv(Minv, _mv(_t(dJ), f) + _mv(_t(J), df) + _mv(dWbar, self.ke) - _mv(G + _t(G), y))
+        return -(_mv(_t(dWbar), y) + _mv(_t(Wbar), dy))
 
 
 @dataclass(frozen=True)

@@ -21,24 +21,20 @@ those of the FMI 2.0 FMU (the same C layer, the same integrator).
 from __future__ import annotations
 
 import ctypes
-import time as _time
 from ctypes import c_double, c_int, c_size_t, c_void_p
 
 import numpy as np
-from fmpy.fmi2 import fmi2True
 
 from ..arm import N_MUSCLES
 from ..controllers import TaskSpaceController
 from .errors import FmuError, SimulationError
-from .model import arm_reach
-from .result import RunResult, layout, scalar_names, step_count
-from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
+from .result import RunResult, layout, scalar_names
+from .session import FMICallException, FmuSession, real_parameters
 
 STEPS_LOG = "reacharm_fmi2DoStepsLog"
 """The FMU's non-standard block of steps and logs (fmu/src/layer.h, before ``STEPS_DONE``)."""
 _STEPS_LOG_ARGS = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p,
                    c_size_t, c_double, c_int, c_void_p, c_void_p)
-_STEPS_DONE, _STEP_FAILED, _GET_FAILED = 0, 1, 2  # why a block stopped (STEPS_* in fmu/src/layer.h)
 
 __all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "HOLDS", "hold_refused", "hold_samples"]
 
@@ -106,6 +102,7 @@ class CosimEngine(FmuSession):
 
     def __init__(self, fmu_path, instance_name: str = "arm", *, land: bool = False):
         names, _, _ = layout(LOGGED)
+        self._peers: list[CosimEngine] = []  # further instances of the FMU for run_batch
         super().__init__(fmu_path, instance_name, needed=names + list(INPUTS))
         self.land = bool(land)
         self.parameter_defaults = real_parameters(self.model_description)
@@ -196,138 +193,34 @@ class CosimEngine(FmuSession):
         :class:`~reacharm.engines.errors.SimulationError` naming the run and the time if
         the run diverges, with the samples logged before.
         """
-        if hold not in DEFAULT_STEP:
-            raise ValueError(f"hold must be one of {', '.join(DEFAULT_STEP)}, got {hold!r}")
-        if hold not in self.holds:
-            raise ValueError(hold_refused(self.path))
-        n = step_count(t_end, dt)
-        m = hold_samples(step if step is not None else max(dt, DEFAULT_STEP[hold]), dt, t_end)
-        linear = hold == "linear"
-        target = np.array(target, dtype=float).reshape(2)
-        extra = resolve_outputs(self.path, self.model_description, outputs)
-        if tuple(extra) != self._outputs:
-            self._configure(extra)
-        wall0 = _time.perf_counter()
-        try:
-            values = self._start(parameters, tolerance)
-        except FMICallException as e:
-            self._state = "error"
-            raise self.failure(run_id, 0.0, f"FMU initialisation failed: {e}", None) from None
-        reach = arm_reach(values)
-        reach2 = (reach * (1.0 + 1e-6)) ** 2
+        from .batched import _Reach, lockstep
 
-        # the FMU writes each sample straight into its row of the log (no copies per step)
-        row_bytes = self._n_out * 8
-        log_buf = (ctypes.c_double * ((n + 1) * self._n_out))()
-        log = np.frombuffer(log_buf, dtype=np.float64).reshape(n + 1, self._n_out)
-        adaptive = linear and input_tol is not None
-        m_max = m
-        if adaptive:
-            m = 1  # start small: the first motion is the fastest
-        held = np.empty((n + 1, N_MUSCLES))  # abar at each controller point ...
-        slope = np.zeros((n + 1, N_MUSCLES))  # ... its rate (first-order hold) ...
-        starts = np.zeros(n + 1, dtype=np.int64)  # ... and the sample it starts at
-        hi = -1
-        lay = self._layout
-        sx, sv, sJ, sW, sp = (lay[k][0] for k in ("x", "v", "J", "W", "p"))
-        comp = self._slave.component
-        get, put, do_step = (self.raw(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
-        vr_pre, vr_post, vr_all, vr_in = self._vr_pre, self._vr_post, self._vr_all, self._vr_in
-        n_pre, n_post, n_all = self._n_pre, self._n_post, self._n_out  # numbers of values
-        out_buf, post_buf, in_buf, out, u = self._out_buf, self._post_buf, self._in_buf, self._out, self._in
-        if linear:
-            put_rate, get_rate = self.raw("fmi2SetRealInputDerivatives"), self.raw("fmi2GetRealOutputDerivatives")
-            rate_buf, rate, ones = self._rate_buf, self._rate, self._ones
-            vr_rate, n_rate = self._vr_rate, len(self._vr_rate)
-            du_buf, du = self._du_buf, self._du
-        solve, ramp = controller.solve, controller.rate
-        W_shape = (3, N_MUSCLES)
+        r = _Reach(self, target, controller, t_end=t_end, dt=dt, parameters=parameters, tolerance=tolerance,
+                   run_id=run_id, outputs=outputs, hold=hold, step=step, input_tol=input_tol)
+        lockstep([r])
+        if isinstance(r.outcome, SimulationError):
+            raise r.outcome
+        return r.outcome
 
-        self._messages.clear()
+    def run_batch(self, requests) -> list[RunResult | SimulationError]:
+        """Many reaches at once: each request (a dict of :meth:`run`'s keyword arguments) on its own
+        instance of the FMU (this one and instances opened for batches and kept for the next, with
+        the same ``land``), all advanced in lockstep with one vectorised controller evaluation for
+        the instances due at a sample (:mod:`reacharm.engines.batched`). Returns, in order, each
+        run's :class:`RunResult` or :class:`SimulationError`: what :meth:`run` gives it alone, bit
+        for bit. An argument error of a request (ValueError, KeyError) is raised before any run."""
+        from .batched import run_batch
 
-        def raw_inputs(count):
-            """abar before saturation at the first ``count`` samples, from the holds."""
-            k = np.arange(count)
-            h = np.searchsorted(starts[:hi + 1], k, side="right") - 1
-            return held[h] + slope[h] * ((k - starts[h]) * dt)[:, None]
+        requests = list(requests)
+        while len(self._peers) < len(requests) - 1:
+            self._peers.append(CosimEngine(self.path, f"{self.instance_name}{len(self._peers) + 1}", land=self.land))
+        return run_batch([self] + self._peers[:len(requests) - 1], requests)
 
-        def fail(i, reason):
-            partial = self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
-                                   log[:i].copy(), raw_inputs(i), wall0)
-            return self.failure(run_id, i * dt, reason, partial)
-
-        def check(status, name, i):
-            if status > 1:  # fmi2Error, fmi2Fatal: the FMU's logger has said why
-                raise fail(i, f"FMU error: {name} failed with status {status}")
-
-        steps_log = self._steps_log()
-        if steps_log is not None:
-            n_rows, why = c_size_t(0), c_int(_STEPS_DONE)
-            at_rows, at_why = ctypes.addressof(n_rows), ctypes.addressof(why)
-            log_at, land = log.ctypes.data, int(self.land)
-        else:
-            byref, origin = ctypes.byref, ctypes.c_double.from_buffer(log_buf)  # a double* into the log
-            get_all = get
-        i = 0
-        try:
-            while True:
-                # sample i is a controller point
-                check(get(comp, vr_pre, n_pre, out_buf), "fmi2GetReal", i)
-                hi += 1
-                starts[hi] = i
-                x = out[sx]
-                if not (x[0] * x[0] + x[1] * x[1] <= reach2):  # also catches NaN
-                    log[i] = out
-                    raise fail(i, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
-                v, J, W, pv = out[sv], out[sJ].reshape(2, 3), out[sW].reshape(W_shape), out[sp]
-                a, state = solve(x, v, J, W, pv, target)
-                held[hi] = a
-                if adaptive and hi > 0:  # how far the last ramp missed: O(step^2), so scale by sqrt
-                    miss = np.max(np.abs(np.maximum(a, 0.0) - np.maximum(
-                        held[hi - 1] + slope[hi - 1] * ((i - starts[hi - 1]) * dt), 0.0)))
-                    grow = 2.0 if miss == 0.0 else min(2.0, max(0.5, 0.9 * (input_tol / miss) ** 0.5))
-                    m = max(1, min(m_max, int(m * grow)))
-                next_c = i + m
-                if linear:  # the FMU clamps each input at 0 itself, continuously along the ramp
-                    u[:] = a
-                    check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
-                    check(get_rate(comp, vr_rate, n_rate, ones, rate_buf), "fmi2GetRealOutputDerivatives", i)
-                    du[:] = slope[hi] = ramp(state, v, J, W, pv, rate[0:2], rate[2:8].reshape(2, 3),
-                                             rate[8:35].reshape(W_shape), rate[35:44])
-                    check(put_rate(comp, vr_in, N_MUSCLES, ones, du_buf), "fmi2SetRealInputDerivatives", i)
-                else:
-                    np.maximum(a, 0.0, out=u)
-                    check(put(comp, vr_in, N_MUSCLES, in_buf), "fmi2SetReal", i)
-                check(get(comp, vr_post, n_post, post_buf), "fmi2GetReal", i)
-                log[i] = out
-                if i == n:
-                    break
-                # the samples up to the next controller point (or the end) with the input held
-                end = min(next_c, n)
-                if steps_log is None:
-                    for j in range(i, end):  # the sample times of a STEPS_LOG call, exactly
-                        check(do_step(comp, j * dt if self.land else i * dt + (j - i) * dt, dt, fmi2True),
-                              "fmi2DoStep", j)
-                        check(get_all(comp, vr_all, n_all, byref(origin, (j + 1) * row_bytes)), "fmi2GetReal",
-                              j + 1)
-                elif land:  # one landing step per call: the sample times of the loop above, exactly
-                    for j in range(i, end):
-                        self._block(steps_log, comp, j, 1, dt, vr_all, n_all, log_at + (j + 1) * row_bytes,
-                                    land, at_rows, at_why, n_rows, why, fail)
-                else:
-                    self._block(steps_log, comp, i, end - i, dt, vr_all, n_all, log_at + (i + 1) * row_bytes,
-                                land, at_rows, at_why, n_rows, why, fail)
-                i = end
-                if i == n and next_c != n:
-                    break
-        except np.linalg.LinAlgError as e:
-            raise fail(i, f"singular Wbar Wbar^T in the controller ({e})") from None
-        abar_raw = raw_inputs(n + 1)
-        if not np.isfinite(log).all() or not np.isfinite(abar_raw).all():
-            first = int(np.flatnonzero(~(np.isfinite(log).all(1) & np.isfinite(abar_raw).all(1)))[0])
-            raise fail(first, "non-finite values in the outputs or the controller input")
-        return self._result(run_id, target, controller, parameters, t_end, dt, tolerance,
-                            log, abar_raw, wall0)
+    def close(self):
+        """Free the FMU instance and those opened for batches."""
+        while self._peers:
+            self._peers.pop().close()
+        super().close()
 
     def _steps_log(self):
         """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
@@ -337,20 +230,6 @@ class CosimEngine(FmuSession):
             return self.c_function(STEPS_LOG, _STEPS_LOG_ARGS)
         except AttributeError:  # a binary without it: any standard FMU
             return None
-
-    @staticmethod
-    def _block(steps_log, comp, i, k, dt, vr_all, n_all, rows_at, land, at_rows, at_why, n_rows, why, fail):
-        """Samples i + 1 .. i + k by one :data:`STEPS_LOG` call (steps from i dt, no bound checked);
-        raises the run's failure at the sample a per-sample loop would."""
-        status = steps_log(comp, i * dt, dt, k, vr_all, n_all, rows_at, None, 0, float("inf"), land,
-                           at_rows, at_why)
-        if status > 1:
-            done = n_rows.value
-            if why.value == _STEP_FAILED:
-                raise fail(i + done, f"FMU error: fmi2DoStep failed with status {status}")
-            if why.value == _GET_FAILED:
-                raise fail(i + done + 1, f"FMU error: fmi2GetReal failed with status {status}")
-            raise fail(i, f"FMU error: {STEPS_LOG} failed with status {status}")
 
     def _result(self, run_id, target, controller, parameters, t_end, dt, tolerance, log, abar_raw,
                 wall0) -> RunResult:
