@@ -142,7 +142,16 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, plant, monkeypatch):
             raise SimulationError(kw["run_id"], 0.123, "synthetic divergence")
         return real(self, target, controller, **kw)
 
+    real_batch = Plant.run_batch
+
+    def flaky_batch(self, requests):  # the runner hands the python engine its runs in batches
+        requests = list(requests)
+        out = real_batch(self, requests)
+        return [SimulationError(q["run_id"], 0.123, "synthetic divergence") if q["run_id"] == "short_k10_ke20_zeta0"
+                else o for q, o in zip(requests, out)]
+
     monkeypatch.setattr(Plant, "run", flaky)
+    monkeypatch.setattr(Plant, "run_batch", flaky_batch)
     ok, rows, _ = run_scenarios([write(tmp_path, SCENARIO)], tmp_path / "res", plant.path, plots=False)
     assert not ok
     assert [o.error is None for _, o in rows] == [False, True]
@@ -162,7 +171,7 @@ def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monk
 
     calls = []
     if where == "run":
-        real = runs.execute
+        real = runs.score  # every run's outcome, batched or not
 
         def interrupted(*a, **k):
             calls.append(1)
@@ -170,7 +179,7 @@ def test_interrupted_run_leaves_previous_results_untouched(tmp_path, plant, monk
                 raise KeyboardInterrupt
             return real(*a, **k)
 
-        monkeypatch.setattr(runs, "execute", interrupted)
+        monkeypatch.setattr(runs, "score", interrupted)
         exc = KeyboardInterrupt
     else:
         def broken(*a, **k):

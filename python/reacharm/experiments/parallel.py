@@ -34,7 +34,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ..engines import EngineSpec
 from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
-from .runs import RunOutcome, Task, run_task
+from .runs import BATCH_MAX, RunOutcome, Task, batch_size, batchable, run_tasks
 from .workers import (Finished, Started, close_worker, default_jobs, default_start_method, failed, open_worker,
                       unblock_ctrl_c_ignored, workers_ignore_ctrl_c)
 
@@ -53,12 +53,20 @@ class Serial:
         self._owns_engine = owns_engine
 
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
-        for task in tasks:
+        """The runs in order; on an engine that runs batches (:func:`~.runs.batchable`), up to
+        :data:`~.runs.BATCH_MAX` at a time (each the run made alone, bit for bit)."""
+        queue = deque(tasks)
+        while queue:
+            n = min(len(queue), BATCH_MAX) if batchable(self.engine) else 1
+            chunk = [queue.popleft() for _ in range(n)]
             if started is not None:
-                started(task)
+                for task in chunk:
+                    started(task)
             t0 = time.perf_counter()
-            o = run_task(task, self.engine)
-            yield task, o, time.perf_counter() - t0
+            outcomes = run_tasks(chunk, self.engine)
+            seconds = (time.perf_counter() - t0) / len(chunk)
+            for task, o in zip(chunk, outcomes):
+                yield task, o, seconds
 
     def close(self) -> None:
         if self._owns_engine and self.engine is not None:
@@ -88,12 +96,14 @@ def _pool_init(engine: EngineSpec) -> None:
     multiprocessing.util.Finalize(None, close_worker, args=(_WORKER,), exitpriority=10)
 
 
-def _pool_task(task: Task) -> tuple[RunOutcome, float]:
+def _pool_tasks(tasks: list[Task]) -> list[tuple[RunOutcome, float]]:
+    """A batch of runs in a worker process (:func:`~.runs.run_tasks`), each with its share of the time."""
     t0 = time.perf_counter()
     if isinstance(_WORKER, str):
-        return failed(task, _WORKER), 0.0
-    o = run_task(task, _WORKER)
-    return o, time.perf_counter() - t0
+        return [(failed(task, _WORKER), 0.0) for task in tasks]
+    outcomes = run_tasks(tasks, _WORKER)
+    seconds = (time.perf_counter() - t0) / len(tasks)
+    return [(o, seconds) for o in outcomes]
 
 
 class LocalPool:
@@ -138,60 +148,74 @@ class LocalPool:
         return self._pool
 
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
+        # the python engine's workers get batches of runs (runs.batch_size: a quarter of a
+        # worker's share of what is left, at most BATCH_MAX), the fmu engine's one run at a time
+        batches = batchable(self.local) if self.local is not None else self.engine.kind == "python"
         queue = deque(tasks)
         suspects: deque[Task] = deque()
-        running: dict[Future, tuple[Task, bool]] = {}  # future -> (task, runs alone)
+        running: dict[Future, tuple[list[Task], bool]] = {}  # future -> (its runs, run alone)
         self._in_flight = running
+
+        def take(source, workers):
+            n = batch_size(len(source), workers) if batches and source is queue else 1
+            return [source.popleft() for _ in range(min(n, len(source)))]
+
         try:
             while queue or suspects or running:
                 alone = bool(suspects)
                 source, limit = (suspects, 1) if alone else (queue, 2 * self.processes)
                 broken = False
                 while source and len(running) < limit:
-                    task = source.popleft()
+                    chunk = take(source, self.jobs)
                     try:
                         with workers_ignore_ctrl_c(self.start_method):  # submit starts the worker processes
-                            running[self._executor().submit(_pool_task, task)] = (task, alone)
+                            running[self._executor().submit(_pool_tasks, chunk)] = (chunk, alone)
                     except BrokenProcessPool:
-                        source.appendleft(task)
+                        source.extendleft(reversed(chunk))
                         broken = True
                         break
-                here = self.local is not None and not alone and queue  # this process can take a run
+                here = self.local is not None and not alone and queue  # this process can take runs
                 if running:
                     done, _ = wait(running, timeout=0 if here else None, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        task, solo = running.pop(fut)
+                        chunk, solo = running.pop(fut)
                         try:
-                            o, seconds = fut.result()
+                            results = fut.result()
                         except BrokenProcessPool:
                             broken = True
                             if solo:
-                                yield task, failed(task, "the worker process running it died (it died again "
-                                                          "when the run was run alone)"), None
+                                for task in chunk:
+                                    yield task, failed(task, "the worker process running it died (it died again "
+                                                             "when the run was run alone)"), None
                             else:
-                                suspects.append(task)
+                                suspects.extend(chunk)
                             continue
                         except Exception as e:  # e.g. a result that cannot be sent back
-                            o, seconds = failed(task, f"{type(e).__name__}: {e}"), None
-                        yield task, o, seconds
+                            results = [(failed(task, f"{type(e).__name__}: {e}"), None) for task in chunk]
+                        for task, (o, seconds) in zip(chunk, results):
+                            yield task, o, seconds
                     if done:
-                        continue  # hand the processes new runs before taking one here
+                        continue  # hand the processes new runs before taking some here
                 if here and not broken:
-                    task = queue.popleft()
+                    chunk = take(queue, self.jobs)
                     if started is not None:
-                        started(task)
+                        for task in chunk:
+                            started(task)
                     t0 = time.perf_counter()
-                    o = run_task(task, self.local)
-                    yield task, o, time.perf_counter() - t0
+                    outcomes = run_tasks(chunk, self.local)
+                    seconds = (time.perf_counter() - t0) / len(chunk)
+                    for task, o in zip(chunk, outcomes):
+                        yield task, o, seconds
                 if broken:
                     # every run still in flight failed with the pool; those that finished first keep their result
                     wait(running)
-                    for fut, (task, _) in list(running.items()):
+                    for fut, (chunk, _) in list(running.items()):
                         del running[fut]
                         if fut.exception() is None:
-                            yield task, *fut.result()
+                            for task, result in zip(chunk, fut.result()):
+                                yield task, *result
                         else:
-                            suspects.append(task)
+                            suspects.extend(chunk)
                     suspects = deque(sorted(suspects, key=lambda t: t.index))
                     self._pool.shutdown(wait=True)
                     self._pool = None

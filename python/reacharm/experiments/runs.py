@@ -20,8 +20,8 @@ from .checks import Check, CheckOutcome, counts_toward_pass
 from .records import LyapunovSummary, Metrics
 from .scenario import RunSpec, Scenario
 
-__all__ = ["RunOutcome", "Task", "execute", "run_task", "tasks_of", "needed_outputs", "ELLIPSOID_STRIDE",
-           "GEOMETRY_OUTPUTS"]
+__all__ = ["RunOutcome", "Task", "execute", "run_task", "run_tasks", "batch_size", "batchable", "tasks_of",
+           "needed_outputs", "score", "ELLIPSOID_STRIDE", "GEOMETRY_OUTPUTS", "BATCH_MIN", "BATCH_MAX"]
 
 ELLIPSOID_STRIDE = 10  # ellipsoid every 10th sample: 10 ms at the default 1 ms step
 GEOMETRY_OUTPUTS = ("joints", "origin", "insertion")
@@ -103,15 +103,28 @@ def execute(spec: RunSpec, checks: Sequence[Check], engine, *, ellipsoids: bool 
     computed along the run from FMU outputs the run logs for them; ``outputs`` are further
     FMU outputs to log, ``geometry`` logs what the stick figures draw.
     """
+    kwargs = _run_arguments(spec, outputs, lyapunov_V=lyapunov_V, ellipsoids=ellipsoids, geometry=geometry)
+    try:
+        result = engine.run(**kwargs)
+    except SimulationError as e:
+        result = e
+    return score(spec, checks, result, ellipsoids=ellipsoids, lyapunov_V=lyapunov_V, outputs=outputs)
+
+
+def _run_arguments(spec: RunSpec, outputs, *, lyapunov_V, ellipsoids, geometry) -> dict:
+    """The keyword arguments of the engine's ``run`` for ``spec``."""
+    logged = needed_outputs(outputs, lyapunov_V=lyapunov_V, ellipsoids=ellipsoids, geometry=geometry)
+    return dict(target=spec.target, controller=spec.controller(), t_end=spec.t_end, dt=spec.dt,
+                parameters=spec.parameters, tolerance=spec.tolerance, run_id=spec.run_id,
+                hold=spec.hold, step=spec.step, outputs=logged)
+
+
+def score(spec: RunSpec, checks: Sequence[Check], result, *, ellipsoids, lyapunov_V, outputs) -> RunOutcome:
+    """The outcome of a run from the engine's result (or its SimulationError)."""
     from . import metrics
 
-    logged = needed_outputs(outputs, lyapunov_V=lyapunov_V, ellipsoids=ellipsoids, geometry=geometry)
-    try:
-        result = engine.run(spec.target, spec.controller(), t_end=spec.t_end, dt=spec.dt,
-                            parameters=spec.parameters, tolerance=spec.tolerance, run_id=spec.run_id,
-                            hold=spec.hold, step=spec.step, outputs=logged)
-    except SimulationError as e:
-        return RunOutcome(spec, None, str(e), outputs=tuple(outputs))
+    if isinstance(result, SimulationError):
+        return RunOutcome(spec, None, str(result), outputs=tuple(outputs))
     result.target_name = spec.target_name
     m = metrics.of_run(result, settling_fraction=spec.settling_fraction)
     mon = lyapunov.along_run(result) if lyapunov_V else None
@@ -157,6 +170,53 @@ def run_task(task: Task, engine) -> RunOutcome:
     except Exception as e:
         return RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {type(e).__name__}: {e}")
     return o
+
+
+BATCH_MIN = 2
+"""The fewest runs :func:`run_tasks` runs as a batch (fewer: one at a time)."""
+BATCH_MAX = 64
+"""The most runs of one batch (each holds an FMU instance and its samples in memory)."""
+
+
+def batchable(engine) -> bool:
+    """Whether ``engine`` runs batches of runs (the python engine: :meth:`CosimEngine.run_batch
+    <reacharm.engines.cosim.CosimEngine.run_batch>`)."""
+    return callable(getattr(engine, "run_batch", None))
+
+
+def run_tasks(tasks: Sequence[Task], engine) -> list[RunOutcome]:
+    """Execute ``tasks`` on a worker's engine, as one batch when it runs batches (the python
+    engine: the runs in lockstep, one vectorised controller evaluation for all those due at a
+    sample), else one at a time; then each task's ``finish`` there. Each outcome is what
+    :func:`run_task` gives the task alone (a batched run is the run made alone, bit for bit); a
+    task whose arguments the engine refuses is run alone, so that only it fails."""
+    tasks = list(tasks)
+    if len(tasks) < BATCH_MIN or not batchable(engine):
+        return [run_task(t, engine) for t in tasks]
+    try:
+        kwargs = [_run_arguments(t.spec, t.outputs, lyapunov_V=t.lyapunov_V, ellipsoids=t.ellipsoids,
+                                 geometry=t.geometry) for t in tasks]
+        results = engine.run_batch(kwargs)
+    except Exception:  # an argument refused (before any run): each alone, so that only its run fails
+        return [run_task(t, engine) for t in tasks]
+    out = []
+    for task, result in zip(tasks, results):
+        try:
+            o = score(task.spec, task.checks, result, ellipsoids=task.ellipsoids, lyapunov_V=task.lyapunov_V,
+                       outputs=task.outputs)
+            if task.finish is not None:
+                o = task.finish(o)
+        except Exception as e:
+            o = RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {type(e).__name__}: {e}")
+        out.append(o)
+    return out
+
+
+def batch_size(left: int, workers: int) -> int:
+    """How many of the ``left`` runs to give a worker at once: about a quarter of its share (so
+    that the workers finish together), at most :data:`BATCH_MAX`; 1 below :data:`BATCH_MIN`."""
+    n = min(BATCH_MAX, max(1, left // (4 * max(1, workers))))
+    return n if n >= BATCH_MIN else 1
 
 
 def tasks_of(scenarios: Sequence[Scenario], ellipsoids: bool | None = None, outputs: Sequence[str] = (),
