@@ -183,8 +183,9 @@ def long_runs(plant_fmu):
     out = []
     with ModelExchange(plant_fmu, instance_name="branch") as me:
         for target, ke, zeta in BRANCH_RUNS:
+            # every step landing: the decay is measured far below the tolerance (as `stability` does)
             r = simulate(target, TaskSpaceController(k=10.0, ke=ke, zeta=zeta), fmu=plant_fmu, t_end=20.0,
-                         outputs=lyapunov.OUTPUTS, run_id=f"{target[0]:g}_ke{ke:g}_zeta{zeta:g}")
+                         outputs=lyapunov.OUTPUTS, run_id=f"{target[0]:g}_ke{ke:g}_zeta{zeta:g}", land=True)
             out.append((r, analysis.analyze(r, me)))
     return out
 

@@ -283,7 +283,7 @@ def simulate(target, controller: TaskSpaceController | Mapping | None = None, *,
              t_end: float = 5.0, dt: float = 1e-3, parameters: Mapping[str, float] | None = None,
              tolerance: float = 1e-6, outputs: Sequence[str] = (), run_id: str = "run",
              fmu: Path | None = None, plant_fmu: Path | None = None, fmi: int | None = None,
-             hold: str | None = None, step: float | None = None) -> RunResult:
+             hold: str | None = None, step: float | None = None, land: bool = False) -> RunResult:
     """One reach to ``target`` (m) without a scenario: the engine's :class:`RunResult`.
 
     ``controller`` is a :class:`TaskSpaceController` or a mapping as a scenario's
@@ -291,11 +291,13 @@ def simulate(target, controller: TaskSpaceController | Mapping | None = None, *,
     (k = 10, ke = 25, zeta = 0);
     ``parameters`` are FMU parameter overrides by FMI name (SI units, radians). ``fmi=3`` runs
     the FMI 3.0 FMUs; ``hold``/``step`` the python engine's hold (on FMI 3.0 only
-    ``hold="constant"``). For many runs, open one engine (:func:`reacharm.engines.open_engine`)
-    and call its ``run``.
+    ``hold="constant"``). ``land``: every step of the FMU lands on its sample (no dense output:
+    what an analysis of the decay far below the tolerance needs, as ``reacharm stability``
+    does). For many runs, open one engine (:func:`reacharm.engines.open_engine`) and call its
+    ``run``.
     """
     held = {k: v for k, v in (("hold", hold), ("step", step)) if v is not None}
-    with open_engine(engine, fmu, plant_fmu, fmi=fmi) as eng:
+    with open_engine(engine, fmu, plant_fmu, fmi=fmi, land=land) as eng:
         return eng.run(target, _controller(controller), t_end=t_end, dt=dt, parameters=parameters,
                        tolerance=tolerance, run_id=run_id, outputs=outputs, **held)
 

@@ -16,7 +16,7 @@ FMI 3.0 FMUs (the version is the file's own); ``fmi=3`` chooses the FMI 3.0 FMUs
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -142,7 +142,9 @@ class EngineSpec:
 
 
 def open_engine(kind: str = "python", fmu: Path | None = None, plant_fmu: Path | None = None, *,
-                fmu_dir: Path | None = None, fmi: int | None = None) -> Engine:
+                fmu_dir: Path | None = None, fmi: int | None = None, land: bool = False) -> Engine:
     """An instantiated engine of ``kind`` (``"python"`` or ``"fmu"``) on the FMUs of FMI version
-    ``fmi`` (default 2; see :meth:`EngineSpec.resolve`); use it as a context manager."""
-    return EngineSpec.resolve(kind, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi).open()
+    ``fmi`` (default 2; see :meth:`EngineSpec.resolve`); ``land``: every step lands on its sample
+    (:attr:`EngineSpec.land`); use it as a context manager."""
+    spec = EngineSpec.resolve(kind, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
+    return replace(spec, land=bool(land)).open()

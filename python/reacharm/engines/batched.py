@@ -274,40 +274,69 @@ def _control_one(r: _Reach, i: int) -> None:
 
 def _control(gains: Gains, rows: np.ndarray, due: list[_Reach], i: int) -> list[_Reach]:
     """The controller's turn of every instance in ``due`` at sample i (``rows``: their rows of
-    the batch's ``gains``); returns those still running."""
-    due = [r for r in due if _guard(r, r.read, i)]
-    if len(due) <= 1:
-        return [r for r in due if _guard(r, _control_one, r, i)]
-    P = np.array([r.out[:r.n_pre] for r in due])  # the same layout in every instance
-    r0 = due[0]
+    the batch's ``gains``), then each one's samples to its next controller point; returns those
+    still running. Per instance the FMU sees the calls of a run alone, in the same order."""
+    live = []
+    for r in due:
+        try:
+            r.read(i)
+            live.append(r)
+        except _Failed:
+            pass
+    if len(live) <= 1:
+        return [r for r in live if _guard(r, _control_one_and_advance, r, i)]
+    P = np.array([r.out[:r.n_pre] for r in live])  # the same layout in every instance
+    r0 = live[0]
     x, v, p = P[:, r0.sx], P[:, r0.sv], P[:, r0.sp]
     J, W = P[:, r0.sJ].reshape(-1, 2, 3), P[:, r0.sW].reshape((-1,) + _W_SHAPE)
-    target = np.array([r.target for r in due])
-    g = gains.take(rows)
+    target = np.array([r.target for r in live])
+    g = gains.take(rows if len(live) == len(due) else [rows[j] for j, r in enumerate(due) if r in live])
     try:
         a, state = g.solve(x, v, J, W, p, target)
     except np.linalg.LinAlgError:  # one of them (or more) is singular: each alone, as it would be
-        return [r for r in due if _guard(r, _control_one, r, i)]
-    preds = [r.predicted(i) for r in due]
-    ctl = [j for j, q in enumerate(preds) if q is not None]
-    misses = [None] * len(due)
+        return [r for r in live if _guard(r, _control_one_and_advance, r, i)]
+    # the step control: how far each last ramp misses the new output (the scalar formula, row by row)
+    ctl = [j for j, r in enumerate(live) if r.adaptive and r.hi > 0]
+    misses = [None] * len(live)
     if ctl:
-        miss = np.max(np.abs(np.maximum(a[ctl], 0.0) - np.maximum(np.array([preds[j] for j in ctl]), 0.0)),
-                      axis=1)
+        held = np.array([live[j].held[live[j].hi - 1] for j in ctl])
+        slope = np.array([live[j].slope[live[j].hi - 1] for j in ctl])
+        span = np.array([(i - live[j].starts[live[j].hi - 1]) * live[j].dt for j in ctl])
+        miss = np.max(np.abs(np.maximum(a[ctl], 0.0) - np.maximum(held + slope * span[:, None], 0.0)), axis=1)
         for j, value in zip(ctl, miss):
             misses[j] = value
-    keep = [j for j, r in enumerate(due) if _guard(r, r.apply, i, a[j], misses[j])]
-    ramped = [j for j in keep if due[j].linear]
+    going, ramped = [], []
+    for j, r in enumerate(live):
+        try:
+            r.apply(i, a[j], misses[j])
+            if r.linear:
+                ramped.append(j)
+            elif r.advance(i):
+                going.append(r)
+        except _Failed:
+            pass
     if ramped:
-        if len(ramped) < len(due):
+        if len(ramped) < len(live):
             g, state = g.take(ramped), tuple(z[ramped] for z in state)
             x, v, J, W, p = x[ramped], v[ramped], J[ramped], W[ramped], p[ramped]
-        R = np.array([due[j].rate for j in ramped])
+        R = np.array([live[j].rate for j in ramped])
         du = g.rate(state, v, J, W, p, R[:, 0:2], R[:, 2:8].reshape(-1, 2, 3),
                     R[:, 8:35].reshape((-1,) + _W_SHAPE), R[:, 35:44])
-        keep = [j for j in keep if not due[j].linear] + [j for k, j in enumerate(ramped)
-                                                          if _guard(due[j], due[j].ramp, i, du[k])]
-    return [due[j] for j in sorted(keep)]
+        for k, j in enumerate(ramped):
+            r = live[j]
+            try:
+                r.ramp(i, du[k])
+                if r.advance(i):
+                    going.append(r)
+            except _Failed:
+                pass
+    return going
+
+
+def _control_one_and_advance(r: _Reach, i: int) -> None:
+    _control_one(r, i)
+    if not r.advance(i):
+        raise _Failed  # over (finished or failed): its outcome is set
 
 
 def lockstep(reaches: list[_Reach]) -> None:
@@ -321,13 +350,7 @@ def lockstep(reaches: list[_Reach]) -> None:
         i = min(r.next_c for r in active)
         due = [r for r in active if r.next_c == i]
         waiting = [r for r in active if r.next_c != i]
-        going = _control(gains, np.array([index[id(r)] for r in due]), due, i)
-        active = waiting + [r for r in going if _guard(r, _advance, r, i)]
-
-
-def _advance(r: _Reach, i: int) -> None:
-    if not r.advance(i):
-        raise _Failed  # over (finished or failed): its outcome is set
+        active = waiting + _control(gains, [index[id(r)] for r in due], due, i)
 
 
 def run_batch(engines, requests) -> list[RunResult | SimulationError]:
