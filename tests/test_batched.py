@@ -115,3 +115,17 @@ def test_an_argument_error_is_raised_before_any_run(engine):
     with pytest.raises(KeyError):
         engine.run_batch([good, dict(good, parameters={"nonsense": 1.0})])
     _same(engine.run_batch([good, good])[1], engine.run(**good))
+
+
+def test_a_batch_on_the_fmi3_arm_is_the_runs_alone():
+    """FMI 3.0 (the zero-order hold): the same block function (reacharm_fmi3DoStepsLog) and
+    the same bits in a batch as alone."""
+    from reacharm.engines import open_engine
+
+    requests = [dict(target=t, controller=Controller(k=10, ke=ke), t_end=0.6, hold="constant", step=0.002,
+                     run_id=f"r{j}") for j, (t, ke) in enumerate([(MIDDLE, 5), (SHORT, 25), ((-0.3, 0.3), 15)])]
+    with open_engine("python", fmi=3) as e:
+        assert e.fmi == 3
+        batch = e.run_batch(requests)
+        for b, q in zip(batch, requests):
+            _same(b, e.run(**q))
