@@ -129,3 +129,32 @@ def test_a_batch_on_the_fmi3_arm_is_the_runs_alone():
         batch = e.run_batch(requests)
         for b, q in zip(batch, requests):
             _same(b, e.run(**q))
+
+
+def test_the_runner_batches_give_each_task_its_outcome_alone(engine):
+    """runs.run_tasks (what the sweeps' workers call) on a batch: each outcome is run_task's for
+    the task alone; a task whose arguments the engine refuses fails alone."""
+    import dataclasses
+
+    import yaml
+
+    from reacharm.experiments import runs, scenario
+
+    doc = yaml.safe_load("""
+name: tiny
+controller: {k: 10, ke: [5, 20, 25]}
+targets: {points: {short: [-0.20, 0.40], middle: [-0.40, 0.20]}}
+simulation: {t_end: 0.3, dt: 0.001}
+checks: [{energy_monotone: true, max_force: 200}]
+""")
+    tasks = runs.tasks_of([scenario.from_dict(doc)])
+    bad = dataclasses.replace(tasks[1], spec=dataclasses.replace(tasks[1].spec, parameters={"nonsense": 1.0}))
+    for batch in (tasks, [tasks[0], bad, *tasks[2:]]):
+        got, want = runs.run_tasks(batch, engine), [runs.run_task(t, engine) for t in batch]
+        assert len(got) == len(batch) == 6
+        for g, w in zip(got, want):
+            assert (g.error, g.metrics, [c.passed for c in g.checks]) == (w.error, w.metrics,
+                                                                           [c.passed for c in w.checks])
+            if w.result is not None:
+                _same(g.result, w.result)
+    assert got[1].error is not None and "nonsense" in got[1].error and all(o.error is None for o in got[2:])
