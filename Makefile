@@ -54,6 +54,7 @@ bench: fmu
 	$(BIN)/python bench/bench_job.py --json
 	$(BIN)/python bench/bench_parallel.py
 	$(BIN)/python bench/bench_fmu.py
+	$(BIN)/python bench/bench_batched.py
 
 bench-quick: fmu
 	$(BIN)/python bench/bench_engines.py --quick
