@@ -43,7 +43,7 @@ import fair_baseline as fair  # noqa: E402
 
 from reacharm import api, compiler  # noqa: E402
 from reacharm.engines.cosim import CosimEngine  # noqa: E402
-from reacharm.outputs import results as res  # noqa: E402
+from reacharm.outputs import results as res, run_files  # noqa: E402
 
 PAPER = ("paper_short_range", "paper_middle_range", "paper_virtual_damper", "all_range")
 GOALS = {"job_vs_fair": 3.0, "make_paper_s": 30.0, "files_vs_fair": 1.5, "bytes_ratio": 5.0, "report_mb": 3.0,
@@ -111,7 +111,7 @@ def result_bytes(scenario) -> dict:
             if o.ellipsoid is not None:
                 now += len(res.render_ellipsoid(o.ellipsoid, "npz"))
                 csv += len(res.render_ellipsoid(o.ellipsoid, "csv"))
-                before += plain_csv(res.ELLIPSOID_COLUMNS, res.ellipsoid_rows(o.ellipsoid))
+                before += plain_csv(res.ELLIPSOID_COLUMNS, run_files.ellipsoid_rows(o.ellipsoid))
     return {"runs": len(scenario.runs), "now_bytes": now, "csv_bytes": csv, "before_bytes": before,
             "ratio": before / now, "csv_ratio": before / csv}
 

@@ -10,9 +10,9 @@ Every figure is measured in this run and printed beside its goal:
   against the fair baseline (bench/fair_baseline.py, its fastest scipy method) simulating as
   many reaches on the 2 cores (its time per reach, measured on a random subset of the study's
   own reaches, times the reaches, over 2);
-- a study of 10,000 reaches of 2 s on the fmu engine, ``--jobs 2``: its rows reach study.csv
-  while it runs (the file is read back as it grows), and the largest process's peak resident
-  memory (goal: under 1 GB).
+- a study of 10,000 reaches of 2 s on the fmu engine, ``--jobs 2``: its rows reach the disk
+  while it runs (``study.partial.csv``, watched as it grows; ``study.csv`` is written in sample
+  order at the end), and the largest process's peak resident memory (goal: under 1 GB).
 
     .venv/bin/python bench/bench_study.py [--quick] [--json]    (~4 min; --quick: 1,000 -> 300, 10,000 -> 2,000)
 """
@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         fhuge = study_file(tmp, "study_huge", n_huge, 2.0)
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         r = reacharm_study(fhuge, tmp / "huge", "--jobs", "2", "--engine", "fmu",
-                           watch=tmp / "huge" / "study_huge" / "study.csv")
+                           watch=tmp / "huge" / "study_huge" / "study.partial.csv")
         peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss  # the largest child so far
         rows = sum(1 for _ in (tmp / "huge" / "study_huge" / "study.csv").open()) - 1
         out["huge"] = {"runs": n_huge, "wall_s": r["wall_s"], "rows": rows,
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
         e = b[engine]
         print(f"  {engine} engine: {e['wall_s']:.1f} s, {e['reaches_per_s']:.1f} reaches per s: {e['vs_fair']:.2f}x the fair baseline")
     print(f"\nstudy of {h['runs']} reaches of 2 s, fmu engine, --jobs 2: {h['wall_s']:.1f} s; {h['rows']} rows in study.csv "
-          f"({len(partial)} sizes below its final {h['final_bytes'] / 1e6:.2f} MB seen while the study ran, the "
+          f"(study.partial.csv seen at {len(partial)} sizes below study.csv's {h['final_bytes'] / 1e6:.2f} MB while the study ran, the "
           f"smallest {min(partial, default=0) / 1e6:.2f} MB: streamed {verdict(bool(partial))}); peak resident memory "
           f"of the largest process "
           f"{h['peak_rss_mb']:.0f} MB (goal < {GOALS['peak_rss_mb']:g} MB: {verdict(h['peak_rss_mb'] < GOALS['peak_rss_mb'])})")

@@ -34,7 +34,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ..engines import EngineSpec
 from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
-from .runs import BATCH_MAX, RunOutcome, Task, batch_size, batchable, run_tasks
+from .runs import BATCH_MAX, RunOutcome, Task, batch_size, batchable, run_tasks, same_group
 from .workers import (Finished, Started, close_worker, default_jobs, default_start_method, failed, open_worker,
                       unblock_ctrl_c_ignored, workers_ignore_ctrl_c)
 
@@ -54,10 +54,11 @@ class Serial:
 
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
         """The runs in order; on an engine that runs batches (:func:`~.runs.batchable`), up to
-        :data:`~.runs.BATCH_MAX` at a time (each the run made alone, bit for bit)."""
+        :data:`~.runs.BATCH_MAX` at a time and never two scenario files in one batch (each the run made
+        alone, bit for bit)."""
         queue = deque(tasks)
         while queue:
-            n = min(len(queue), BATCH_MAX) if batchable(self.engine) else 1
+            n = same_group(queue, BATCH_MAX) if batchable(self.engine) else 1
             chunk = [queue.popleft() for _ in range(n)]
             if started is not None:
                 for task in chunk:
@@ -157,7 +158,7 @@ class LocalPool:
         self._in_flight = running
 
         def take(source, workers):
-            n = batch_size(len(source), workers) if batches and source is queue else 1
+            n = same_group(source, batch_size(len(source), workers)) if batches and source is queue else 1
             return [source.popleft() for _ in range(min(n, len(source)))]
 
         try:

@@ -11,6 +11,7 @@ damping ellipsoid of Eq. 41).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -189,18 +190,23 @@ def run_tasks(tasks: Sequence[Task], engine) -> list[RunOutcome]:
     engine: the runs in lockstep, one vectorised controller evaluation for all those due at a
     sample), else one at a time; then each task's ``finish`` there. Each outcome is what
     :func:`run_task` gives the task alone (a batched run is the run made alone, bit for bit); a
-    task whose arguments the engine refuses is run alone, so that only it fails."""
+    task whose arguments the engine refuses is run alone, so that only it fails. A batched run's
+    ``wall_time_s`` is its share of the batch's engine time (the batch's over its runs)."""
     tasks = list(tasks)
     if len(tasks) < BATCH_MIN or not batchable(engine):
         return [run_task(t, engine) for t in tasks]
     try:
         kwargs = [_run_arguments(t.spec, t.outputs, lyapunov_V=t.lyapunov_V, ellipsoids=t.ellipsoids,
                                  geometry=t.geometry) for t in tasks]
+        t0 = time.perf_counter()
         results = engine.run_batch(kwargs)
+        share = (time.perf_counter() - t0) / len(tasks)
     except Exception:  # an argument refused (before any run): each alone, so that only its run fails
         return [run_task(t, engine) for t in tasks]
     out = []
     for task, result in zip(tasks, results):
+        if not isinstance(result, SimulationError):
+            result = replace(result, wall_time_s=share)
         try:
             o = score(task.spec, task.checks, result, ellipsoids=task.ellipsoids, lyapunov_V=task.lyapunov_V,
                        outputs=task.outputs)
@@ -210,6 +216,22 @@ def run_tasks(tasks: Sequence[Task], engine) -> list[RunOutcome]:
             o = RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {type(e).__name__}: {e}")
         out.append(o)
     return out
+
+
+def same_group(tasks, limit: int) -> int:
+    """How many of the first ``tasks`` (at most ``limit``, at least 1) belong to the scenario of the
+    first: a batch never spans two scenario files, so that each file completes (and is written,
+    and survives a Ctrl-C) as soon as its own runs are in. A study's samples (``name[i]``) are
+    one group: the study is written when all of them are in."""
+    if not tasks:
+        return 0
+    group = tasks[0].spec.scenario.split("[")[0]
+    n = 0
+    for task in tasks:
+        if n >= limit or task.spec.scenario.split("[")[0] != group:
+            break
+        n += 1
+    return max(1, n)
 
 
 def batch_size(left: int, workers: int) -> int:
