@@ -158,3 +158,17 @@ checks: [{energy_monotone: true, max_force: 200}]
             if w.result is not None:
                 _same(g.result, w.result)
     assert got[1].error is not None and "nonsense" in got[1].error and all(o.error is None for o in got[2:])
+
+
+def test_a_batch_never_spans_two_scenario_files_but_spans_a_studys_samples():
+    from types import SimpleNamespace
+
+    from reacharm.experiments.runs import same_group
+
+    def tasks(*names):
+        return [SimpleNamespace(spec=SimpleNamespace(scenario=n)) for n in names]
+
+    assert same_group(tasks("a", "a", "b", "a"), 64) == 2
+    assert same_group(tasks("a", "a", "a"), 2) == 2
+    assert same_group(tasks("s[0]", "s[1]", "s[7]", "t[0]"), 64) == 3
+    assert same_group(tasks("b"), 64) == 1 and same_group([], 64) == 0
