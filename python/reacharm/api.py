@@ -99,7 +99,7 @@ def load_scenarios(sources, *, engine: str = "python", fmu: Path | None = None, 
     """The scenarios of ``sources`` (paths, dicts or :class:`Scenario` objects), each validated
     against the plant of ``engine`` as :func:`run` would: load them first to report bad input
     before anything is written."""
-    from .engines.cosim import HOLDS
+    from .engines.holds import HOLDS
 
     spec = EngineSpec.resolve(engine, fmu, plant_fmu, fmu_dir=fmu_dir, fmi=fmi)
     with ArmModel(spec.plant_fmu) as model:
@@ -117,7 +117,7 @@ def _loaded(sources, model: ArmModel) -> list[Scenario]:
 def _check_holds(scenarios: Sequence[Scenario], offered, fmu: Path) -> None:
     """ScenarioError for a run whose hold the python engine does not offer on ``fmu`` (``offered``:
     :data:`reacharm.engines.cosim.HOLDS` of its FMI version; None: any)."""
-    from .engines.cosim import hold_refused
+    from .engines.holds import hold_refused
 
     for s in scenarios:
         if offered is not None and any(r.hold not in offered for r in s.runs):

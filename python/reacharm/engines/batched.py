@@ -29,6 +29,7 @@ import numpy as np
 from ..arm import N_MUSCLES
 from ..controllers import Gains, TaskSpaceController
 from .errors import SimulationError
+from .holds import DEFAULT_INPUT_TOL, DEFAULT_STEP, hold_refused, hold_samples
 from .model import arm_reach
 from .result import RunResult, step_count
 from .session import FMICallException, resolve_outputs
@@ -51,8 +52,6 @@ class _Reach:
     def __init__(self, engine, target, controller: TaskSpaceController, *, t_end=5.0, dt=1e-3,
                  parameters=None, tolerance=1e-6, run_id="run", outputs=(), hold: str = "linear",
                  step: float | None = None, input_tol: float | None = None):
-        from .cosim import DEFAULT_STEP, hold_refused, hold_samples
-
         if hold not in DEFAULT_STEP:
             raise ValueError(f"hold must be one of {', '.join(DEFAULT_STEP)}, got {hold!r}")
         if hold not in engine.holds:
@@ -359,7 +358,6 @@ def run_batch(engines, requests) -> list[RunResult | SimulationError]:
     ``engines[k]`` (distinct instances), all in lockstep: one :class:`RunResult` or
     :class:`SimulationError` per request, in order, each the same as the run made alone. An
     argument error (ValueError, KeyError) of a request is raised before any run starts."""
-    from .cosim import DEFAULT_INPUT_TOL
 
     engines, requests = list(engines), [dict(q) for q in requests]
     if len(engines) != len(requests) or len({id(e) for e in engines}) != len(engines):

@@ -27,8 +27,10 @@ import numpy as np
 
 from ..arm import N_MUSCLES
 from ..controllers import TaskSpaceController
+from . import batched
 from .errors import FmuError, SimulationError
 from .result import RunResult, layout, scalar_names
+from .holds import DEFAULT_INPUT_TOL, DEFAULT_STEP, HOLDS, hold_refused, hold_samples
 from .session import FMICallException, FmuSession, real_parameters
 
 STEPS_LOG = "reacharm_fmi2DoStepsLog"
@@ -55,38 +57,6 @@ LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
 )
 _PRE_INPUT = len(LOGGED) - 1  # everything before F
 INPUTS = tuple(f"abar[{i}]" for i in range(1, N_MUSCLES + 1))
-
-DEFAULT_STEP = {"linear": 0.005, "constant": 0.0}
-"""Default (largest) controller step (s) of each hold; 0: every sample (dt)."""
-
-HOLDS = {2: ("linear", "constant"), 3: ("constant",)}
-"""The holds the engine offers on an FMU of each FMI version. The first-order hold ramps the
-input over a step with fmi2SetRealInputDerivatives; FMI 3.0 Co-Simulation has no input
-derivatives (its inputs are held over a step, or changed in intermediate update mode, which
-the FMUs do not provide), so on FMI 3.0 only the zero-order hold is exact."""
-
-
-def hold_refused(fmu) -> str:
-    """Why the first-order hold cannot run on the FMI 3.0 FMU ``fmu``, and what to do instead."""
-    return (f"the python engine's default first-order hold (hold: linear) ramps the arm's input over each step "
-            f"with fmi2SetRealInputDerivatives, and FMI 3.0 Co-Simulation has no input derivatives, so it "
-            f"cannot run on the FMI 3.0 FMU {fmu}; set `simulation: {{hold: constant}}` (the zero-order hold, "
-            f"exact on FMI 3.0), or use the fmu engine (--engine fmu), or the FMI 2.0 FMUs (without --fmi 3)")
-
-DEFAULT_INPUT_TOL = 0.01
-"""Input tolerance (N) of the first-order hold's step control: each controller step is
-chosen so that the ramp misses the controller's next output by about this much (the miss
-is O(step^2)). With it and a 5 ms largest step the path stays within 0.3 mm of the
-continuous loop in every converging run of the shipped scenarios (tests/test_closed_loop.py)."""
-
-
-def hold_samples(step: float, dt: float, t_end: float) -> int:
-    """Samples per controller step; ValueError unless ``step`` is a whole number of ``dt`` within t_end."""
-    m = int(round(step / dt))
-    if m < 1 or abs(m * dt - step) > 1e-9 * step or step > t_end + 1e-12:
-        raise ValueError(f"the controller step {step!r} s must be a whole number of dt = {dt!r} s, at most t_end")
-    return m
-
 
 class CosimEngine(FmuSession):
     """The arm FMU under the Python controller block (``engine="python"``).
@@ -193,11 +163,9 @@ class CosimEngine(FmuSession):
         :class:`~reacharm.engines.errors.SimulationError` naming the run and the time if
         the run diverges, with the samples logged before.
         """
-        from .batched import _Reach, lockstep
-
-        r = _Reach(self, target, controller, t_end=t_end, dt=dt, parameters=parameters, tolerance=tolerance,
+        r = batched._Reach(self, target, controller, t_end=t_end, dt=dt, parameters=parameters, tolerance=tolerance,
                    run_id=run_id, outputs=outputs, hold=hold, step=step, input_tol=input_tol)
-        lockstep([r])
+        batched.lockstep([r])
         if isinstance(r.outcome, SimulationError):
             raise r.outcome
         return r.outcome
@@ -209,12 +177,10 @@ class CosimEngine(FmuSession):
         the instances due at a sample (:mod:`reacharm.engines.batched`). Returns, in order, each
         run's :class:`RunResult` or :class:`SimulationError`: what :meth:`run` gives it alone, bit
         for bit. An argument error of a request (ValueError, KeyError) is raised before any run."""
-        from .batched import run_batch
-
         requests = list(requests)
         while len(self._peers) < len(requests) - 1:
             self._peers.append(CosimEngine(self.path, f"{self.instance_name}{len(self._peers) + 1}", land=self.land))
-        return run_batch([self] + self._peers[:len(requests) - 1], requests)
+        return batched.run_batch([self] + self._peers[:len(requests) - 1], requests)
 
     def close(self):
         """Free the FMU instance and those opened for batches."""
