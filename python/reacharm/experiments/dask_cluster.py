@@ -13,13 +13,14 @@ import os
 import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .._version import __version__
 from ..engines import EngineSpec
-from .runs import RunOutcome, Task, run_task
+from .runs import RunOutcome, Task, batch_size, run_tasks, same_group
 from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c
 
 __all__ = ["DaskCluster", "DaskError", "require_dask", "DASK_MISSING", "dask_setup"]
@@ -93,14 +94,16 @@ def _dask_worker_engine(shipment: Shipment):
     return worker
 
 
-def _dask_task(task: Task, shipment: Shipment) -> tuple[RunOutcome, float]:
+def _dask_tasks(tasks: list[Task], shipment: Shipment) -> list[tuple[RunOutcome, float]]:
+    """A batch of runs on a Dask worker (:func:`~.runs.run_tasks`), each with its share of the time."""
     t0 = time.perf_counter()
     try:
         worker = _dask_worker_engine(shipment)
     except Exception as e:
-        return failed(task, f"cannot open the engine on the Dask worker: {e}"), 0.0
-    o = run_task(task, worker)
-    return o, time.perf_counter() - t0
+        return [(failed(task, f"cannot open the engine on the Dask worker: {e}"), 0.0) for task in tasks]
+    outcomes = run_tasks(tasks, worker)
+    seconds = (time.perf_counter() - t0) / len(tasks)
+    return [(o, seconds) for o in outcomes]
 
 
 def _worker_version() -> str:
@@ -126,6 +129,7 @@ class DaskCluster:
     def __init__(self, engine: EngineSpec, address: str, jobs: int | None = None):
         distributed = require_dask()
         self._cluster = None
+        self._batches = engine.kind == "python"  # the python engine's runs go in batches (runs.run_tasks)
         self.shares_files = address == "local"
         if address == "local":
             import logging
@@ -168,16 +172,34 @@ class DaskCluster:
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
         from distributed import as_completed
 
-        futures = {self.client.submit(_dask_task, task, self._shipment, pure=False): task for task in tasks}
+        # the python engine's runs in batches (as LocalPool: a quarter of a worker's share of what is
+        # left, at most BATCH_MAX, never across scenario files); a batch that fails on the cluster
+        # is sent again one run at a time, so that only a run that fails alone is reported failed
+        workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        queue = deque(tasks)
+        futures = {}
+        while queue:
+            n = same_group(queue, batch_size(len(queue), workers)) if self._batches else 1
+            chunk = [queue.popleft() for _ in range(min(n, len(queue)))]
+            futures[self.client.submit(_dask_tasks, chunk, self._shipment, pure=False)] = chunk
         try:
-            for fut in as_completed(list(futures)):
-                task = futures.pop(fut)
+            pending = as_completed(list(futures))
+            for fut in pending:
+                chunk = futures.pop(fut)
                 try:
-                    o, seconds = fut.result()
+                    results = fut.result()
                 except Exception as e:  # the worker died too often (KilledWorker), lost connection, ...
-                    o, seconds = failed(task, f"on the Dask cluster: {type(e).__name__}: {e}"), None
+                    fut.release()
+                    if len(chunk) > 1:
+                        for task in chunk:
+                            alone = self.client.submit(_dask_tasks, [task], self._shipment, pure=False)
+                            futures[alone] = [task]
+                            pending.add(alone)
+                        continue
+                    results = [(failed(chunk[0], f"on the Dask cluster: {type(e).__name__}: {e}"), None)]
                 fut.release()
-                yield task, o, seconds
+                for task, (o, seconds) in zip(chunk, results):
+                    yield task, o, seconds
         except BaseException:
             self.client.cancel(list(futures))
             raise
