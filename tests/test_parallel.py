@@ -293,6 +293,33 @@ def test_a_run_that_kills_its_worker_fails_alone(tmp_path, plant, plant_fmu):
         assert got[i].error is None and got[i].metrics == o.metrics and got[i].files == o.files, i
 
 
+def test_a_run_that_kills_its_dask_worker_fails_alone_and_its_batch_is_run_again(tmp_path, plant, plant_fmu):
+    """On Dask the python engine's runs go in batches; a batch whose worker dies (after Dask's
+    own retries) is sent again one run at a time: only the run that kills its worker fails."""
+    import dask
+    import distributed
+
+    base = _tasks(tmp_path, plant)
+    tasks = [replace(t, index=k * len(base) + t.index) for k in range(3) for t in base]  # 18: enough to batch
+    fatal = FatalCheck("fatal", {}, Selector({}), "test")
+    tasks[8] = replace(tasks[8], checks=(fatal,))
+    expected = _by_index(parallel.Serial(plant).run([t for t in tasks if t.index != 8]))
+    assert runs.batch_size(len(tasks), 2) >= runs.BATCH_MIN  # the cluster gets batches
+    with dask.config.set({"distributed.scheduler.allowed-failures": 3}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                     scheduler_kwargs={"dashboard_address": ":0"}) as cluster, \
+            parallel.DaskCluster(EngineSpec.resolve("python", plant_fmu), cluster.scheduler_address) as dask_run:
+        got = _by_index(dask_run.run(tasks))
+    assert sorted(got) == [t.index for t in tasks]
+    # KilledWorker, or the cancellation of its last attempt when the worker took the FMUs with it
+    assert got[8].error is not None and got[8].error.startswith(f"run {tasks[8].spec.run_id!r} failed: on the "
+                                                                "Dask cluster: "), got[8].error
+    for i, o in expected.items():
+        assert got[i].error is None, (i, got[i].error)
+        assert got[i].metrics == o.metrics, (i, "metrics")
+        assert got[i].files == o.files, (i, "files")
+
+
 @pytest.mark.parametrize("start_method", ["fork", "spawn"])  # Linux's default, and elsewhere's
 def test_workers_killed_from_outside_are_replaced(tmp_path, plant, plant_fmu, start_method):
     """A worker killed mid-sweep (OOM killer, kill -9): the runs in flight are run again."""

@@ -14,6 +14,7 @@ import signal
 import threading
 import time
 from collections import deque
+from concurrent.futures import CancelledError
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,6 +95,10 @@ def _dask_worker_engine(shipment: Shipment):
     return worker
 
 
+RESENDS = 3
+"""How often a run is sent again after the FMUs it was sent with were lost with their workers."""
+
+
 def _dask_tasks(tasks: list[Task], shipment: Shipment) -> list[tuple[RunOutcome, float]]:
     """A batch of runs on a Dask worker (:func:`~.runs.run_tasks`), each with its share of the time."""
     t0 = time.perf_counter()
@@ -153,7 +158,8 @@ class DaskCluster:
                 raise DaskError(f"--dask {address}: cannot reach the scheduler: {e}") from None
         try:
             self._check_workers()
-            self._shipment = self.client.scatter(Shipment.of(engine), broadcast=True, hash=False)
+            self._shipping = Shipment.of(engine)
+            self._shipment = self.client.scatter(self._shipping, broadcast=True, hash=False)
         except BaseException:
             self.close()
             raise
@@ -172,29 +178,41 @@ class DaskCluster:
     def run(self, tasks: Sequence[Task], started: Started = None) -> Finished:
         from distributed import as_completed
 
-        # the python engine's runs in batches (as LocalPool: a quarter of a worker's share of what is
-        # left, at most BATCH_MAX, never across scenario files); a batch that fails on the cluster
-        # is sent again one run at a time, so that only a run that fails alone is reported failed
+        # The python engine's runs go in batches (as LocalPool: a quarter of a worker's share of
+        # what is left, at most BATCH_MAX, never across scenario files). A batch that fails on the
+        # cluster (its worker died more often than Dask retries) is sent again one run at a time,
+        # so that only a run that fails alone is reported failed. A task cancelled because every
+        # worker holding the scattered FMUs died is sent again (up to RESENDS times), with the FMUs
+        # scattered anew.
         workers = max(1, len(self.client.scheduler_info().get("workers", {})))
         queue = deque(tasks)
-        futures = {}
+        futures = {}  # future -> (its runs, the scattered FMUs it uses)
+
+        def send(chunk):
+            fut = self.client.submit(_dask_tasks, chunk, self._shipment, pure=False)
+            futures[fut] = (chunk, self._shipment)
+            return fut
+
         while queue:
             n = same_group(queue, batch_size(len(queue), workers)) if self._batches else 1
-            chunk = [queue.popleft() for _ in range(min(n, len(queue)))]
-            futures[self.client.submit(_dask_tasks, chunk, self._shipment, pure=False)] = chunk
+            send([queue.popleft() for _ in range(min(n, len(queue)))])
+        resent: dict[int, int] = {}  # run -> times sent again after the FMUs were lost
         try:
             pending = as_completed(list(futures))
             for fut in pending:
-                chunk = futures.pop(fut)
+                chunk, shipment = futures.pop(fut)
                 try:
                     results = fut.result()
                 except Exception as e:  # the worker died too often (KilledWorker), lost connection, ...
                     fut.release()
-                    if len(chunk) > 1:
+                    lost = isinstance(e, CancelledError) and all(resent.get(t.index, 0) < RESENDS for t in chunk)
+                    if lost and shipment is self._shipment:  # not scattered again since it was sent
+                        self._shipment = self.client.scatter(self._shipping, broadcast=True, hash=False)
+                    if len(chunk) > 1 or lost:
                         for task in chunk:
-                            alone = self.client.submit(_dask_tasks, [task], self._shipment, pure=False)
-                            futures[alone] = [task]
-                            pending.add(alone)
+                            if lost:
+                                resent[task.index] = resent.get(task.index, 0) + 1
+                            pending.add(send([task]))
                         continue
                     results = [(failed(chunk[0], f"on the Dask cluster: {type(e).__name__}: {e}"), None)]
                 fut.release()
