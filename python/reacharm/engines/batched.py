@@ -32,14 +32,13 @@ from .errors import SimulationError
 from .holds import DEFAULT_INPUT_TOL, DEFAULT_STEP, hold_refused, hold_samples
 from .model import arm_reach
 from .result import RunResult, step_count
-from .session import FMICallException, resolve_outputs
+from .session import GET_FAILED, STEP_FAILED, STEPS_DONE, FMICallException, resolve_outputs
 
 __all__ = ["lockstep", "run_batch"]
 
 _W_SHAPE = (3, N_MUSCLES)
 _PTR = (c_void_p, c_void_p, c_size_t, c_void_p)  # component, value references, count, values
 _PTR_ORDER = (c_void_p, c_void_p, c_size_t, c_void_p, c_void_p)  # ... with the derivative orders
-_STEPS_DONE, _STEP_FAILED, _GET_FAILED = 0, 1, 2  # why a block stopped (STEPS_* in fmu/src/layer.h)
 
 
 class _Failed(Exception):
@@ -93,7 +92,7 @@ class _Reach:
         self.steps_log = engine._steps_log()
         if self.steps_log is None:
             self.do_step = f("fmi2DoStep", (c_void_p, c_double, c_double, c_int))
-        self.n_rows, self.why = c_size_t(0), c_int(_STEPS_DONE)
+        self.n_rows, self.why = c_size_t(0), c_int(STEPS_DONE)
         self.at_rows, self.at_why = ctypes.addressof(self.n_rows), ctypes.addressof(self.why)
         self.land = int(engine.land)
         addr = ctypes.addressof
@@ -239,9 +238,9 @@ class _Reach:
                                 self.at_rows, self.at_why)
         if status > 1:
             done = self.n_rows.value
-            if self.why.value == _STEP_FAILED:
+            if self.why.value == STEP_FAILED:
                 self.fail(i + done, f"FMU error: fmi2DoStep failed with status {status}")
-            if self.why.value == _GET_FAILED:
+            if self.why.value == GET_FAILED:
                 self.fail(i + done + 1, f"FMU error: fmi2GetReal failed with status {status}")
             self.fail(i, f"FMU error: reacharm_fmi2DoStepsLog failed with status {status}")
 

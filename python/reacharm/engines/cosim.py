@@ -31,12 +31,8 @@ from . import batched
 from .errors import FmuError, SimulationError
 from .result import RunResult, layout, scalar_names
 from .holds import DEFAULT_INPUT_TOL, DEFAULT_STEP, HOLDS, hold_refused, hold_samples
-from .session import FMICallException, FmuSession, real_parameters
+from .session import STEPS_LOG, FMICallException, FmuSession, real_parameters
 
-STEPS_LOG = "reacharm_fmi2DoStepsLog"
-"""The FMU's non-standard block of steps and logs (fmu/src/layer.h, before ``STEPS_DONE``)."""
-_STEPS_LOG_ARGS = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p,
-                   c_size_t, c_double, c_int, c_void_p, c_void_p)
 
 __all__ = ["CosimEngine", "LOGGED", "INPUTS", "DEFAULT_STEP", "HOLDS", "hold_refused", "hold_samples"]
 
@@ -187,15 +183,6 @@ class CosimEngine(FmuSession):
         while self._peers:
             self._peers.pop().close()
         super().close()
-
-    def _steps_log(self):
-        """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
-        if not self.steps_in_c:
-            return None
-        try:
-            return self.c_function(STEPS_LOG, _STEPS_LOG_ARGS)
-        except AttributeError:  # a binary without it: any standard FMU
-            return None
 
     def _result(self, run_id, target, controller, parameters, t_end, dt, tolerance, log, abar_raw,
                 wall0) -> RunResult:

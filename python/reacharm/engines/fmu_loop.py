@@ -35,7 +35,8 @@ from ..controllers import TaskSpaceController
 from .errors import SimulationError
 from .model import arm_reach
 from .result import RunResult, layout, scalar_names, step_count
-from .session import FMICallException, FmuSession, real_parameters, resolve_outputs
+from .session import (GET_FAILED, OUT_OF_BOUND, STEP_FAILED, STEPS_DONE, STEPS_LOG, FMICallException, FmuSession,
+                      real_parameters, resolve_outputs)
 
 __all__ = ["FmuLoopEngine", "CONTROLLER_PARAMETERS", "LOGGED"]
 
@@ -45,15 +46,6 @@ CONTROLLER_PARAMETERS: tuple[tuple[str, tuple[int, ...]], ...] = (
 """Parameters of ClosedLoopReach.fmu set from the target and the controller of each run."""
 
 _BLOCK = 64  # samples between the vectorised reach checks of a run (per-step calls)
-
-STEPS_LOG = "reacharm_fmi2DoStepsLog"
-"""The FMU's non-standard function that does a block of steps and logs them in one call
-(fmu/src/layer.h, before ``STEPS_DONE``); the engine falls back to one fmi2DoStep and one
-fmi2GetReal per sample through ctypes where the binary has none."""
-_STEPS_LOG_ARGS = (c_void_p, c_double, c_double, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p,
-                   c_size_t, c_double, c_int, c_void_p, c_void_p)
-# why it stopped (STEPS_* in fmu/src/layer.h)
-_STEPS_DONE, _STEP_FAILED, _GET_FAILED, _OUT_OF_BOUND = 0, 1, 2, 3
 
 # FMU outputs logged at every communication point, in this order.
 LOGGED: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -108,15 +100,6 @@ class FmuLoopEngine(FmuSession):
         self._out = np.frombuffer(self._out_buf, dtype=np.float64)
         sx = self._layout["x"][0]
         self._checked = (c_size_t * (sx.stop - sx.start))(*range(sx.start, sx.stop))  # the end point
-
-    def _steps_log(self):
-        """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
-        if not self.steps_in_c:
-            return None
-        try:
-            return self.c_function(STEPS_LOG, _STEPS_LOG_ARGS)
-        except AttributeError:  # a binary without it: any standard FMU
-            return None
 
     # ------------------------------------------------------------------ parameters
     def _values(self, parameters, target=None, controller: TaskSpaceController | None = None) -> dict[str, float]:
@@ -223,17 +206,17 @@ class FmuLoopEngine(FmuSession):
         steps_log = self._steps_log()
         if steps_log is not None:
             stop(0, None)
-            rows, why = c_size_t(0), c_int(_STEPS_DONE)
+            rows, why = c_size_t(0), c_int(STEPS_DONE)
             status = steps_log(comp, 0.0, dt, n, vr, n_out, base + row, ctypes.addressof(self._checked),
                                len(self._checked), reach2, int(self.land), ctypes.addressof(rows),
                                ctypes.addressof(why))
             k = rows.value
             # k rows after the first: samples 1..k (the last one outside the reach when so)
-            if why.value == _STEP_FAILED:
+            if why.value == STEP_FAILED:
                 raise fail(k, "FMU error: fmi2DoStep failed")
-            if why.value == _GET_FAILED:
+            if why.value == GET_FAILED:
                 raise fail(k + 1, "FMU error: fmi2GetReal failed")
-            if why.value == _OUT_OF_BOUND:
+            if why.value == OUT_OF_BOUND:
                 x = log[k, sx]
                 raise fail(k, f"end point {x.tolist()} beyond reach {reach:.3f} m or not finite")
             if status > 1:  # refused before any step

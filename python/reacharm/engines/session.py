@@ -31,7 +31,8 @@ from .result import RunResult, scalar_names
 from .variables import Variables, fmi_version
 from .verify import load_ready
 
-__all__ = ["read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
+__all__ = ["STEPS_LOG", "STEPS_LOG_ARGS", "STEPS_DONE", "STEP_FAILED", "GET_FAILED", "OUT_OF_BOUND",
+           "read_description", "real_parameters", "array_variables", "resolve_outputs", "FmuSession",
            "FMICallException", "collecting_callbacks", "fmi3_logger", "set_by_name", "get_by_name", "fmi_version"]
 
 _INDEXED = re.compile(r"^(.*)\[(\d+)(?:,(\d+))?\]$")
@@ -201,6 +202,18 @@ def get_by_name(fmu, variables: Variables, names) -> list[float]:
     return [float(got[k]) for k in positions]
 
 
+STEPS_LOG = "reacharm_fmi2DoStepsLog"
+"""The FMU's non-standard function that does a block of steps and logs them in one call
+(fmu/src/layer.h, before ``STEPS_DONE``; ``reacharm_fmi3DoStepsLog`` in FMI 3.0, behind the same
+signature through :meth:`FmuSession.c_function`). The engines fall back to one doStep and one
+getReal per sample where the binary has none."""
+STEPS_LOG_ARGS = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p,
+                  ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double,
+                  ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
+STEPS_DONE, STEP_FAILED, GET_FAILED, OUT_OF_BOUND = 0, 1, 2, 3
+"""Why :data:`STEPS_LOG` stopped (``STEPS_*`` in fmu/src/layer.h)."""
+
+
 class FmuSession:
     """One Co-Simulation instance of an FMU, extracted and instantiated once, reset between runs.
 
@@ -307,6 +320,18 @@ class FmuSession:
         array = (ctypes.c_uint * len(vrs))(*vrs)
         self._vr_arrays[ctypes.addressof(array)] = (len(vrs), array)
         return array
+
+    steps_in_c = True
+    """Use the FMU's :data:`STEPS_LOG` when it has one (False: the standard calls per sample)."""
+
+    def _steps_log(self):
+        """The FMU's :data:`STEPS_LOG` as a ctypes function, or None (absent, or not wanted)."""
+        if not self.steps_in_c:
+            return None
+        try:
+            return self.c_function(STEPS_LOG, STEPS_LOG_ARGS)
+        except AttributeError:  # a binary without it: any standard FMU
+            return None
 
     def raw(self, name: str):
         """The FMU's C function ``name`` itself (argument types set by fmpy), for hot loops:
