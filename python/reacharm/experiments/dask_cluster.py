@@ -21,7 +21,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..engines import EngineSpec
-from .runs import RunOutcome, Task, batch_size, run_tasks, same_group
+from .runs import RunOutcome, Task, batch_size, take_batch, timed_tasks
 from .workers import Finished, Started, close_worker, default_jobs, failed, open_worker, workers_ignore_ctrl_c
 
 __all__ = ["DaskCluster", "DaskError", "require_dask", "DASK_MISSING", "dask_setup"]
@@ -106,9 +106,7 @@ def _dask_tasks(tasks: list[Task], shipment: Shipment) -> list[tuple[RunOutcome,
         worker = _dask_worker_engine(shipment)
     except Exception as e:
         return [(failed(task, f"cannot open the engine on the Dask worker: {e}"), 0.0) for task in tasks]
-    outcomes = run_tasks(tasks, worker)
-    seconds = (time.perf_counter() - t0) / len(tasks)
-    return [(o, seconds) for o in outcomes]
+    return timed_tasks(tasks, worker, t0)
 
 
 def _worker_version() -> str:
@@ -194,8 +192,7 @@ class DaskCluster:
             return fut
 
         while queue:
-            n = same_group(queue, batch_size(len(queue), workers)) if self._batches else 1
-            send([queue.popleft() for _ in range(min(n, len(queue)))])
+            send(take_batch(queue, batch_size(len(queue), workers) if self._batches else 1))
         resent: dict[int, int] = {}  # run -> times sent again after the FMUs were lost
         try:
             pending = as_completed(list(futures))

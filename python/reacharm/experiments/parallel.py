@@ -26,7 +26,6 @@ from __future__ import annotations
 import multiprocessing
 import multiprocessing.util
 import os
-import time
 from collections import deque
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -34,7 +33,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ..engines import EngineSpec
 from .dask_cluster import DASK_MISSING, DaskCluster, DaskError, require_dask
-from .runs import BATCH_MAX, RunOutcome, Task, batch_size, batchable, run_tasks, same_group
+from .runs import BATCH_MAX, RunOutcome, Task, batch_size, batchable, take_batch, timed_tasks
 from .workers import (Finished, Started, close_worker, default_jobs, default_start_method, failed, open_worker,
                       unblock_ctrl_c_ignored, workers_ignore_ctrl_c)
 
@@ -58,15 +57,11 @@ class Serial:
         alone, bit for bit)."""
         queue = deque(tasks)
         while queue:
-            n = same_group(queue, BATCH_MAX) if batchable(self.engine) else 1
-            chunk = [queue.popleft() for _ in range(n)]
+            chunk = take_batch(queue, BATCH_MAX if batchable(self.engine) else 1)
             if started is not None:
                 for task in chunk:
                     started(task)
-            t0 = time.perf_counter()
-            outcomes = run_tasks(chunk, self.engine)
-            seconds = (time.perf_counter() - t0) / len(chunk)
-            for task, o in zip(chunk, outcomes):
+            for task, (o, seconds) in zip(chunk, timed_tasks(chunk, self.engine)):
                 yield task, o, seconds
 
     def close(self) -> None:
@@ -99,12 +94,9 @@ def _pool_init(engine: EngineSpec) -> None:
 
 def _pool_tasks(tasks: list[Task]) -> list[tuple[RunOutcome, float]]:
     """A batch of runs in a worker process (:func:`~.runs.run_tasks`), each with its share of the time."""
-    t0 = time.perf_counter()
     if isinstance(_WORKER, str):
         return [(failed(task, _WORKER), 0.0) for task in tasks]
-    outcomes = run_tasks(tasks, _WORKER)
-    seconds = (time.perf_counter() - t0) / len(tasks)
-    return [(o, seconds) for o in outcomes]
+    return timed_tasks(tasks, _WORKER)
 
 
 class LocalPool:
@@ -158,8 +150,7 @@ class LocalPool:
         self._in_flight = running
 
         def take(source, workers):
-            n = same_group(source, batch_size(len(source), workers)) if batches and source is queue else 1
-            return [source.popleft() for _ in range(min(n, len(source)))]
+            return take_batch(source, batch_size(len(source), workers) if batches and source is queue else 1)
 
         try:
             while queue or suspects or running:
@@ -202,10 +193,7 @@ class LocalPool:
                     if started is not None:
                         for task in chunk:
                             started(task)
-                    t0 = time.perf_counter()
-                    outcomes = run_tasks(chunk, self.local)
-                    seconds = (time.perf_counter() - t0) / len(chunk)
-                    for task, o in zip(chunk, outcomes):
+                    for task, (o, seconds) in zip(chunk, timed_tasks(chunk, self.local)):
                         yield task, o, seconds
                 if broken:
                     # every run still in flight failed with the pool; those that finished first keep their result

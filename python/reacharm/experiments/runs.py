@@ -21,7 +21,8 @@ from .checks import Check, CheckOutcome, counts_toward_pass
 from .records import LyapunovSummary, Metrics
 from .scenario import RunSpec, Scenario
 
-__all__ = ["RunOutcome", "Task", "execute", "run_task", "run_tasks", "batch_size", "batchable", "tasks_of",
+__all__ = ["RunOutcome", "Task", "execute", "run_task", "run_tasks", "timed_tasks", "take_batch", "same_group",
+           "batch_size", "batchable", "tasks_of",
            "needed_outputs", "score", "ELLIPSOID_STRIDE", "GEOMETRY_OUTPUTS", "BATCH_MIN", "BATCH_MAX"]
 
 ELLIPSOID_STRIDE = 10  # ellipsoid every 10th sample: 10 ms at the default 1 ms step
@@ -216,6 +217,21 @@ def run_tasks(tasks: Sequence[Task], engine) -> list[RunOutcome]:
             o = RunOutcome(task.spec, None, f"run {task.spec.run_id!r} failed: {type(e).__name__}: {e}")
         out.append(o)
     return out
+
+
+def timed_tasks(tasks: Sequence[Task], engine, t0: float | None = None) -> list[tuple[RunOutcome, float]]:
+    """:func:`run_tasks`, each outcome with its share of the time since ``t0`` (default: now)
+    over the tasks: what every executor yields per run."""
+    t0 = time.perf_counter() if t0 is None else t0
+    outcomes = run_tasks(tasks, engine)
+    seconds = (time.perf_counter() - t0) / len(tasks)
+    return [(o, seconds) for o in outcomes]
+
+
+def take_batch(queue, limit: int) -> list[Task]:
+    """The next batch off the front of ``queue`` (a deque): at most ``limit`` runs, all of one
+    scenario file (:func:`same_group`)."""
+    return [queue.popleft() for _ in range(same_group(queue, limit))]
 
 
 def same_group(tasks, limit: int) -> int:
