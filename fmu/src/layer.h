@@ -70,8 +70,6 @@ enum { LAYER_OK = 0, LAYER_WARNING = 1, LAYER_DISCARD = 2, LAYER_ERROR = 3 };
  * the original did: */
 enum {
     RUN_CARRY,  /* 1: the next step carries on from the integrator's point, 0: it lands */
-    RUN_DRIVEN, /* 1: the host has set an input or parameter since initialization mode (kept
-                 * for the record and the FMU state layout; it no longer decides the steps) */
     RUN_T,      /* the integrator's point (>= the instance's time when RUN_CARRY) */
     RUN_T_OLD,  /* the start of its last step */
     RUN_H_OLD,  /* the length of its last step, 0: no step since it took over */
@@ -371,11 +369,9 @@ void layer_advance_inputs(Instance *c);
 /* Integrates from the instance's time, which must be t (up to round-off), to t + h: landing
  * there, or carrying on past it with dense output (see RUN_* above). */
 Status layer_do_step(Instance *c, const char *function, double t, double h);
-/* The host has set an input, an input derivative or a parameter: the next step starts from
- * the communication point and lands (later ones carry on again); RUN_DRIVEN records it. */
-void layer_host_set(Instance *c);
 /* The next step starts from the communication point and lands (the integrator may carry on
- * again after it). */
+ * again after it): after the host has set an input, an input derivative or a parameter, and
+ * for a block of steps told to land. */
 void layer_land_next_step(Instance *c);
 /* The argument checks of a DoStepsLog call (row_size values per row); logs and returns 1 when
  * it must be refused. */

@@ -19,7 +19,7 @@ static int bound_slot(int j)
 void layer_set_parameter(Instance *c, int j, double value)
 {
     int k = bound_slot(j);
-    layer_host_set(c);
+    layer_land_next_step(c); /* the host has set something: the next step starts from here */
     if (k >= 0)
         c->p_set[k] = 1.0; /* even if the value equals the default: the host has chosen it */
     if (layer_assign(&c->p[j], value)) {
@@ -222,7 +222,7 @@ double layer_partial(const Instance *c, VarKind unknown, int unknown_index, VarK
  * before (if any) goes on from here. */
 void layer_set_input(Instance *c, int i, double value)
 {
-    layer_host_set(c); /* even an unchanged value: the host is driving the inputs */
+    layer_land_next_step(c); /* even an unchanged value: the host is driving the inputs */
     if (layer_assign(&c->u[i], value))
         layer_invalidate(c);
     c->u_ref[i] = value;
@@ -232,7 +232,7 @@ void layer_set_input(Instance *c, int i, double value)
 /* Keeps u(t) continuous: the new slope starts from the value the input has now. */
 void layer_set_input_derivative(Instance *c, int i, double derivative)
 {
-    layer_host_set(c);
+    layer_land_next_step(c);
     c->u_ref[i] = c->u[i];
     c->t_ref[i] = c->time;
     c->udot[i] = derivative;

@@ -242,7 +242,7 @@ Status layer_exit_initialization(Instance *c, const char *function)
         return LAYER_ERROR;
     c->h = 0.0;
     /* the run starts here: its first step lands; what was set before are its start values */
-    c->run[RUN_CARRY] = c->run[RUN_DRIVEN] = 0.0;
+    c->run[RUN_CARRY] = 0.0;
     c->mode = c->type == INTERFACE_ME ? MODE_EVENT : MODE_STEP_COMPLETE;
     layer_log(c, LAYER_OK, LOG_CALL, "%s: t = %.17g", function, c->time);
     return LAYER_OK;

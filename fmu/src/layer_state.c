@@ -46,13 +46,11 @@ static uint32_t guid_hash(void)
     return hash;
 }
 
-/* Value i of a state is a mark, 0 or 1: a bound parameter's, or the run's RUN_CARRY and
- * RUN_DRIVEN. */
+/* Value i of a state is a mark, 0 or 1: a bound parameter's, or the run's RUN_CARRY. */
 static int is_mark(const Instance *c, size_t i)
 {
     size_t marks = (size_t)(c->p_set - c->values), run = (size_t)(c->run - c->values);
-    return (i >= marks && i < marks + FMU_N_BOUND) || i == run + RUN_CARRY
-           || i == run + RUN_DRIVEN;
+    return (i >= marks && i < marks + FMU_N_BOUND) || i == run + RUN_CARRY;
 }
 
 static int valid_mode(uint32_t mode)

@@ -13,13 +13,6 @@ static int beyond_stop_time(const Instance *c, double t)
     return c->stop_defined && t > c->stop_time + 1e-12 * fmax(1.0, fabs(c->stop_time));
 }
 
-void layer_host_set(Instance *c)
-{
-    c->run[RUN_CARRY] = 0.0;
-    if (c->mode & MODES_INITIALIZED)
-        c->run[RUN_DRIVEN] = 1.0;
-}
-
 void layer_land_next_step(Instance *c)
 {
     c->run[RUN_CARRY] = 0.0;
@@ -39,7 +32,7 @@ static Dp5Run run_of(Instance *c)
 }
 
 /* After a step that landed on the communication point: the integrator may carry on from
- * there at the next step, unless the host sets something before it (layer_host_set); the
+ * there at the next step, unless the host sets something before it (layer_land_next_step); the
  * FSAL derivative is valid after every successful integration. */
 static void take_over(Instance *c)
 {
